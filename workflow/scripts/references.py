@@ -1,0 +1,72 @@
+"""Load the published reference curves shipped in workflow/resources/reference/.
+
+Files are tidy CSVs (``source, algorithm, env, seed, step, mean_return``) written by
+make_reference_csvs.py. Loading validates them so that a damaged or hand-edited file fails
+loudly, naming the file, instead of quietly skewing a comparison figure.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+REFERENCE_COLUMNS = ["source", "algorithm", "env", "seed", "step", "mean_return"]
+TEXT_COLUMNS = ["source", "algorithm", "env"]
+INT_COLUMNS = ["seed", "step"]
+DEFAULT_DIR = Path(__file__).resolve().parents[1] / "resources" / "reference"
+
+
+def load_reference(path) -> pd.DataFrame:
+    """Read and validate one reference CSV; raise ValueError naming the file and the problem."""
+    path = Path(path)
+    name = path.name
+
+    def fail(problem: str):
+        raise ValueError(f"reference file {name} ({path}): {problem}")
+
+    try:
+        df = pd.read_csv(path, dtype={c: str for c in TEXT_COLUMNS})
+    except pd.errors.EmptyDataError:
+        fail("file is empty")
+    except (OSError, pd.errors.ParserError) as exc:
+        fail(f"cannot be read as CSV: {exc}")
+
+    missing = [c for c in REFERENCE_COLUMNS if c not in df.columns]
+    if missing:
+        fail(f"missing column(s) {missing}; expected {REFERENCE_COLUMNS}")
+    if df.empty:
+        fail("has a header but no rows")
+
+    for col in TEXT_COLUMNS:
+        text = df[col].astype("string").str.strip()
+        if text.isna().any() or (text == "").any():
+            fail(f"column '{col}' has empty values")
+        df[col] = text.astype(str)
+
+    for col in INT_COLUMNS + ["mean_return"]:
+        num = pd.to_numeric(df[col], errors="coerce")
+        bad = num.isna() | ~np.isfinite(num.astype(float))
+        if bad.any():
+            row = int(np.flatnonzero(bad.to_numpy())[0])
+            fail(f"column '{col}' has non-numeric or non-finite value {df[col].iloc[row]!r} "
+                 f"(data row {row + 1})")
+        if col in INT_COLUMNS:
+            if (num != np.round(num)).any():
+                fail(f"column '{col}' must hold integers")
+            num = num.astype(np.int64)
+        df[col] = num
+    if (df["step"] < 0).any():
+        fail("column 'step' has negative values")
+    if df.duplicated(["source", "algorithm", "env", "seed", "step"]).any():
+        fail("duplicate (source, algorithm, env, seed, step) rows")
+    return df[REFERENCE_COLUMNS].reset_index(drop=True)
+
+
+def load_references(directory=DEFAULT_DIR) -> pd.DataFrame:
+    """Load and concatenate every *.csv in ``directory`` (sorted by name, for determinism)."""
+    directory = Path(directory)
+    files = sorted(directory.glob("*.csv"))
+    if not files:
+        raise ValueError(f"no reference CSVs in {directory}")
+    return pd.concat([load_reference(f) for f in files], ignore_index=True)

@@ -1,0 +1,151 @@
+"""Tables comparing methods with each other and with the published reference curves.
+
+Input curves are tidy: ``method, seed, step, mean_return`` (one row per method x seed x
+evaluation). All statistics come from studystats; this module only arranges them in rows.
+"""
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+import studystats
+
+# Display order of the study's methods; unknown methods follow in order of appearance.
+METHOD_ORDER = ("td3", "td3-cdq", "td3-dp", "td3-tps", "ourddpg", "ddpg")
+# Which published algorithm each of our methods is compared with.
+REFERENCE_ALGORITHM = {"td3": "td3", "ddpg": "ddpg", "ourddpg": "ddpg"}
+
+
+def _methods(curves: pd.DataFrame) -> list:
+    if "method" not in curves.columns:
+        raise ValueError("curves lack column 'method'")
+    present = list(dict.fromkeys(curves["method"]))
+    return [m for m in METHOD_ORDER if m in present] + [m for m in present if m not in METHOD_ORDER]
+
+
+def _final_scores(curves: pd.DataFrame, method, k: int) -> np.ndarray:
+    """Each seed's final score: mean of its last k evaluations (studystats.last_k_mean)."""
+    return studystats.last_k_mean(curves[curves["method"] == method], k=k)["per_seed"]
+
+
+def returns_table(curves_by_method: pd.DataFrame, k: int = 10, confidence: float = 0.95,
+                  n_resamples: int = 10000, seed: int = 0) -> pd.DataFrame:
+    """One row per method: paper metric, last-k mean, and IQM (with CI) of final scores.
+
+    max_avg / max_avg_std / max_avg_step: studystats.max_average_return (population std).
+    last10_*: per seed the mean of its last k (default 10) evaluations, then mean and std.
+    iqm_final, iqm_lo, iqm_hi: IQM over seeds of those same per-seed final scores, bootstrap CI.
+    """
+    rows = []
+    for method in _methods(curves_by_method):
+        c = curves_by_method[curves_by_method["method"] == method]
+        mar = studystats.max_average_return(c)
+        last = studystats.last_k_mean(c, k=k)
+        q, lo, hi = studystats.iqm_ci(last["per_seed"], confidence=confidence,
+                                      n_resamples=n_resamples, seed=seed)
+        rows.append({
+            "method": method,
+            "max_avg": mar["value"], "max_avg_std": mar["std"], "max_avg_step": mar["step"],
+            "last10_mean": last["value"], "last10_std": last["std"],
+            "iqm_final": q, "iqm_lo": lo, "iqm_hi": hi,
+            "n_seeds": last["n_seeds"],
+        })
+    return pd.DataFrame(rows)
+
+
+def pairwise_poi(curves: pd.DataFrame, reference_method: str = "td3", k: int = 10,
+                 confidence: float = 0.95, n_resamples: int = 5000,
+                 seed: int = 0) -> pd.DataFrame:
+    """PoI of ``reference_method`` over each other method, on per-seed final (last-k) scores.
+
+    Rows: method_a (the reference), method_b, poi = P(final_a > final_b), lo, hi, n_a, n_b.
+    """
+    methods = _methods(curves)
+    if reference_method not in methods:
+        raise ValueError(f"reference method {reference_method!r} not in curves ({methods})")
+    a = _final_scores(curves, reference_method, k)
+    rows = []
+    for method in methods:
+        if method == reference_method:
+            continue
+        b = _final_scores(curves, method, k)
+        poi, lo, hi = studystats.poi_ci(a, b, confidence=confidence,
+                                        n_resamples=n_resamples, seed=seed)
+        rows.append({"method_a": reference_method, "method_b": method, "poi": poi,
+                     "lo": lo, "hi": hi, "n_a": len(a), "n_b": len(b)})
+    return pd.DataFrame(rows, columns=["method_a", "method_b", "poi", "lo", "hi", "n_a", "n_b"])
+
+
+def _at_step(curves: pd.DataFrame, step: int):
+    """Mean, population std and n over seeds at ``step``, or None unless every seed reached it.
+
+    Requiring every seed (as max_average_return does) keeps partially finished studies from
+    being reported on the few seeds that happen to be ahead.
+    """
+    seeds = curves["seed"].unique()
+    at = curves[(curves["step"] == step) & np.isfinite(curves["mean_return"].astype(float))]
+    if at.empty or at["seed"].nunique() < len(seeds):
+        return None
+    v = at["mean_return"].to_numpy(dtype=float)
+    return float(v.mean()), float(v.std(ddof=0)), int(len(v))
+
+
+def reference_comparison(curves: pd.DataFrame, references: pd.DataFrame,
+                         steps=(100000, 200000, 500000),
+                         reference_algorithm: dict | None = None) -> pd.DataFrame:
+    """Our mean +- std vs each published curve's mean +- std at fixed steps.
+
+    Compares td3 with the published td3 curves and ddpg/ourddpg with the published ddpg
+    curves (override with ``reference_algorithm``). A (method, step) appears only where all our
+    seeds of that method reached the step and the reference has it. ``diff`` = ours - ref.
+    """
+    mapping = REFERENCE_ALGORITHM if reference_algorithm is None else reference_algorithm
+    rows = []
+    for method in _methods(curves):
+        if method not in mapping:
+            continue
+        ours = curves[curves["method"] == method]
+        refs = references[references["algorithm"] == mapping[method]]
+        groups = list(refs.groupby(["source", "algorithm", "env"], sort=True))
+        for step in steps:
+            for (source, algo, env), ref in groups:
+                o, r = _at_step(ours, step), _at_step(ref, step)
+                if o is None or r is None:
+                    continue
+                rows.append({
+                    "method": method, "step": int(step),
+                    "ours_mean": o[0], "ours_std": o[1], "ours_n": o[2],
+                    "source": source, "ref_algorithm": algo, "ref_env": env,
+                    "ref_mean": r[0], "ref_std": r[1], "ref_n": r[2],
+                    "diff": o[0] - r[0],
+                })
+    cols = ["method", "step", "ours_mean", "ours_std", "ours_n", "source", "ref_algorithm",
+            "ref_env", "ref_mean", "ref_std", "ref_n", "diff"]
+    return pd.DataFrame(rows, columns=cols)
+
+
+def _cell(value, float_format: str, na: str) -> str:
+    if value is None or (isinstance(value, float) and np.isnan(value)):
+        return na
+    if isinstance(value, (float, np.floating)):
+        return float_format.format(value)
+    # Pipes would split the cell; newlines would end the row.
+    return str(value).replace("|", "\\|").replace("\n", " ")
+
+
+def to_markdown(df: pd.DataFrame, path=None, float_format: str = "{:.2f}",
+                na: str = "") -> str:
+    """GitHub-style markdown table, hand-written so the `tabulate` package is not needed.
+
+    Numeric columns are right-aligned. Returns the text; also writes it to ``path`` if given.
+    """
+    header = "| " + " | ".join(str(c) for c in df.columns) + " |"
+    align = "|" + "|".join("---:" if pd.api.types.is_numeric_dtype(df[c]) else "---"
+                           for c in df.columns) + "|"
+    body = ["| " + " | ".join(_cell(v, float_format, na) for v in row) + " |"
+            for row in df.itertuples(index=False, name=None)]
+    text = "\n".join([header, align, *body]) + "\n"
+    if path is not None:
+        with open(path, "w", encoding="utf-8") as fh:
+            fh.write(text)
+    return text

@@ -1,0 +1,213 @@
+"""Known-answer tests for studystats and comparison_tables on synthetic curves."""
+import time
+
+import numpy as np
+import pandas as pd
+import pytest
+from scipy import stats
+
+import comparison_tables
+import studystats
+
+
+def curves_from(matrix, steps=None):
+    """Tidy curves from a seeds x evaluations matrix."""
+    matrix = np.asarray(matrix, dtype=float)
+    steps = np.arange(matrix.shape[1]) * 5000 if steps is None else np.asarray(steps)
+    return pd.DataFrame([(s, int(steps[j]), matrix[s, j])
+                         for s in range(matrix.shape[0]) for j in range(matrix.shape[1])],
+                        columns=["seed", "step", "mean_return"])
+
+
+# --------------------------------------------------------------------- max average return
+
+def test_max_average_return_picks_best_mean_step_and_population_std():
+    # Seed means per step: -10, -4, -6. Step 5000 wins; a single seed's higher peak at
+    # 10000 (-1) must not decide it.
+    m = [[-10, -3, -1],
+         [-10, -5, -11]]
+    r = studystats.max_average_return(curves_from(m))
+    assert r["step"] == 5000
+    assert r["value"] == pytest.approx(-4.0)
+    assert r["std"] == pytest.approx(1.0)  # population std of (-3, -5); ddof=1 would be 1.414
+    assert r["n_seeds"] == 2
+
+
+def test_max_average_return_ignores_steps_not_reached_by_every_seed():
+    full = curves_from([[-9, -8, -7], [-9, -8, -7]])
+    # seed 2 stopped after step 5000 yet has a great value at 10000 for the others to use
+    extra = pd.DataFrame({"seed": [2, 2], "step": [0, 5000], "mean_return": [-9, -8]})
+    c = pd.concat([full, extra], ignore_index=True)
+    c.loc[(c.seed == 0) & (c.step == 10000), "mean_return"] = 0.0
+    r = studystats.max_average_return(c)
+    assert r["step"] == 5000
+    assert r["n_seeds"] == 3
+
+
+def test_max_average_return_rejects_duplicates():
+    c = curves_from([[1, 2]])
+    with pytest.raises(ValueError, match="duplicate"):
+        studystats.max_average_return(pd.concat([c, c]))
+
+
+def test_last_k_mean_uses_each_seeds_last_k():
+    m = [[0, 0, 1, 3],
+         [0, 0, 5, 7]]
+    r = studystats.last_k_mean(curves_from(m), k=2)
+    np.testing.assert_allclose(r["per_seed"], [2.0, 6.0])
+    assert r["value"] == pytest.approx(4.0)
+    assert r["std"] == pytest.approx(2.0)
+    assert r["n_seeds"] == 2
+
+
+# --------------------------------------------------------------------- IQM
+
+def test_iqm_equals_hand_trimmed_mean():
+    x = np.array([9.0, -100.0, 3.0, 4.0, 1.0, 2.0, 50.0, 5.0])
+    s = np.sort(x)                      # -100 1 2 3 4 5 9 50
+    q = len(s) // 4                     # drop two from each end
+    hand = s[q:len(s) - q].mean()       # (2 + 3 + 4 + 5) / 4
+    assert hand == pytest.approx(3.5)
+    assert studystats.iqm(x) == pytest.approx(hand)
+
+
+def test_iqm_ci_brackets_estimate_and_handles_tiny_samples():
+    x = np.random.default_rng(3).normal(size=20)
+    q, lo, hi = studystats.iqm_ci(x)
+    assert lo < q < hi
+    assert studystats.iqm_ci(x) == (q, lo, hi)  # deterministic with the default seed
+    q1, lo1, hi1 = studystats.iqm_ci([2.5])
+    assert q1 == 2.5 and np.isnan(lo1) and np.isnan(hi1)
+    assert np.isnan(studystats.iqm_ci([])[0])
+
+
+def test_ci_width_shrinks_with_more_seeds():
+    rng = np.random.default_rng(7)
+    small, large = rng.normal(size=5), rng.normal(size=50)
+    _, lo5, hi5 = studystats.iqm_ci(small, n_resamples=2000)
+    _, lo50, hi50 = studystats.iqm_ci(large, n_resamples=2000)
+    assert hi50 - lo50 < hi5 - lo5
+    c5 = curves_from(rng.normal(size=(5, 3)))
+    c50 = curves_from(rng.normal(size=(50, 3)))
+    w5 = studystats.mean_ci_band(c5).eval("hi - lo")
+    w50 = studystats.mean_ci_band(c50).eval("hi - lo")
+    assert (w50 < w5).all()
+
+
+# --------------------------------------------------------------------- PoI
+
+def test_poi_dominated_identical_and_reversed():
+    a, b = [5.0, 6.0, 7.0], [1.0, 2.0, 3.0]
+    assert studystats.probability_of_improvement(a, b) == 1.0
+    assert studystats.probability_of_improvement(b, a) == 0.0
+    assert studystats.probability_of_improvement(a, a) == 0.5
+
+
+def test_poi_matches_mann_whitney_u_with_ties():
+    rng = np.random.default_rng(11)
+    a = rng.integers(0, 5, size=9).astype(float)   # small integers: many ties
+    b = rng.integers(0, 5, size=7).astype(float)
+    u = stats.mannwhitneyu(a, b).statistic
+    assert studystats.probability_of_improvement(a, b) == pytest.approx(u / (len(a) * len(b)))
+
+
+def test_poi_ci_degenerate_and_overlapping():
+    p, lo, hi = studystats.poi_ci([5, 6, 7, 8], [1, 2, 3, 4])
+    assert (p, lo, hi) == (1.0, 1.0, 1.0)  # percentile fallback, not NaN
+    rng = np.random.default_rng(5)
+    p, lo, hi = studystats.poi_ci(rng.normal(0.5, 1, 10), rng.normal(0, 1, 10))
+    assert 0.0 <= lo < p < hi <= 1.0
+    assert np.isnan(studystats.poi_ci([1.0], [0.0, 2.0])[1])
+
+
+# --------------------------------------------------------------------- bands
+
+def test_mean_ci_band_contains_mean_and_is_fast():
+    rng = np.random.default_rng(2)
+    c = curves_from(rng.normal(-5, 1, size=(10, 100)))
+    t0 = time.perf_counter()
+    band = studystats.mean_ci_band(c)
+    elapsed = time.perf_counter() - t0
+    assert list(band.columns) == ["step", "mean", "lo", "hi", "n_seeds"]
+    assert len(band) == 100 and (band["n_seeds"] == 10).all()
+    expected = c.groupby("step")["mean_return"].mean().to_numpy()
+    np.testing.assert_allclose(band["mean"], expected)
+    assert ((band["lo"] < band["mean"]) & (band["mean"] < band["hi"])).all()
+    assert elapsed < 1.0
+    pd.testing.assert_frame_equal(band, studystats.mean_ci_band(c))  # reproducible
+
+
+def test_mean_ci_band_one_seed_collapses_and_counts_seeds_per_step():
+    one = studystats.mean_ci_band(curves_from([[1.0, 2.0, 3.0]]))
+    np.testing.assert_array_equal(one["lo"], one["mean"])
+    np.testing.assert_array_equal(one["hi"], one["mean"])
+    # seed 1 only reached the first two steps: the last step has one seed and collapses
+    c = curves_from([[1.0, 2.0, 3.0], [3.0, 4.0, 5.0]])
+    c = c[~((c.seed == 1) & (c.step == 10000))]
+    band = studystats.mean_ci_band(c)
+    assert band["n_seeds"].tolist() == [2, 2, 1]
+    assert band["mean"].tolist() == [2.0, 3.0, 3.0]
+    assert band["lo"].iloc[2] == band["hi"].iloc[2] == 3.0
+    assert band["lo"].iloc[0] < band["hi"].iloc[0]
+
+
+# --------------------------------------------------------------------- tables
+
+def study(rng, methods):
+    frames = []
+    for method, mu in methods.items():
+        c = curves_from(rng.normal(mu, 0.3, size=(5, 21)))
+        c.insert(0, "method", method)
+        frames.append(c)
+    return pd.concat(frames, ignore_index=True)
+
+
+def test_returns_table_and_pairwise_poi():
+    curves = study(np.random.default_rng(0), {"ddpg": -8.0, "td3": -4.0, "td3-cdq": -6.0})
+    table = comparison_tables.returns_table(curves, n_resamples=1000)
+    assert table["method"].tolist() == ["td3", "td3-cdq", "ddpg"]  # study order
+    td3 = table.set_index("method").loc["td3"]
+    sub = curves[curves.method == "td3"]
+    assert td3["max_avg"] == pytest.approx(studystats.max_average_return(sub)["value"])
+    assert td3["last10_mean"] == pytest.approx(studystats.last_k_mean(sub)["value"])
+    assert td3["iqm_lo"] <= td3["iqm_final"] <= td3["iqm_hi"]
+    assert (table["n_seeds"] == 5).all()
+    poi = comparison_tables.pairwise_poi(curves, n_resamples=1000)
+    assert poi["method_b"].tolist() == ["td3-cdq", "ddpg"]
+    assert (poi["poi"] == 1.0).all() and (poi["n_a"] == 5).all()
+    with pytest.raises(ValueError, match="sac"):
+        comparison_tables.pairwise_poi(curves, reference_method="sac")
+
+
+def test_reference_comparison_only_at_reached_steps():
+    ours = pd.concat([
+        curves_from([[-5.0, -4.0, -3.0], [-7.0, -6.0, -5.0]], steps=[0, 100000, 200000])
+        .assign(method="td3"),
+        curves_from([[-9.0, -9.0]], steps=[0, 100000]).assign(method="ourddpg"),
+    ], ignore_index=True)
+    refs = pd.DataFrame({
+        "source": "pub", "algorithm": ["td3"] * 4 + ["ddpg"] * 2, "env": "Reacher-v2",
+        "seed": [0, 1, 0, 1, 0, 0], "step": [100000, 100000, 200000, 200000, 100000, 200000],
+        "mean_return": [-4.0, -2.0, -3.0, -3.0, -8.0, -7.0],
+    })
+    out = comparison_tables.reference_comparison(ours, refs, steps=(100000, 200000, 500000))
+    got = out.set_index(["method", "step"])
+    assert sorted(got.index) == [("ourddpg", 100000), ("td3", 100000), ("td3", 200000)]
+    row = got.loc[("td3", 100000)]
+    assert row["ours_mean"] == pytest.approx(-5.0) and row["ours_std"] == pytest.approx(1.0)
+    assert row["ref_mean"] == pytest.approx(-3.0) and row["ref_std"] == pytest.approx(1.0)
+    assert row["diff"] == pytest.approx(-2.0)
+    assert got.loc[("ourddpg", 100000), "ref_algorithm"] == "ddpg"
+
+
+def test_to_markdown_header_alignment_and_rows(tmp_path):
+    df = pd.DataFrame({"method": ["td3", "a|b"], "value": [-3.6049, np.nan], "n": [10, 3]})
+    path = tmp_path / "t.md"
+    text = comparison_tables.to_markdown(df, path=path)
+    lines = text.strip().split("\n")
+    assert lines[0] == "| method | value | n |"
+    assert lines[1] == "|---|---:|---:|"
+    assert len(lines) == 2 + len(df)
+    assert lines[2] == "| td3 | -3.60 | 10 |"
+    assert lines[3] == "| a\\|b |  | 3 |"
+    assert path.read_text() == text

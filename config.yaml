@@ -1,0 +1,103 @@
+# The study, declared as experiments. Validated against workflow/schemas/config.schema.yaml
+# (unknown keys, wrong types and unknown methods stop the workflow before any job runs).
+#
+# Pick a scale on the command line:   snakemake --config scale=quick
+#   paper  the study's own scale (10 seeds x 500k steps); days on 2 cores, see docs/workflow.md
+#   quick  every figure and table at reduced scale, about an hour on 2 cores
+#   smoke  a few thousand steps per run, the whole DAG in minutes (used by the tests)
+# Ask what a scale costs before running it:   python workflow/scripts/study_cost.py --scale paper
+#
+# A run is identified by its parameters (method, tau, d, steps, seed), not by the figure that
+# asks for it: e.g. td3-dp is td3 with d = 1, and the td3 default run is shared by every figure.
+# Site settings (cores, executor, ...) live in workflow/profiles/, not here.
+
+scale: paper
+
+# Passed to every training run as --device (auto, cpu or cuda).
+device: cpu
+
+# Settings of every training run at each scale, so that one run serves every figure
+# (curves and value-estimate figures read the same run).
+scales:
+  paper:
+    eval_every: 5000          # study and TD3 paper: evaluate every 5000 steps, 10 episodes
+    eval_episodes: 10
+    checkpoint_every: 50000   # a killed run resumes from its last checkpoint
+    reference_steps: [100000, 200000, 500000]   # steps of the published-curve comparison table
+    measurement:              # value estimate vs true value (study's Fig 3-5), in every run
+      measure_every: 10000
+      value_states: 10000     # replay pairs averaged for the estimate (study: 10000)
+      true_value_rollouts: 1000   # Monte Carlo rollouts for the true value (study: 1000)
+      true_value_horizon: 500     # 0.99^500 = 0.0066: the tail is negligible
+  quick:
+    eval_every: 2500
+    eval_episodes: 10
+    checkpoint_every: 10000
+    reference_steps: [20000, 40000]
+    measurement:
+      measure_every: 5000
+      value_states: 10000
+      true_value_rollouts: 200
+      true_value_horizon: 300
+  smoke:
+    eval_every: 1000
+    eval_episodes: 2
+    start_steps: 500
+    checkpoint_every: 1000
+    reference_steps: [0]
+    measurement:
+      measure_every: 1000
+      value_states: 500
+      true_value_rollouts: 10
+      true_value_horizon: 50
+
+# Each experiment is a grid methods x tau x d x seeds at a number of steps, both per scale.
+# tau / d: "default" means the method's own preset value (td3: tau 0.005, d 2; ddpg: tau 0.001, d 1).
+# Seeds are 0 .. seeds-1.
+experiments:
+  learning_curve:            # Fig 7: learning curve of TD3
+    methods: [td3]
+    seeds: {paper: 10, quick: 3, smoke: 2}
+    steps: {paper: 500000, quick: 40000, smoke: 2000}
+  ablations:                 # Fig 8: TD3 against TD3 without CDQ, DP or TPS
+    methods: [td3, td3-cdq, td3-dp, td3-tps]
+    seeds: {paper: 10, quick: 3, smoke: 2}
+    steps: {paper: 500000, quick: 40000, smoke: 2000}
+  ddpg_baseline:             # Fig 9: TD3 settings against DDPG (paper settings) and OurDDPG
+    methods: [td3, ourddpg, ddpg]
+    seeds: {paper: 10, quick: 3, smoke: 2}
+    steps: {paper: 500000, quick: 40000, smoke: 2000}
+  policy_delay:              # Fig 6: TD3 with policy delay d in {1, 2, 4}
+    methods: [td3]
+    d: [1, 2, 4]
+    seeds: {paper: 10, quick: 3, smoke: 2}
+    steps: {paper: 500000, quick: 40000, smoke: 2000}
+  returns_table:             # Table 3 (and its extended columns, PoI figure, reference table)
+    methods: [td3, td3-cdq, td3-dp, td3-tps, ddpg, ourddpg]
+    seeds: {paper: 10, quick: 3, smoke: 2}
+    steps: {paper: 500000, quick: 40000, smoke: 2000}
+
+  # Value-estimation experiments (issue 4; rules in workflow/rules/values.smk). Their runs are
+  # ordinary training runs with the measurement above, so they share runs with the curves.
+  overestimation:            # Fig 3: value estimate vs true value, TD3 and OurDDPG
+    methods: [td3, ourddpg]
+    seeds: {paper: 10, quick: 3, smoke: 2}
+    steps: {paper: 500000, quick: 40000, smoke: 2000}
+  target_fixed_policy:       # Fig 4: critic-only training of a fixed actor, per tau
+    kind: fixed_policy
+    actor_from: learning_curve   # the final actor of this experiment's td3 run with the same seed
+    methods: [td3]
+    tau: [1, 0.1, 0.01, 0.005]
+    seeds: {paper: 3, quick: 2, smoke: 1}
+    steps: {paper: 500000, quick: 20000, smoke: 1000}
+  target_learned_policy:     # Fig 5: DDPG-style learner with tau in {1, 0.1, 0.01}
+    methods: [ourddpg]
+    tau: [1, 0.1, 0.01]
+    seeds: {paper: 10, quick: 2, smoke: 1}
+    steps: {paper: 200000, quick: 20000, smoke: 1000}
+  delay_tau_grid:            # new: d x tau heat maps; its own, smaller budget at paper scale
+    methods: [td3]
+    d: [1, 2, 4, 8]
+    tau: [0.001, 0.005, 0.01, 0.1]
+    seeds: {paper: 3, quick: 1, smoke: 1}
+    steps: {paper: 200000, quick: 10000, smoke: 1000}

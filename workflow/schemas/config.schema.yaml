@@ -1,0 +1,130 @@
+$schema: "https://json-schema.org/draft/2020-12/schema"
+description: >
+  The study configuration (config.yaml). Every level rejects unknown keys so that a typo stops
+  the workflow before any job runs instead of being silently ignored.
+type: object
+additionalProperties: false
+required: [experiments]
+
+$defs:
+  method:
+    type: string
+    enum: [td3, td3-cdq, td3-dp, td3-tps, ourddpg, ddpg]
+  per_scale_int:
+    description: an integer for each scale
+    type: object
+    additionalProperties: false
+    required: [paper, quick, smoke]
+    properties:
+      paper: {type: integer, minimum: 1}
+      quick: {type: integer, minimum: 1}
+      smoke: {type: integer, minimum: 1}
+  scale_settings:
+    description: settings passed to every training run at one scale
+    type: object
+    additionalProperties: false
+    properties:
+      eval_every: {type: integer, minimum: 1, default: 5000, description: "--eval-every"}
+      eval_episodes: {type: integer, minimum: 1, default: 10, description: "--eval-episodes"}
+      start_steps:
+        description: "--start-steps; omitted (null) = the method's preset (1000)"
+        type: [integer, "null"]
+        minimum: 0
+        default: null
+      checkpoint_every: {type: integer, minimum: 0, default: 50000, description: "--checkpoint-every (0 = never)"}
+      reference_steps:
+        description: steps at which the reference comparison table compares with published curves
+        type: array
+        items: {type: integer, minimum: 0}
+        default: [100000, 200000, 500000]
+      measurement:
+        description: value-estimate measurement, in every training run (one run serves every figure)
+        type: object
+        additionalProperties: false
+        default: {}
+        properties:
+          measure_every: {type: integer, minimum: 0, default: 10000, description: "--measure-every (0 = off)"}
+          value_states: {type: integer, minimum: 1, default: 10000, description: "--value-states"}
+          true_value_rollouts: {type: integer, minimum: 1, default: 1000, description: "--true-value-rollouts"}
+          true_value_horizon: {type: integer, minimum: 1, default: 500, description: "--true-value-horizon"}
+  experiment:
+    type: object
+    additionalProperties: false
+    required: [methods, seeds, steps]
+    properties:
+      kind:
+        description: >
+          train: ordinary training runs (workflow/rules/train.smk);
+          fixed_policy: critic-only runs on the final actor of `actor_from` (workflow/rules/values.smk)
+        type: string
+        enum: [train, fixed_policy]
+        default: train
+      enabled:
+        description: false drops the experiment (and its figures) from `rule all`
+        type: boolean
+        default: true
+      actor_from:
+        description: fixed_policy only; experiment whose td3 run with the same seed provides the actor
+        type: string
+      methods:
+        type: array
+        minItems: 1
+        items: {$ref: "#/$defs/method"}
+      tau:
+        description: target update rates; "default" = the method's preset
+        type: array
+        minItems: 1
+        default: [default]
+        items:
+          oneOf:
+            - {type: number, exclusiveMinimum: 0, maximum: 1}
+            - {type: string, const: default}
+      d:
+        description: policy delays; "default" = the method's preset
+        type: array
+        minItems: 1
+        default: [default]
+        items:
+          oneOf:
+            - {type: integer, minimum: 1}
+            - {type: string, const: default}
+      seeds:
+        description: number of seeds per scale (seeds 0 .. n-1)
+        $ref: "#/$defs/per_scale_int"
+      steps:
+        description: environment steps per run, per scale
+        $ref: "#/$defs/per_scale_int"
+
+properties:
+  scale:
+    description: scale preset, chosen with --config scale=paper|quick|smoke
+    type: string
+    enum: [paper, quick, smoke]
+    default: paper
+  device:
+    description: passed to every training run as --device
+    type: string
+    enum: [auto, cpu, cuda]
+    default: cpu
+  scales:
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      paper: {$ref: "#/$defs/scale_settings", default: {}}
+      quick: {$ref: "#/$defs/scale_settings", default: {}}
+      smoke: {$ref: "#/$defs/scale_settings", default: {}}
+  experiments:
+    description: the study's experiments; names are fixed because rules and figures refer to them
+    type: object
+    additionalProperties: false
+    properties:
+      learning_curve: {$ref: "#/$defs/experiment"}
+      ablations: {$ref: "#/$defs/experiment"}
+      ddpg_baseline: {$ref: "#/$defs/experiment"}
+      policy_delay: {$ref: "#/$defs/experiment"}
+      returns_table: {$ref: "#/$defs/experiment"}
+      overestimation: {$ref: "#/$defs/experiment"}
+      target_fixed_policy: {$ref: "#/$defs/experiment"}
+      target_learned_policy: {$ref: "#/$defs/experiment"}
+      delay_tau_grid: {$ref: "#/$defs/experiment"}

@@ -1,0 +1,241 @@
+"""Experiments -> runs: the grid expansion shared by the Snakefile, study_cost.py and the tests.
+
+A run is identified by its parameters, not by the figure that asks for it. Each experiment cell
+(method, tau, d, steps, seed) is resolved against the method presets printed by
+`python -m td3core presets`; cells whose fully resolved hyper-parameters are equal are one run,
+named by the first method in METHOD_ORDER whose preset (with the cell's tau and d) resolves to
+the same configuration. So td3-dp is trained as td3 with d = 1, and the td3 default run is
+shared by every figure that uses it.
+
+Plain Python (no Snakemake import at module level) so that scripts and tests can use it.
+"""
+from __future__ import annotations
+
+import functools
+import json
+import os
+import subprocess
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[2]
+SCHEMA = REPO / "workflow" / "schemas" / "config.schema.yaml"
+CONFIG = REPO / "config.yaml"
+
+METHOD_ORDER = ("td3", "td3-cdq", "td3-dp", "td3-tps", "ourddpg", "ddpg")
+SCALES = ("paper", "quick", "smoke")
+# Preset keys that label a run rather than change what it computes.
+LABEL_KEYS = {"method", "seed"}
+# The files a finished run writes (docs/run-contract.md); never the checkpoint.
+RUN_FILES = ("evaluations.csv", "values.csv", "run.json", "actor.pt", "critic.pt")
+
+
+class ConfigError(ValueError):
+    """A bad config.yaml; the message names the key."""
+
+
+# ----------------------------------------------------------------------------- presets
+
+@functools.lru_cache(maxsize=None)
+def load_presets(python: str = sys.executable) -> dict:
+    """{method: resolved hyper-parameters} from `python -m td3core presets` (called once, cached)."""
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join(filter(None, [str(REPO), env.get("PYTHONPATH")]))
+    proc = subprocess.run([python, "-m", "td3core", "presets"], cwd=REPO, env=env,
+                          capture_output=True, text=True)
+    if proc.returncode != 0:
+        raise RuntimeError("`python -m td3core presets` failed (is td3core importable?):\n"
+                           + proc.stderr.strip())
+    presets = json.loads(proc.stdout)
+    missing = [m for m in METHOD_ORDER if m not in presets]
+    if missing:
+        raise RuntimeError(f"`python -m td3core presets` lacks method(s) {missing}")
+    return presets
+
+
+def fmt_float(x: float) -> str:
+    """Stable, exponent-free text for a float in paths: 0.005 -> '0.005', 1.0 -> '1'."""
+    text = f"{float(x):.10f}".rstrip("0").rstrip(".")
+    return text or "0"
+
+
+def resolve(presets: dict, method: str, tau="default", d="default", steps: int | None = None) -> dict:
+    """The method's preset with tau, policy_delay and total_steps overridden (labels dropped)."""
+    cfg = {k: v for k, v in presets[method].items() if k not in LABEL_KEYS}
+    if tau != "default":
+        cfg["tau"] = float(tau)
+    if d != "default":
+        cfg["policy_delay"] = int(d)
+    if steps is not None:
+        cfg["total_steps"] = int(steps)
+    return cfg
+
+
+# ----------------------------------------------------------------------------- runs
+
+@dataclass(frozen=True, order=True)
+class Run:
+    """One training run, named by its canonical method and resolved parameters."""
+
+    method: str
+    tau: float
+    d: int
+    steps: int
+    seed: int
+
+    @property
+    def dir(self) -> str:
+        return (f"results/runs/{self.method}/tau{fmt_float(self.tau)}_d{self.d}"
+                f"/steps{self.steps}/seed{self.seed}")
+
+    @property
+    def id(self) -> str:
+        """The run's path below results/runs/, also used for its log and benchmark files."""
+        return self.dir[len("results/runs/"):]
+
+    def files(self) -> list[str]:
+        return [f"{self.dir}/{f}" for f in RUN_FILES]
+
+
+@dataclass(frozen=True)
+class Member:
+    """One cell of an experiment: the method as the figure names it, and the run that serves it."""
+
+    experiment: str
+    method: str          # as requested by the experiment (e.g. td3-dp)
+    tau: float           # resolved
+    d: int               # resolved
+    steps: int
+    seed: int
+    run: Run             # canonical run (e.g. td3, d = 1)
+    actor_from: Run | None = None   # fixed_policy experiments: the run whose actor is fixed
+
+    def row(self) -> dict:
+        """A flat dict for tables (and for Snakemake params, which must be simple values)."""
+        return {"experiment": self.experiment, "method": self.method, "run_method": self.run.method,
+                "tau": self.tau, "d": self.d, "steps": self.steps, "seed": self.seed,
+                "run_dir": self.run.dir}
+
+
+def canonical_run(presets: dict, method: str, tau, d, steps: int, seed: int) -> Run:
+    """The run serving (method, tau, d, steps, seed): named by the first equal method."""
+    target = resolve(presets, method, tau, d, steps)
+    for name in METHOD_ORDER:
+        if resolve(presets, name, target["tau"], target["policy_delay"], steps) == target:
+            return Run(name, float(target["tau"]), int(target["policy_delay"]), int(steps), int(seed))
+    raise AssertionError("unreachable: a method always equals itself")  # pragma: no cover
+
+
+def experiment_members(config: dict, name: str, presets: dict, scale: str | None = None) -> list[Member]:
+    """Every cell of experiment `name` at `scale` (default: config['scale']), in grid order."""
+    scale = scale or config["scale"]
+    exp = config["experiments"][name]
+    steps, n_seeds = int(exp["steps"][scale]), int(exp["seeds"][scale])
+    members = []
+    for method in exp["methods"]:
+        for tau in exp.get("tau", ["default"]):
+            for d in exp.get("d", ["default"]):
+                for seed in range(n_seeds):
+                    if exp.get("kind", "train") == "fixed_policy":
+                        # Critic-only runs: trained by workflow/rules/values.smk, so they get their
+                        # own folder; the fixed actor is the source experiment's first method.
+                        src = experiment_members(config, exp["actor_from"], presets, scale)
+                        actor = next(m.run for m in src if m.seed == seed)
+                        cfg = resolve(presets, method, tau, d, steps)
+                        run = Run(f"fixed-{method}", float(cfg["tau"]), int(cfg["policy_delay"]),
+                                  steps, seed)
+                        members.append(Member(name, method, run.tau, run.d, steps, seed, run, actor))
+                    else:
+                        run = canonical_run(presets, method, tau, d, steps, seed)
+                        members.append(Member(name, method, run.tau, run.d, steps, seed, run))
+    return members
+
+
+def experiment_names(config: dict, kind: str | None = None, enabled_only: bool = True) -> list[str]:
+    return [n for n, e in config["experiments"].items()
+            if (not enabled_only or e.get("enabled", True))
+            and (kind is None or e.get("kind", "train") == kind)]
+
+
+def study_runs(config: dict, presets: dict, scale: str | None = None, kind: str = "train") -> list[Run]:
+    """The de-duplicated, sorted runs of every enabled experiment of `kind`."""
+    runs = {m.run for n in experiment_names(config, kind)
+            for m in experiment_members(config, n, presets, scale)}
+    return sorted(runs)
+
+
+# ----------------------------------------------------------------------------- config
+
+def _where(path) -> str:
+    out = ""
+    for p in path:
+        out += f"[{p}]" if isinstance(p, int) else (f".{p}" if out else str(p))
+    return out or "(top level)"
+
+
+def check_config(config: dict, schema_path: Path = SCHEMA) -> None:
+    """Raise ConfigError listing every schema violation as 'key.path: problem' (short, no dump).
+
+    Snakemake's own `validate` (which also fills in defaults) reports the same problems, but
+    with the whole schema printed; this runs first so that the user sees the key at once.
+    """
+    import jsonschema
+    import yaml
+
+    schema = yaml.safe_load(Path(schema_path).read_text())
+    validator = jsonschema.validators.validator_for(schema)(schema)
+    problems = []
+    for err in sorted(validator.iter_errors(config), key=lambda e: list(map(str, e.absolute_path))):
+        where = _where(err.absolute_path)
+        if err.validator == "additionalProperties":
+            allowed = sorted(err.schema.get("properties", {}))
+            extra = sorted(set(err.instance) - set(allowed))
+            for key in extra:
+                key_where = f"{where}.{key}" if err.absolute_path else key
+                problems.append(f"{key_where}: unknown key {key!r} (allowed here: {', '.join(allowed)})")
+            continue
+        if err.validator == "enum":
+            msg = f"{err.instance!r} is not one of {', '.join(map(str, err.validator_value))}"
+            if err.validator_value and set(err.validator_value) == set(METHOD_ORDER):
+                msg = f"unknown method {err.instance!r} (methods: {', '.join(METHOD_ORDER)})"
+        elif err.validator == "oneOf":
+            msg = (f"{err.instance!r} is not valid; expected "
+                   + " or ".join(_describe(o) for o in err.validator_value))
+        else:
+            msg = err.message
+        problems.append(f"{where}: {msg}")
+    # Cross-references the schema cannot express.
+    exps = config.get("experiments", {}) if isinstance(config, dict) else {}
+    for name, exp in exps.items():
+        if isinstance(exp, dict) and exp.get("kind") == "fixed_policy":
+            src = exp.get("actor_from")
+            if src not in exps:
+                problems.append(f"experiments.{name}.actor_from: {src!r} is not an experiment")
+    if problems:
+        raise ConfigError("invalid config:\n  " + "\n  ".join(problems))
+
+
+def _describe(option: dict) -> str:
+    """'number > 0, <= 1' / "'default'": one alternative of a oneOf, in words."""
+    if "const" in option:
+        return repr(option["const"])
+    bounds = [f"{op} {option[k]}" for k, op in (("exclusiveMinimum", ">"), ("minimum", ">="),
+                                                 ("exclusiveMaximum", "<"), ("maximum", "<="))
+              if k in option]
+    return " ".join([str(option.get("type", "value"))] + ([", ".join(bounds)] if bounds else []))
+
+
+def load_config(path: Path = CONFIG, scale: str | None = None, overrides: dict | None = None) -> dict:
+    """config.yaml checked and with the schema's defaults filled in (as the Snakefile sees it)."""
+    import yaml
+    from snakemake.utils import validate
+
+    config = yaml.safe_load(Path(path).read_text()) or {}
+    if overrides:
+        config.update(overrides)
+    if scale is not None:
+        config["scale"] = scale
+    check_config(config)
+    validate(config, str(SCHEMA), set_default=True)
+    return config

@@ -29,6 +29,9 @@ SCALES = ("paper", "quick", "smoke")
 LABEL_KEYS = {"method", "seed"}
 # The files a finished run writes (docs/run-contract.md); never the checkpoint.
 RUN_FILES = ("evaluations.csv", "values.csv", "run.json", "actor.pt", "critic.pt")
+# Planning throughput (environment steps per second per core, measurement included) used where
+# no finished run has measured it: study_cost.py and the scheduler's runtime hints.
+DEFAULT_STEPS_PER_SECOND = 180.0
 
 
 class ConfigError(ValueError):

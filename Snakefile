@@ -1,0 +1,30 @@
+# TD3 on Reacher-v5: every figure and table of the study (docs/workflow.md).
+#
+#   snakemake --cores 2 --config scale=quick          # the whole study at reduced scale
+#   snakemake --cores 2 results/figures/fig7_learning_curve.png   # one figure and what it needs
+#   snakemake -n                                        # the plan;  --report report.html
+#
+# config.yaml -> common.smk (experiments -> de-duplicated runs) -> train -> aggregate -> figures.
+
+configfile: "config.yaml"
+
+
+include: "workflow/rules/common.smk"
+include: "workflow/rules/train.smk"
+include: "workflow/rules/aggregate.smk"
+include: "workflow/rules/figures.smk"
+include: "workflow/rules/exhibits.smk"
+include: "workflow/rules/report.smk"
+
+
+# Value-estimation figures (issue 4) live in their own rule file once it exists; it may append
+# its targets to ALL_TARGETS.
+if os.path.exists(os.path.join(workflow.basedir, "workflow", "rules", "values.smk")):
+
+    include: "workflow/rules/values.smk"
+
+
+rule all:
+    default_target: True
+    input:
+        lambda wildcards: ALL_TARGETS,

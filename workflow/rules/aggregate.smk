@@ -1,0 +1,22 @@
+# Aggregation: the only reader of run folders. One set of tidy tables per experiment, so that a
+# figure depends only on the runs it shows (targeted rebuilds stay small).
+
+
+wildcard_constraints:
+    experiment="|".join(MEMBERS),
+
+
+rule aggregate:
+    input:
+        lambda wildcards: member_files(wildcards.experiment),
+    output:
+        evaluations="results/tables/{experiment}_evaluations.csv",
+        values="results/tables/{experiment}_values.csv",
+        runs="results/tables/{experiment}_runs.csv",
+    params:
+        # The experiment's cells: method as the figure names it, and the run serving it.
+        members=lambda wildcards: [m.row() for m in MEMBERS[wildcards.experiment]],
+    log:
+        "results/logs/aggregate/{experiment}.log",
+    script:
+        "../scripts/aggregate_runs.py"

@@ -1,0 +1,68 @@
+# Shared helpers: config validation, the experiment grid and the list of final targets.
+import glob
+import os
+import sys
+
+from snakemake.exceptions import WorkflowError
+from snakemake.utils import min_version, validate
+
+min_version("9.0")
+
+REPO = workflow.basedir
+# study_grid and the figure scripts' helpers live in workflow/scripts/.
+sys.path.insert(0, os.path.join(REPO, "workflow", "scripts"))
+import study_grid
+
+# Training jobs run `python -m td3core`, wherever --directory points.
+os.environ["PYTHONPATH"] = os.pathsep.join(filter(None, [REPO, os.environ.get("PYTHONPATH")]))
+
+# A short message naming the bad key first; then snakemake's validate fills in the defaults.
+try:
+    study_grid.check_config(config)
+except study_grid.ConfigError as e:
+    raise WorkflowError(f"config.yaml (or --config/--configfile): {e}") from None
+validate(config, "../schemas/config.schema.yaml")
+
+SCALE = config["scale"]
+SETTINGS = config["scales"][SCALE]
+# One call to `python -m td3core presets` per parse; runs are de-duplicated against it.
+PRESETS = study_grid.load_presets()
+MEMBERS = {
+    name: study_grid.experiment_members(config, name, PRESETS)
+    for name in study_grid.experiment_names(config, enabled_only=False)
+}
+TRAIN_EXPERIMENTS = study_grid.experiment_names(config, kind="train")
+RUNS = study_grid.study_runs(config, PRESETS)
+
+# Shared code that figure/table rules list as input, so that changing it reruns only them.
+SCRIPTS = os.path.join(REPO, "workflow", "scripts")
+PLOT_CODE = [os.path.join(SCRIPTS, f) for f in ("plotting.py", "studystats.py", "references.py")]
+TABLE_CODE = [os.path.join(SCRIPTS, f) for f in ("studystats.py", "comparison_tables.py")]
+REFERENCE_DIR = os.path.join(REPO, "workflow", "resources", "reference")
+REFERENCE_CSVS = sorted(glob.glob(os.path.join(REFERENCE_DIR, "*.csv")))
+
+
+def enabled(experiment):
+    return experiment in TRAIN_EXPERIMENTS
+
+
+def member_files(experiment, files=("evaluations.csv", "values.csv", "run.json")):
+    """The run files an experiment's aggregation reads (only its own runs: targeted rebuilds)."""
+    runs = dict.fromkeys(m.run for m in MEMBERS[experiment])
+    return [f"{run.dir}/{f}" for run in runs for f in files]
+
+
+def tables(experiment):
+    return {
+        kind: f"results/tables/{experiment}_{kind}.csv"
+        for kind in ("evaluations", "values", "runs")
+    }
+
+
+def train_runtime_min(steps):
+    """Scheduler hint: 1.5x the planning throughput, plus evaluation/measurement slack."""
+    return int(1.5 * steps / study_grid.DEFAULT_STEPS_PER_SECOND / 60) + 10
+
+
+# Final targets; figures.smk/exhibits.smk (and values.smk) append theirs.
+ALL_TARGETS = [tables(e)[k] for e in TRAIN_EXPERIMENTS for k in ("evaluations", "values", "runs")]

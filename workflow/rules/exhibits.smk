@@ -1,0 +1,83 @@
+# The study's other exhibits: Figure 1 (the Reacher-v5 scene and a trained TD3 policy reaching
+# its target) and Tables 1-2 (hyper-parameters and architectures, read from the runs' run.json).
+
+
+def render_run():
+    """The run whose final actor is filmed: the learning curve's first TD3 seed."""
+    return next(m.run for m in MEMBERS["learning_curve"] if m.method == "td3")
+
+
+rule fig1_render:
+    input:
+        actor=lambda wildcards: f"{render_run().dir}/actor.pt",
+        run_json=lambda wildcards: f"{render_run().dir}/run.json",
+    output:
+        scene=report(
+            "results/figures/fig1_scene.png",
+            caption="../report/fig1_scene.rst",
+            category="Environment",
+        ),
+        filmstrip=report(
+            "results/figures/fig1_filmstrip.png",
+            caption="../report/fig1_filmstrip.rst",
+            category="Environment",
+        ),
+        gif=report(
+            "results/figures/fig1_reach.gif",
+            caption="../report/fig1_reach.rst",
+            category="Environment",
+        ),
+    params:
+        seed=1000,  # an episode (target position) the policy never trained on
+        frames=8,
+    log:
+        "results/logs/figures/fig1_render.log",
+    threads: 1
+    shell:
+        # MuJoCo's offscreen renderer without a display: EGL (Mesa, software) by default.
+        "MUJOCO_GL=${{MUJOCO_GL:-egl}} python -m td3core render"
+        " --out-scene {output.scene} --actor {input.actor}"
+        " --out-filmstrip {output.filmstrip} --gif {output.gif}"
+        " --seed {params.seed} --frames {params.frames} > {log} 2>&1"
+
+
+rule tables_hyperparameters:
+    input:
+        runs=tables("returns_table")["runs"],
+    output:
+        table1_csv=report(
+            "results/tables/table1_hyperparameters.csv",
+            caption="../report/table1_hyperparameters.rst",
+            category="Tables",
+        ),
+        table1_md="results/tables/table1_hyperparameters.md",
+        table2_csv=report(
+            "results/tables/table2_architecture.csv",
+            caption="../report/table2_architecture.rst",
+            category="Tables",
+        ),
+        table2_md="results/tables/table2_architecture.md",
+    log:
+        "results/logs/tables/tables_hyperparameters.log",
+    script:
+        "../scripts/table_hyperparameters.py"
+
+
+ALL_TARGETS += (
+    [
+        "results/figures/fig1_scene.png",
+        "results/figures/fig1_filmstrip.png",
+        "results/figures/fig1_reach.gif",
+    ]
+    if enabled("learning_curve")
+    else []
+)
+ALL_TARGETS += (
+    [
+        f"results/tables/{t}.{ext}"
+        for t in ("table1_hyperparameters", "table2_architecture")
+        for ext in ("csv", "md")
+    ]
+    if enabled("returns_table")
+    else []
+)

@@ -1,0 +1,65 @@
+"""Tidy tables of one experiment from its run folders (the only script that reads run folders).
+
+Outputs (one row per ...):
+  evaluations: experiment x method x seed x evaluation step, with the run's parameters;
+  values:      ... x measurement step x estimate kind (values.csv rows);
+  runs:        run, with run.json flattened (config.*, versions.*, throughput, divergence).
+`method` is the method as the experiment names it (e.g. td3-dp); `run_method` the run that
+served it (td3 with d = 1), so a figure labels curves by what it compares.
+"""
+import json
+import sys
+from pathlib import Path
+
+import pandas as pd
+
+ID_COLUMNS = ["experiment", "method", "run_method", "tau", "d", "steps", "seed"]
+
+
+def flatten_run_json(info: dict) -> dict:
+    row = {}
+    for key, value in info.items():
+        if isinstance(value, dict):
+            for k, v in value.items():
+                row[f"{key}.{k}"] = ",".join(map(str, v)) if isinstance(v, (list, tuple)) else v
+        else:
+            row[key] = value
+    return row
+
+
+def aggregate(members: list[dict]):
+    evaluations, values, runs = [], [], []
+    for m in members:
+        ids = {k: m[k] for k in ID_COLUMNS}
+        run_dir = Path(m["run_dir"])
+        ev = pd.read_csv(run_dir / "evaluations.csv")
+        evaluations.append(ev.assign(**ids, run_dir=m["run_dir"]))
+        va = pd.read_csv(run_dir / "values.csv")
+        values.append(va.assign(**ids))
+        info = json.loads((run_dir / "run.json").read_text())
+        # run.json's own method/seed label the run (run_method); the experiment's ids win.
+        runs.append({**flatten_run_json(info), **ids, "run_dir": m["run_dir"]})
+
+    def tidy(frames, first):
+        df = pd.concat(frames, ignore_index=True)
+        rest = [c for c in df.columns if c not in first]
+        return df[first + rest]
+
+    ev = tidy(evaluations, ID_COLUMNS + ["step", "mean_return", "std_return"])
+    va = tidy(values, ID_COLUMNS + ["step", "kind", "value"]) if values else pd.DataFrame()
+    # Methods keep the experiment's order; rows sorted for stable, diffable tables.
+    order = {name: i for i, name in enumerate(dict.fromkeys(m["method"] for m in members))}
+    sort = lambda df, keys: df.sort_values(keys, key=lambda s: s.map(order) if s.name == "method" else s,
+                                           kind="stable").reset_index(drop=True)
+    return (sort(ev, ["method", "tau", "d", "seed", "step"]),
+            sort(va, ["method", "tau", "d", "seed", "step", "kind"]),
+            sort(tidy([pd.DataFrame(runs)], ID_COLUMNS + ["run_dir"]), ["method", "tau", "d", "seed"]))
+
+
+if __name__ == "__main__":
+    sys.stderr = open(snakemake.log[0], "w")  # noqa: F821 (snakemake script)
+    ev, va, runs = aggregate(snakemake.params.members)  # noqa: F821
+    ev.to_csv(snakemake.output.evaluations, index=False)  # noqa: F821
+    va.to_csv(snakemake.output.values, index=False)  # noqa: F821
+    runs.to_csv(snakemake.output.runs, index=False)  # noqa: F821
+    print(f"{len(runs)} runs, {len(ev)} evaluations, {len(va)} value rows", file=sys.stderr)

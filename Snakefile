@@ -6,7 +6,7 @@
 #
 # config.yaml -> common.smk (experiments -> de-duplicated runs) -> train -> aggregate -> figures.
 
-configfile: "config.yaml"
+configfile: os.path.join(workflow.basedir, "config.yaml")
 
 
 include: "workflow/rules/common.smk"

@@ -16,6 +16,8 @@ rule aggregate:
     params:
         # The experiment's cells: method as the figure names it, and the run serving it.
         members=lambda wildcards: [m.row() for m in MEMBERS[wildcards.experiment]],
+    conda:
+        "../envs/td3.yaml"
     log:
         "results/logs/aggregate/{experiment}.log",
     script:

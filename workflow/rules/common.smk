@@ -13,8 +13,6 @@ REPO = workflow.basedir
 sys.path.insert(0, os.path.join(REPO, "workflow", "scripts"))
 import study_grid
 
-# Training jobs run `python -m td3core`, wherever --directory points.
-os.environ["PYTHONPATH"] = os.pathsep.join(filter(None, [REPO, os.environ.get("PYTHONPATH")]))
 
 # A short message naming the bad key first; then snakemake's validate fills in the defaults.
 try:
@@ -66,3 +64,43 @@ def train_runtime_min(steps):
 
 # Final targets; figures.smk/exhibits.smk (and values.smk) append theirs.
 ALL_TARGETS = [tables(e)[k] for e in TRAIN_EXPERIMENTS for k in ("evaluations", "values", "runs")]
+
+
+def train_extra_args(wildcards):
+    """Scale settings other than eval/measure period, as CLI options (None = preset default)."""
+    m = SETTINGS["measurement"]
+    opts = {
+        "--eval-episodes": SETTINGS["eval_episodes"],
+        "--start-steps": SETTINGS["start_steps"],
+        "--checkpoint-every": SETTINGS["checkpoint_every"],
+        "--value-states": m["value_states"],
+        "--true-value-rollouts": m["true_value_rollouts"],
+        "--true-value-horizon": m["true_value_horizon"],
+    }
+    return " ".join(f"{k} {v}" for k, v in opts.items() if v is not None)
+
+
+def curve_figure_rule_input(experiment):
+    return {
+        "evaluations": tables(experiment)["evaluations"],
+        "references": REFERENCE_CSVS,
+        "code": PLOT_CODE,
+    }
+
+
+def figure(name, category, subcategory=None):
+    """PNG (in the report, caption workflow/report/<name>.rst) and PDF of one figure."""
+    return {
+        "png": report(
+            f"results/figures/{name}.png",
+            caption=f"../report/{name}.rst",
+            category=category,
+            subcategory=subcategory,
+        ),
+        "pdf": f"results/figures/{name}.pdf",
+    }
+
+
+def render_run():
+    """The run whose final actor is filmed: the learning curve's first TD3 seed."""
+    return next(m.run for m in MEMBERS["learning_curve"] if m.method == "td3")

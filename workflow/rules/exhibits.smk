@@ -2,11 +2,6 @@
 # its target) and Tables 1-2 (hyper-parameters and architectures, read from the runs' run.json).
 
 
-def render_run():
-    """The run whose final actor is filmed: the learning curve's first TD3 seed."""
-    return next(m.run for m in MEMBERS["learning_curve"] if m.method == "td3")
-
-
 rule fig1_render:
     input:
         actor=lambda wildcards: f"{render_run().dir}/actor.pt",
@@ -28,14 +23,18 @@ rule fig1_render:
             category="Environment",
         ),
     params:
+        repo=REPO,
         seed=1000,  # an episode (target position) the policy never trained on
         frames=8,
+    conda:
+        "../envs/td3.yaml"
     log:
         "results/logs/figures/fig1_render.log",
     threads: 1
     shell:
         # MuJoCo's offscreen renderer without a display: EGL (Mesa, software) by default.
-        "MUJOCO_GL=${{MUJOCO_GL:-egl}} python -m td3core render"
+        "MUJOCO_GL=${{MUJOCO_GL:-egl}} PYTHONPATH={params.repo}${{PYTHONPATH:+:$PYTHONPATH}}"
+        " python -m td3core render"
         " --out-scene {output.scene} --actor {input.actor}"
         " --out-filmstrip {output.filmstrip} --gif {output.gif}"
         " --seed {params.seed} --frames {params.frames} > {log} 2>&1"
@@ -57,6 +56,8 @@ rule tables_hyperparameters:
             category="Tables",
         ),
         table2_md="results/tables/table2_architecture.md",
+    conda:
+        "../envs/td3.yaml"
     log:
         "results/logs/tables/tables_hyperparameters.log",
     script:

@@ -3,34 +3,15 @@
 # reruns these rules and nothing upstream.
 
 
-def curve_figure_rule_input(experiment):
-    return {
-        "evaluations": tables(experiment)["evaluations"],
-        "references": REFERENCE_CSVS,
-        "code": PLOT_CODE,
-    }
-
-
-def figure(name, category, subcategory=None):
-    """PNG (in the report, caption workflow/report/<name>.rst) and PDF of one figure."""
-    return {
-        "png": report(
-            f"results/figures/{name}.png",
-            caption=f"../report/{name}.rst",
-            category=category,
-            subcategory=subcategory,
-        ),
-        "pdf": f"results/figures/{name}.pdf",
-    }
-
-
 rule fig7_learning_curve:
     input:
         **curve_figure_rule_input("learning_curve"),
     output:
         **figure("fig7_learning_curve", "Learning curves"),
     params:
-        reference_dir=REFERENCE_DIR,
+        reference_dir=lambda wildcards, input: os.path.dirname(input.references[0]),
+    conda:
+        "../envs/td3.yaml"
     log:
         "results/logs/figures/fig7_learning_curve.log",
     script:
@@ -43,7 +24,9 @@ rule fig8_ablations:
     output:
         **figure("fig8_ablations", "Learning curves"),
     params:
-        reference_dir=REFERENCE_DIR,
+        reference_dir=lambda wildcards, input: os.path.dirname(input.references[0]),
+    conda:
+        "../envs/td3.yaml"
     log:
         "results/logs/figures/fig8_ablations.log",
     script:
@@ -56,7 +39,9 @@ rule fig9_ddpg:
     output:
         **figure("fig9_ddpg", "Learning curves"),
     params:
-        reference_dir=REFERENCE_DIR,
+        reference_dir=lambda wildcards, input: os.path.dirname(input.references[0]),
+    conda:
+        "../envs/td3.yaml"
     log:
         "results/logs/figures/fig9_ddpg.log",
     script:
@@ -69,7 +54,9 @@ rule fig6_policy_delay:
     output:
         **figure("fig6_policy_delay", "Learning curves"),
     params:
-        reference_dir=REFERENCE_DIR,
+        reference_dir=lambda wildcards, input: os.path.dirname(input.references[0]),
+    conda:
+        "../envs/td3.yaml"
     log:
         "results/logs/figures/fig6_policy_delay.log",
     script:
@@ -89,6 +76,8 @@ rule table3_returns:
         md="results/tables/table3_returns.md",
     params:
         extended=False,
+    conda:
+        "../envs/td3.yaml"
     log:
         "results/logs/tables/table3_returns.log",
     script:
@@ -108,6 +97,8 @@ rule table3_extended:
         md="results/tables/table3_extended.md",
     params:
         extended=True,
+    conda:
+        "../envs/td3.yaml"
     log:
         "results/logs/tables/table3_extended.log",
     script:
@@ -125,6 +116,8 @@ rule poi_pairwise:
             caption="../report/poi_pairwise_table.rst",
             category="Comparisons",
         ),
+    conda:
+        "../envs/td3.yaml"
     log:
         "results/logs/figures/poi_pairwise.log",
     script:
@@ -144,8 +137,10 @@ rule reference_comparison:
         ),
         md="results/tables/reference_comparison.md",
     params:
-        reference_dir=REFERENCE_DIR,
+        reference_dir=lambda wildcards, input: os.path.dirname(input.references[0]),
         steps=SETTINGS["reference_steps"],
+    conda:
+        "../envs/td3.yaml"
     log:
         "results/logs/tables/reference_comparison.log",
     script:

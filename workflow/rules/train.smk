@@ -15,20 +15,6 @@ wildcard_constraints:
     seed=r"\d+",
 
 
-def train_extra_args(wildcards):
-    """Scale settings other than eval/measure period, as CLI options (None = preset default)."""
-    m = SETTINGS["measurement"]
-    opts = {
-        "--eval-episodes": SETTINGS["eval_episodes"],
-        "--start-steps": SETTINGS["start_steps"],
-        "--checkpoint-every": SETTINGS["checkpoint_every"],
-        "--value-states": m["value_states"],
-        "--true-value-rollouts": m["true_value_rollouts"],
-        "--true-value-horizon": m["true_value_horizon"],
-    }
-    return " ".join(f"{k} {v}" for k, v in opts.items() if v is not None)
-
-
 rule train:
     output:
         evaluations=f"results/runs/{RUN}/evaluations.csv",
@@ -42,18 +28,22 @@ rule train:
         f"results/benchmarks/train/{RUN}.tsv"
     params:
         out=lambda wildcards, output: os.path.dirname(output.run_json),
+        repo=REPO,
         eval_every=SETTINGS["eval_every"],
         measure_every=SETTINGS["measurement"]["measure_every"],
         extra=train_extra_args,
         device=config["device"],
     threads: 1
+    conda:
+        "../envs/td3.yaml"
     resources:
         runtime=lambda wildcards: train_runtime_min(int(wildcards.steps)),
         # torch + replay buffer (capacity min(steps, 1e6)) with physics states.
         mem_mb=lambda wildcards: 1500 + int(wildcards.steps) // 500,
     shell:
         # >> keeps the log of an interrupted attempt above the resumed one.
-        "python -m td3core train --method {wildcards.method} --seed {wildcards.seed}"
+        "PYTHONPATH={params.repo}${{PYTHONPATH:+:$PYTHONPATH}}"
+        " python -m td3core train --method {wildcards.method} --seed {wildcards.seed}"
         " --out {params.out} --total-steps {wildcards.steps}"
         " --tau {wildcards.tau} --policy-delay {wildcards.d}"
         " --eval-every {params.eval_every} --measure-every {params.measure_every}"

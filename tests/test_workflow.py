@@ -1,0 +1,291 @@
+"""The Snakemake workflow: config validation, run de-duplication, the DAG, and the smoke scale end to end.
+
+Workflow runs use `--directory` into a temporary folder, so the repository's results/ is never
+touched. The slow tests train the whole smoke scale (a few minutes on 2 cores).
+"""
+from __future__ import annotations
+
+import json
+import os
+import re
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+import yaml
+
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO / "workflow" / "scripts"))
+import study_grid  # noqa: E402
+
+FIGURES = ["fig7_learning_curve", "fig8_ablations", "fig9_ddpg", "fig6_policy_delay", "poi_pairwise"]
+TABLES = ["table3_returns", "table3_extended", "reference_comparison", "table1_hyperparameters",
+          "table2_architecture"]
+FIG1 = ["fig1_scene.png", "fig1_filmstrip.png", "fig1_reach.gif"]
+
+
+def snakemake(*args, workdir: Path, check=True, timeout=1800):
+    cmd = [sys.executable, "-m", "snakemake", "-s", str(REPO / "Snakefile"), "--directory", str(workdir),
+           *args]
+    proc = subprocess.run(cmd, cwd=REPO, capture_output=True, text=True, timeout=timeout)
+    out = proc.stdout + proc.stderr
+    if check and proc.returncode != 0:
+        raise AssertionError(f"{' '.join(cmd)} failed ({proc.returncode}):\n{out[-6000:]}")
+    return proc.returncode, out
+
+
+def planned_train_dirs(dry_run_output: str) -> list[str]:
+    """The --out of every `python -m td3core train` a dry run would execute (printshellcmds)."""
+    return re.findall(r"python -m td3core train .*?--out (\S+)", dry_run_output)
+
+
+def planned_rules(dry_run_output: str) -> dict:
+    """{rule: count} from the dry run's job-stats table."""
+    table = dry_run_output.split("Job stats:")[-1]
+    rows = re.findall(r"^(\w+)\s+(\d+)$", table, flags=re.M)
+    return {r: int(n) for r, n in rows if r != "total"}
+
+
+@pytest.fixture(scope="module")
+def presets():
+    return study_grid.load_presets()
+
+
+# ----------------------------------------------------------------------------- study grid
+
+def test_runs_are_named_by_parameters_and_deduplicated(presets):
+    cfg = study_grid.load_config(scale="paper")
+    members = study_grid.experiment_members(cfg, "ablations", presets)
+    by_method = {m.method: m.run for m in members if m.seed == 0}
+    # td3-dp is td3 with d = 1; the others keep their own name.
+    assert by_method["td3-dp"] == study_grid.Run("td3", 0.005, 1, 500000, 0)
+    assert by_method["td3-dp"].dir == "results/runs/td3/tau0.005_d1/steps500000/seed0"
+    assert by_method["td3-cdq"].method == "td3-cdq"
+    # The policy-delay figure's d = 1 curve is the same run as the ablation's td3-dp.
+    delay = {m.d: m.run for m in study_grid.experiment_members(cfg, "policy_delay", presets) if m.seed == 0}
+    assert delay[1] == by_method["td3-dp"]
+    # DDPG at its own default tau.
+    ddpg = [m.run for m in study_grid.experiment_members(cfg, "ddpg_baseline", presets) if m.method == "ddpg"]
+    assert ddpg[0].dir.startswith("results/runs/ddpg/tau0.001_d1/")
+    # No two runs compute the same thing.
+    runs = study_grid.study_runs(cfg, presets)
+    resolved = [json.dumps(study_grid.resolve(presets, r.method, r.tau, r.d, r.steps), sort_keys=True)
+                + str(r.seed) for r in runs]
+    assert len(set(resolved)) == len(runs)
+
+
+def test_fmt_float_is_stable():
+    assert [study_grid.fmt_float(x) for x in (0.005, 1, 1.0, 0.1, 0.001, 1e-5)] == \
+        ["0.005", "1", "1", "0.1", "0.001", "0.00001"]
+
+
+@pytest.mark.parametrize("mutate, needle", [
+    (lambda c: c.update(colour="red"), "colour"),
+    (lambda c: c["experiments"]["ablations"].update(seed=3), "experiments.ablations.seed"),
+    (lambda c: c["experiments"]["ablations"]["seeds"].update(paper="ten"), "experiments.ablations.seeds.paper"),
+    (lambda c: c["experiments"]["ablations"]["methods"].append("td4"), "'td4'"),
+    (lambda c: c["scales"]["quick"].update(eval_every=1.5), "scales.quick.eval_every"),
+    (lambda c: c["experiments"]["policy_delay"].update(tau=[2]), "experiments.policy_delay.tau[0]"),
+    (lambda c: c.update(scale="huge"), "scale"),
+])
+def test_check_config_names_the_key(mutate, needle):
+    cfg = yaml.safe_load((REPO / "config.yaml").read_text())
+    mutate(cfg)
+    with pytest.raises(study_grid.ConfigError, match=re.escape(needle)):
+        study_grid.check_config(cfg)
+
+
+def test_cost_command(presets):
+    cfg = study_grid.load_config(scale="paper")
+    n = len(study_grid.study_runs(cfg, presets)) + len(study_grid.study_runs(cfg, presets, kind="fixed_policy"))
+    out = subprocess.run([sys.executable, "workflow/scripts/study_cost.py", "--scale", "paper",
+                          "--results", "/nonexistent"], cwd=REPO, capture_output=True, text=True, check=True).stdout
+    assert f"scale paper: {n} runs after de-duplication" in out
+    assert "core-hours" in out and "default" in out
+
+
+# ----------------------------------------------------------------------------- aggregation
+
+def _fake_run(run_dir: Path, method: str, seed: int, returns):
+    run_dir.mkdir(parents=True)
+    steps = np.arange(len(returns)) * 1000
+    pd.DataFrame({"step": steps, "mean_return": returns, "std_return": 0.1, "episode_returns": "1;2",
+                  "elapsed_s": 1.0}).to_csv(run_dir / "evaluations.csv", index=False)
+    pd.DataFrame({"step": [1000], "kind": ["true_value"], "value": [-3.0]}).to_csv(run_dir / "values.csv", index=False)
+    (run_dir / "run.json").write_text(json.dumps({"method": method, "seed": seed,
+                                                  "config": {"tau": 0.005, "hidden": [256, 256]},
+                                                  "steps_per_second": 200.0}))
+
+
+def test_aggregate_labels_rows_by_the_experiments_method(tmp_path, monkeypatch):
+    import aggregate_runs
+
+    monkeypatch.chdir(tmp_path)
+    members = []
+    for method, run_method, d in [("td3", "td3", 2), ("td3-dp", "td3", 1)]:
+        run_dir = f"results/runs/{run_method}/tau0.005_d{d}/steps2000/seed0"
+        _fake_run(tmp_path / run_dir, run_method, 0, [-40.0, -10.0, -5.0])
+        members.append({"experiment": "ablations", "method": method, "run_method": run_method, "tau": 0.005,
+                        "d": d, "steps": 2000, "seed": 0, "run_dir": run_dir})
+    ev, va, runs = aggregate_runs.aggregate(members)
+    assert list(ev.columns[:10]) == ["experiment", "method", "run_method", "tau", "d", "steps", "seed",
+                                     "step", "mean_return", "std_return"]
+    assert len(ev) == 6 and list(dict.fromkeys(ev["method"])) == ["td3", "td3-dp"]
+    assert set(va["kind"]) == {"true_value"} and len(va) == 2
+    assert list(runs["method"]) == ["td3", "td3-dp"] and list(runs["run_method"]) == ["td3", "td3"]
+    assert runs["config.hidden"].iloc[0] == "256,256"
+
+
+# ----------------------------------------------------------------------------- the DAG
+
+def test_lint_reports_nothing(tmp_path):
+    code, out = snakemake("--lint", workdir=tmp_path, check=False)
+    assert code == 0, out
+    assert "Lints for" not in out, out
+
+
+def test_paper_dry_run_schedules_each_run_once(tmp_path, presets):
+    cfg = study_grid.load_config(scale="paper")
+    expected = {r.dir for r in study_grid.study_runs(cfg, presets)}
+    _, out = snakemake("-n", "--config", "scale=paper", workdir=tmp_path)
+    dirs = planned_train_dirs(out)
+    assert len(dirs) == len(set(dirs)), "a run is scheduled twice"
+    assert set(dirs) == expected
+    assert planned_rules(out)["train"] == len(expected)
+    assert not (tmp_path / "results").exists()
+
+
+@pytest.mark.parametrize("bad, needle", [
+    ({"colour": "red"}, "colour"),
+    ({"experiments": {"ablations": {"seeds": {"paper": "ten"}}}}, "experiments.ablations.seeds.paper"),
+    ({"experiments": {"ablations": {"methods": ["td3", "td4"]}}}, "unknown method 'td4'"),
+])
+def test_invalid_config_stops_before_any_job(tmp_path, bad, needle):
+    path = tmp_path / "bad.yaml"
+    path.write_text(yaml.safe_dump(bad))
+    code, out = snakemake("--cores", "1", "--configfile", str(path), workdir=tmp_path / "wd", check=False)
+    assert code != 0
+    assert needle in out, out
+    assert "rule train" not in out and not (tmp_path / "wd" / "results").exists()
+
+
+# ----------------------------------------------------------------------------- smoke, end to end
+
+@pytest.fixture(scope="module")
+def smoke(tmp_path_factory):
+    """The whole smoke scale, run once for the tests below."""
+    workdir = tmp_path_factory.mktemp("smoke")
+    t0 = time.time()
+    snakemake("--cores", "2", "--config", "scale=smoke", workdir=workdir)
+    print(f"smoke scale end to end: {time.time() - t0:.0f} s")
+    return workdir
+
+
+@pytest.mark.slow
+def test_smoke_produces_every_figure_and_table(smoke):
+    for name in FIGURES:
+        for ext in ("png", "pdf"):
+            assert (smoke / "results/figures" / f"{name}.{ext}").stat().st_size > 0
+    for name in FIG1:
+        assert (smoke / "results/figures" / name).stat().st_size > 0
+    for name in TABLES:
+        for ext in ("csv", "md"):
+            assert (smoke / "results/tables" / f"{name}.{ext}").stat().st_size > 0
+    t1 = pd.read_csv(smoke / "results/tables/table1_hyperparameters.csv")
+    assert set(t1.columns) >= {"td3", "td3-cdq", "td3-dp", "td3-tps", "ourddpg", "ddpg"}
+
+
+@pytest.mark.slow
+def test_smoke_table3_matches_the_run_outputs(smoke, presets):
+    """Recompute Table 3 from the run folders, independently of the workflow's scripts."""
+    cfg = study_grid.load_config(scale="smoke")
+    table = pd.read_csv(smoke / "results/tables/table3_returns.csv").set_index("method")
+    members = study_grid.experiment_members(cfg, "returns_table", presets)
+    assert set(table.index) == {m.method for m in members}
+    for method in table.index:
+        curves = np.stack([pd.read_csv(smoke / m.run.dir / "evaluations.csv")["mean_return"].to_numpy()
+                           for m in members if m.method == method])          # seeds x evaluations
+        mean = curves.mean(axis=0)
+        best = int(np.argmax(mean))
+        row = table.loc[method]
+        assert row["max_avg"] == pytest.approx(mean[best])
+        assert row["max_avg_std"] == pytest.approx(curves[:, best].std())
+        last = curves[:, -10:].mean(axis=1)
+        assert row["last10_mean"] == pytest.approx(last.mean())
+        assert row["last10_std"] == pytest.approx(last.std())
+        assert row["n_seeds"] == len(curves)
+
+
+@pytest.mark.slow
+def test_smoke_second_invocation_has_nothing_to_do(smoke):
+    _, out = snakemake("-n", "--config", "scale=smoke", workdir=smoke)
+    assert "Nothing to be done" in out, out
+
+
+@pytest.mark.slow
+def test_deleting_one_run_schedules_that_run_and_its_dependants(smoke, presets, tmp_path):
+    cfg = study_grid.load_config(scale="smoke")
+    run = next(m.run for m in study_grid.experiment_members(cfg, "ablations", presets)
+               if m.method == "td3-cdq" and m.seed == 1)
+    saved = tmp_path / "saved"
+    saved.mkdir()
+    for f in study_grid.RUN_FILES:
+        os.replace(smoke / run.dir / f, saved / f)
+    try:
+        _, out = snakemake("-n", "--config", "scale=smoke", workdir=smoke)
+        assert planned_train_dirs(out) == [run.dir]
+        rules = planned_rules(out)
+        # td3-cdq is in the ablations and the returns table, nowhere else.
+        assert rules == {"train": 1, "aggregate": 2, "fig8_ablations": 1, "table3_returns": 1,
+                         "table3_extended": 1, "poi_pairwise": 1, "reference_comparison": 1,
+                         "tables_hyperparameters": 1, "all": 1}, out
+    finally:
+        for f in study_grid.RUN_FILES:
+            os.replace(saved / f, smoke / run.dir / f)
+    _, out = snakemake("-n", "--config", "scale=smoke", workdir=smoke)
+    assert "Nothing to be done" in out
+
+
+@pytest.mark.slow
+def test_changing_plot_code_reruns_only_plots(smoke, tmp_path):
+    """Touching the shared plotting module reruns the figures, no training or aggregation."""
+    plotting = REPO / "workflow" / "scripts" / "plotting.py"
+    st = plotting.stat()
+    try:
+        os.utime(plotting, (st.st_atime, time.time() + 5))
+        _, out = snakemake("-n", "--config", "scale=smoke", workdir=smoke)
+        rules = planned_rules(out)
+        assert "train" not in rules and "aggregate" not in rules, out
+        assert {"fig7_learning_curve", "fig8_ablations", "fig9_ddpg", "fig6_policy_delay"} <= set(rules)
+    finally:
+        os.utime(plotting, (st.st_atime, st.st_mtime))
+
+
+@pytest.mark.slow
+def test_killed_run_resumes_from_its_checkpoint(tmp_path, presets):
+    """Kill the workflow in the middle of a run; the rerun continues from the checkpoint."""
+    cfg = study_grid.load_config(scale="smoke")
+    run = next(m.run for m in study_grid.experiment_members(cfg, "learning_curve", presets))
+    target = f"{run.dir}/run.json"
+    cmd = [sys.executable, "-m", "snakemake", "-s", str(REPO / "Snakefile"), "--directory", str(tmp_path),
+           "--cores", "1", "--config", "scale=smoke", target]
+    proc = subprocess.Popen(cmd, cwd=REPO, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            start_new_session=True)
+    checkpoint = tmp_path / run.dir / "checkpoint.pt"
+    deadline = time.time() + 600
+    while not checkpoint.exists() and proc.poll() is None and time.time() < deadline:
+        time.sleep(0.2)
+    if proc.poll() is not None:
+        pytest.skip("the run finished before it could be interrupted")
+    assert checkpoint.exists()
+    os.killpg(proc.pid, signal.SIGKILL)  # snakemake and its training job, as a crash would
+    proc.wait()
+    assert checkpoint.exists()
+    snakemake("--cores", "1", "--config", "scale=smoke", target, workdir=tmp_path)
+    info = json.loads((tmp_path / target).read_text())
+    assert info["resumed_from"] is not None and info["completed_steps"] == run.steps

@@ -1,0 +1,100 @@
+"""What a scale of the study costs, before running it.
+
+    python workflow/scripts/study_cost.py --scale paper [--cores 2] [--per-experiment]
+
+Prints the number of training runs after de-duplication (a run shared by several figures counts
+once), the total environment steps and the estimated core-hours. Throughput: the measured
+steps_per_second of finished runs under results/runs/ (their run.json, total steps over total
+seconds, so evaluation and value measurement are included), else the documented default of
+study_grid.DEFAULT_STEPS_PER_SECOND (180 steps/s on one core). Each run uses one core, so the
+wall time on N cores is about core-hours / N (a lower bound: the last runs may not fill the cores).
+Critic-only runs of the fixed-policy experiment are counted at the full step cost (an upper bound).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import study_grid  # noqa: E402
+
+
+def measured_throughput(results: Path):
+    """(steps per second, number of runs) from finished runs' run.json, or (None, 0)."""
+    steps = seconds = 0.0
+    n = 0
+    for path in results.glob("runs/**/run.json"):
+        try:
+            info = json.loads(path.read_text())
+            s, t = float(info["completed_steps"]), float(info["total_seconds"])
+        except (OSError, ValueError, KeyError, TypeError):
+            continue
+        if s > 0 and t > 0:
+            steps, seconds, n = steps + s, seconds + t, n + 1
+    return (steps / seconds, n) if n else (None, 0)
+
+
+def cost(config: dict, presets: dict, scale: str) -> dict:
+    train = study_grid.study_runs(config, presets, scale, kind="train")
+    fixed = study_grid.study_runs(config, presets, scale, kind="fixed_policy")
+    cells = {n: study_grid.experiment_members(config, n, presets, scale)
+             for n in study_grid.experiment_names(config)}
+    return {
+        "runs": len(train) + len(fixed),
+        "train_runs": len(train),
+        "fixed_policy_runs": len(fixed),
+        "cells": sum(len(c) for c in cells.values()),
+        "steps": sum(r.steps for r in train) + sum(r.steps for r in fixed),
+        "per_experiment": {n: {"cells": len(c), "runs": len({m.run for m in c}),
+                               "steps": sum(r.steps for r in {m.run for m in c})}
+                           for n, c in cells.items()},
+    }
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--scale", choices=study_grid.SCALES, help="default: config.yaml's scale")
+    p.add_argument("--config", type=Path, default=study_grid.CONFIG, help="default: config.yaml")
+    p.add_argument("--results", type=Path, default=Path("results"),
+                   help="folder with finished runs to measure throughput from (default results/)")
+    p.add_argument("--steps-per-second", type=float, help="override the throughput per core")
+    p.add_argument("--cores", type=int, default=2, help="cores for the wall-time estimate (default 2)")
+    p.add_argument("--per-experiment", action="store_true", help="also list each experiment")
+    args = p.parse_args(argv)
+
+    try:
+        config = study_grid.load_config(args.config, scale=args.scale)
+    except study_grid.ConfigError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    scale = config["scale"]
+    c = cost(config, study_grid.load_presets(), scale)
+    if args.steps_per_second:
+        sps, source = args.steps_per_second, "given with --steps-per-second"
+    else:
+        sps, n = measured_throughput(args.results)
+        if sps is None:
+            sps = study_grid.DEFAULT_STEPS_PER_SECOND
+            source = "default (no finished runs under results/runs)"
+        else:
+            source = f"measured in {n} finished run(s) under {args.results}/runs"
+    core_hours = c["steps"] / sps / 3600
+    print(f"scale {scale}: {c['runs']} runs after de-duplication "
+          f"({c['cells']} experiment cells; {c['train_runs']} training runs"
+          + (f" + {c['fixed_policy_runs']} fixed-policy critic runs" if c["fixed_policy_runs"] else "")
+          + ")")
+    print(f"  environment steps: {c['steps']:,}")
+    print(f"  throughput: {sps:.0f} steps/s per core, {source}")
+    print(f"  estimated cost: {core_hours:,.1f} core-hours; about {core_hours / args.cores:,.1f} h "
+          f"wall on {args.cores} cores")
+    if args.per_experiment:
+        print("  per experiment (runs shared between experiments are listed under each):")
+        for name, e in c["per_experiment"].items():
+            print(f"    {name:24s} {e['cells']:4d} cells {e['runs']:4d} runs {e['steps']:>13,} steps")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

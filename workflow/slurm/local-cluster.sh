@@ -191,6 +191,8 @@ AccountingStoragePort=$DBD_PORT
 # for connections to slurmdbd the munge socket is given here, not by AuthInfo
 AccountingStoragePass=$RUN/munge.socket
 AccountingStorageEnforce=associations
+# keep the --comment the executor plugin sets (rule and wildcards) in sacct
+AccountingStoreFlags=job_comment
 JobCompType=jobcomp/none
 MpiDefault=none
 MailProg=/bin/true

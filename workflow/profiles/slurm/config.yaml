@@ -1,0 +1,49 @@
+__use_yte__: true
+# SLURM profile (Snakemake 9 + snakemake-executor-plugin-slurm 2.8, pinned in environment.lock).
+#
+#   snakemake --profile workflow/profiles/slurm --config scale=quick
+#
+# Site specifics: set the environment variables below, or replace the ?os.environ... lines by
+# literal values for your site. Do NOT pass `--default-resources ...` or `--set-resources ...`
+# on the command line to change one entry: a command-line key replaces the profile's whole key
+# (all runtime/memory defaults below would be lost).
+#   TD3_SLURM_ACCOUNT    sbatch -A  (unset: the plugin guesses from your sacct history, else none)
+#   TD3_SLURM_PARTITION  sbatch -p  (unset: the cluster's default partition)
+#   TD3_SLURM_JOBS       jobs queued/running at once (default 100)
+# GPU nodes: add the overlay profile, see workflow/profiles/slurm-gpu/config.yaml.
+# More: workflow/slurm/README.md.
+#
+# The default workflow profile (workflow/profiles/default) is applied on top of this one and
+# wins per key (cores, latency-wait, rerun-incomplete, keep-going, ...): keep cluster settings
+# out of it.
+__definitions__:
+  - import os
+
+executor: slurm
+# jobs in the SLURM queue at once (one per training run); the local rules use --cores
+jobs: ?int(os.environ.get("TD3_SLURM_JOBS", "100"))
+# shared file systems may show a job's outputs on the submit host late
+latency-wait: 60
+# a failed or preempted/killed training job is resubmitted once; it resumes from its
+# checkpoint (never a declared output, so snakemake leaves it in place)
+retries: 1
+# the plugin polls `sacct` (slurmdbd) for the state of all jobs of this run, by job name; its
+# first poll comes this many seconds after a submission (the plugin's default is 40)
+slurm-init-seconds-before-status-checks: 20
+# resubmit jobs SLURM requeued after a node failure rather than failing them
+slurm-requeue: true
+
+default-resources:
+  # minutes / MB per job; the train rule sets its own from the run's step count
+  runtime: 30
+  mem_mb: 2000
+  cpus_per_task: 1
+  ?if os.environ.get("TD3_SLURM_ACCOUNT"):
+    slurm_account: ?os.environ["TD3_SLURM_ACCOUNT"]
+  ?if os.environ.get("TD3_SLURM_PARTITION"):
+    slurm_partition: ?os.environ["TD3_SLURM_PARTITION"]
+
+set-resources:
+  train:
+    # one torch thread per run (the rule's threads: 1); runtime and mem_mb come from the rule
+    cpus_per_task: 1

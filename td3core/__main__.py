@@ -1,0 +1,3 @@
+from td3core.cli import main
+
+raise SystemExit(main())

@@ -1,0 +1,94 @@
+"""Command line: argument parsing only.
+
+    python -m td3core train --method td3 --seed 0 --out DIR [--tau X] [--policy-delay D] ...
+    python -m td3core presets            # every method's resolved hyper-parameters, as JSON
+    python -m td3core render ...          # scene image and policy filmstrip (td3core.render)
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from td3core.config import FIELDS, METHODS, ConfigError, field_docs, read_config_file, resolve
+
+# Hyper-parameters settable on the command line; the flag is the field name with dashes.
+HYPER_FLAGS = [f for f in FIELDS if f not in ("method", "seed", "env_id")]
+
+
+def _train_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="python -m td3core train", description="Train one run.")
+    p.add_argument("--method", default=None, help=f"one of {', '.join(METHODS)} (default td3)")
+    p.add_argument("--seed", default=None, help="random seed (default 0)")
+    p.add_argument("--out", required=True, type=Path, help="folder for the run's outputs")
+    docs = field_docs()
+    p.add_argument("--config", type=Path, help="YAML/JSON file of hyper-parameters (flags override it)")
+    for name in HYPER_FLAGS:
+        p.add_argument("--" + name.replace("_", "-"), dest=name, default=None, metavar="X",
+                       help=f"{docs.get(name, '')} (default {FIELDS[name].default!r})".replace('%', '%%'))
+    p.add_argument("--checkpoint", type=Path, help="checkpoint file (default OUT/checkpoint.pt)")
+    p.add_argument("--threads", type=int, default=1, help="torch threads (default 1)")
+    p.add_argument("--device", default="auto", choices=["auto", "cpu", "cuda"])
+    p.add_argument("--fixed-actor", type=Path, help="fixed-policy mode: train critics only towards this actor.pt")
+    p.add_argument("--log-every", type=int, default=2500, help="progress line period in steps")
+    p.add_argument("--restart", action="store_true", help="discard an incompatible checkpoint and start over")
+    return p
+
+
+def _fail(message: str) -> int:
+    print(f"error: {message}", file=sys.stderr)
+    return 2
+
+
+def train_main(argv: list[str]) -> int:
+    args = _train_parser().parse_args(argv)
+    try:
+        overrides = read_config_file(args.config) if args.config else {}
+        for name in ["method", "seed", *HYPER_FLAGS]:
+            if getattr(args, name) is not None:
+                overrides[name] = getattr(args, name)
+        cfg = resolve(overrides.pop("method", "td3"), overrides)
+    except ConfigError as e:
+        return _fail(str(e))
+    if args.threads < 1:
+        return _fail(f"threads: must be >= 1, got {args.threads}")
+    if args.log_every < 1:
+        return _fail(f"log-every: must be >= 1, got {args.log_every}")
+    if args.fixed_actor is not None and not args.fixed_actor.is_file():
+        return _fail(f"fixed-actor: no such file {str(args.fixed_actor)!r}")
+    if args.out.exists() and not args.out.is_dir():
+        return _fail(f"out: {str(args.out)!r} exists and is not a folder")
+    if (args.out / "run.json").exists():
+        return _fail(f"out: {str(args.out)!r} already holds a finished run (run.json); remove it to train again")
+
+    from td3core.checkpoint import CheckpointError
+    from td3core.train import RunOptions, train
+
+    opts = RunOptions(out=args.out, checkpoint=args.checkpoint, threads=args.threads, device=args.device,
+                      fixed_actor=args.fixed_actor, log_every=args.log_every, restart=args.restart)
+    try:
+        train(cfg, opts, log=lambda s: print(s, flush=True))
+    except (CheckpointError, ValueError) as e:
+        return _fail(str(e))
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    commands = "train, presets, render"
+    if not argv or argv[0] in ("-h", "--help"):
+        print(__doc__.strip())
+        return 0 if argv else 2
+    command, rest = argv[0], argv[1:]
+    if command == "train":
+        return train_main(rest)
+    if command == "presets":
+        print(json.dumps({m: resolve(m).to_dict() for m in METHODS}, indent=2))
+        return 0
+    if command == "render":
+        from td3core import render
+
+        return render.main(rest)
+    return _fail(f"unknown command {command!r}; choose one of {commands}")

@@ -1,0 +1,116 @@
+"""Reacher-v5 with the time limit counted here, and the simulator state at hand.
+
+Gymnasium's TimeLimit wrapper hides when an episode was cut by time; we step the unwrapped MuJoCo
+environment and report `truncated` ourselves, so the Bellman target can treat a time-limit
+truncation as non-terminal. Saving and restoring the physics state serves checkpoints (the full
+integration state, so a resumed episode continues bit for bit) and value measurement (qpos, qvel of
+replay states).
+"""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+from mujoco import rollout
+
+_FULL_STATE = mujoco.mjtState.mjSTATE_INTEGRATION
+_PHYSICS = mujoco.mjtState.mjSTATE_FULLPHYSICS  # time, qpos, qvel, act: what rollout takes
+
+
+class Env:
+    """One MuJoCo task with explicit termination, truncation and state access."""
+
+    def __init__(self, env_id: str = "Reacher-v5", **kwargs):
+        wrapped = gym.make(env_id, disable_env_checker=True, **kwargs)
+        self.max_episode_steps = wrapped.spec.max_episode_steps
+        self.env = wrapped.unwrapped
+        self.model = self.env.model
+        self.data = self.env.data
+        self.obs_dim = self.env.observation_space.shape[0]
+        self.act_dim = self.env.action_space.shape[0]
+        self.max_action = float(self.env.action_space.high[0])
+        self.t = 0  # steps taken in the current episode
+
+    def reset(self, seed: int | None = None) -> np.ndarray:
+        obs, _ = self.env.reset(seed=seed)
+        self.t = 0
+        return obs
+
+    def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool]:
+        obs, reward, terminated, _, _ = self.env.step(action)
+        self.t += 1
+        truncated = (not terminated) and self.t >= self.max_episode_steps
+        return obs, float(reward), bool(terminated), truncated
+
+    def physics_state(self) -> tuple[np.ndarray, np.ndarray]:
+        """(qpos, qvel): enough to put a simulator back into this state (value measurement)."""
+        return self.data.qpos.copy(), self.data.qvel.copy()
+
+    def get_state(self) -> dict:
+        """Everything needed to continue this episode exactly, including the RNG for resets."""
+        full = np.empty(mujoco.mj_stateSize(self.model, _FULL_STATE))
+        mujoco.mj_getState(self.model, self.data, full, _FULL_STATE)
+        # Plain lists (exact for float64) so checkpoints load with torch's weights_only unpickler.
+        return {"physics": full.tolist(), "t": self.t, "rng": self.env.np_random.bit_generator.state,
+                "obs": self.env._get_obs().tolist()}
+
+    def set_state(self, s: dict) -> np.ndarray:
+        mujoco.mj_setState(self.model, self.data, np.asarray(s["physics"], dtype=np.float64), _FULL_STATE)
+        mujoco.mj_forward(self.model, self.data)
+        self.t = int(s["t"])
+        self.env.np_random.bit_generator.state = s["rng"]
+        return np.asarray(s["obs"])
+
+    def close(self) -> None:
+        self.env.close()
+
+
+class LockstepReacher:
+    """n copies of the Reacher simulator stepped together in C, for Monte Carlo rollouts.
+
+    Physics runs through `mujoco.rollout` (no Python loop over copies). Observation and reward use
+    Reacher-v5's own formulas (`ReacherEnv._get_obs`, `_get_rew`); the fingertip and target
+    positions they need come from the planar forward kinematics of the two-link arm, with link
+    offsets read from the model, evaluated on the state after the step. (Reacher integrates with
+    RK4, and the environment reads `xpos` left over from the last RK4 stage, which differs from the
+    kinematics of the final state by ~1e-6, up to ~1e-3 at extreme joint velocities; positions,
+    velocities and actions are identical.)
+    """
+
+    def __init__(self, env: Env, n: int):
+        self.model = env.model
+        self.frame_skip = env.env.frame_skip
+        self.data = mujoco.MjData(self.model)
+        self.n = n
+        self.nq, self.nv = self.model.nq, self.model.nv
+        pos = {name: self.model.body(name).pos.copy() for name in ("body0", "body1", "fingertip", "target")}
+        self.base, self.link1, self.link2, self.target = pos["body0"], pos["body1"][0], pos["fingertip"][0], pos["target"]
+        self.qpos0 = self.model.qpos0.copy()  # joint reference positions (the target's slides have ref != 0)
+        self.state = np.zeros((n, mujoco.mj_stateSize(self.model, _PHYSICS)))
+
+    def restore(self, qpos: np.ndarray, qvel: np.ndarray) -> None:
+        """Put copy i into the state (qpos[i], qvel[i]), as `MujocoEnv.set_state` does."""
+        self.state[:] = 0.0
+        self.state[:, 1:1 + self.nq] = qpos
+        self.state[:, 1 + self.nq:1 + self.nq + self.nv] = qvel
+
+    def fingertip_minus_target(self, qpos: np.ndarray) -> np.ndarray:
+        """(x, y) of fingertip minus target: both bodies sit at the same height."""
+        q = qpos - self.qpos0
+        a1, a12 = q[:, 0], q[:, 0] + q[:, 1]
+        tip_x = self.base[0] + self.link1 * np.cos(a1) + self.link2 * np.cos(a12)
+        tip_y = self.base[1] + self.link1 * np.sin(a1) + self.link2 * np.sin(a12)
+        return np.stack([tip_x - (self.target[0] + q[:, 2]), tip_y - (self.target[1] + q[:, 3])], axis=1)
+
+    def step(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Apply actions (n, act_dim) for one environment step; return observations and rewards."""
+        control = np.repeat(np.asarray(actions, np.float64)[:, None, :], self.frame_skip, axis=1)
+        states, _ = rollout.rollout(self.model, self.data, self.state, control)
+        self.state[:] = states[:, -1]
+        qpos = self.state[:, 1:1 + self.nq]
+        qvel = self.state[:, 1 + self.nq:1 + self.nq + self.nv]
+        vec = self.fingertip_minus_target(qpos)
+        obs = np.concatenate([np.cos(qpos[:, :2]), np.sin(qpos[:, :2]), qpos[:, 2:], qvel[:, :2], vec], axis=1)
+        reward = -np.linalg.norm(vec, axis=1) - np.square(actions).sum(axis=1)
+        return obs, reward

@@ -1,0 +1,144 @@
+"""The TD3 update: clipped double Q, target smoothing, policy delay, soft updates."""
+
+import numpy as np
+import pytest
+import torch
+
+from td3core.agent import Batch, TD3Agent, soft_update
+from td3core.config import resolve
+from td3core.networks import Critic
+
+OBS, ACT = 10, 2
+
+
+def make_agent(method="td3", **over):
+    torch.manual_seed(0)
+    return TD3Agent(resolve(method, {"hidden": "32,32", **over}), OBS, ACT, max_action=1.0)
+
+
+def batch(n=64, seed=1):
+    g = torch.Generator().manual_seed(seed)
+    return Batch(torch.randn(n, OBS, generator=g), torch.rand(n, ACT, generator=g) * 2 - 1,
+                 torch.randn(n, 1, generator=g), torch.randn(n, OBS, generator=g),
+                 (torch.rand(n, 1, generator=g) > 0.2).float())
+
+
+def test_clipped_double_q_target_is_min_of_both_target_critics():
+    agent = make_agent("td3", target_policy_smoothing=False)
+    b = batch()
+    y = agent.bellman_target(b)
+    a_next = agent.actor_target(b.next_obs)
+    q = agent.critic_target(b.next_obs, a_next)
+    assert q.shape[0] == 2 and not torch.allclose(q[0], q[1])
+    expected = b.reward + b.not_done * 0.99 * torch.minimum(q[0], q[1])
+    torch.testing.assert_close(y, expected)
+
+
+def test_without_clipped_double_q_there_is_one_critic_and_its_target():
+    agent = make_agent("td3-cdq", target_policy_smoothing=False)
+    assert agent.critic.n_heads == 1
+    b = batch()
+    q1 = agent.critic_target(b.next_obs, agent.actor_target(b.next_obs))[0]
+    torch.testing.assert_close(agent.bellman_target(b), b.reward + b.not_done * 0.99 * q1)
+
+
+def test_terminal_transitions_do_not_bootstrap():
+    agent = make_agent()
+    b = batch()
+    b = b._replace(not_done=torch.zeros_like(b.not_done))
+    torch.testing.assert_close(agent.bellman_target(b), b.reward)
+
+
+def test_target_smoothing_noise_is_clipped_and_action_stays_in_bounds():
+    agent = make_agent(policy_noise=10.0, noise_clip=0.5)
+    obs = torch.randn(4096, OBS)
+    clean = agent.actor_target(obs)
+    noisy = agent.target_action(obs)
+    diff = noisy - clean
+    assert noisy.abs().max() <= 1.0
+    # Far inside the bounds the noise shows unclipped by the action bound: at most noise_clip.
+    inside = (clean.abs() < 0.4)
+    assert diff[inside].abs().max() <= 0.5 + 1e-6
+    assert diff[inside].abs().max() > 0.45  # the huge std really hits the clip
+    off = make_agent(target_policy_smoothing=False)
+    torch.testing.assert_close(off.target_action(obs), off.actor_target(obs))
+
+
+def test_actor_and_targets_update_exactly_every_d_critic_updates():
+    for d in (1, 2, 3):
+        agent = make_agent(policy_delay=d)
+        changes = []
+        for i in range(1, 7):
+            before = [p.clone() for p in (*agent.actor.parameters(), *agent.actor_target.parameters(),
+                                          *agent.critic_target.parameters())]
+            agent.update(batch(seed=i))
+            after = [*agent.actor.parameters(), *agent.actor_target.parameters(), *agent.critic_target.parameters()]
+            changed = [not torch.equal(a, b) for a, b in zip(before, after)]
+            assert all(changed) or not any(changed)
+            changes.append(all(changed))
+        assert changes == [i % d == 0 for i in range(1, 7)], d
+        assert agent.actor_updates == 6 // d and agent.critic_updates == 6
+
+
+def test_critic_updates_every_step():
+    agent = make_agent(policy_delay=4)
+    before = [p.clone() for p in agent.critic.parameters()]
+    agent.update(batch())
+    assert all(not torch.equal(a, b) for a, b in zip(before, agent.critic.parameters()))
+
+
+def test_soft_update_arithmetic_and_tau_one_copies():
+    src, dst = Critic(OBS, ACT, (8, 8)), Critic(OBS, ACT, (8, 8))
+    old = [p.clone() for p in dst.parameters()]
+    soft_update(dst, src, 0.1)
+    for o, s, d in zip(old, src.parameters(), dst.parameters()):
+        torch.testing.assert_close(d, 0.1 * s + 0.9 * o)
+    soft_update(dst, src, 1.0)
+    assert all(torch.equal(s, d) for s, d in zip(src.parameters(), dst.parameters()))
+
+
+def test_fixed_actor_mode_never_changes_the_actor():
+    torch.manual_seed(0)
+    agent = TD3Agent(resolve("td3", {"hidden": "32,32", "policy_delay": 1}), OBS, ACT, 1.0, fixed_actor=True)
+    actor = [p.clone() for p in agent.actor.parameters()]
+    critic_t = [p.clone() for p in agent.critic_target.parameters()]
+    for i in range(5):
+        agent.update(batch(seed=i))
+    assert all(torch.equal(a, b) for a, b in zip(actor, agent.actor.parameters()))
+    assert all(torch.equal(a, b) for a, b in zip(actor, agent.actor_target.parameters()))
+    assert not all(torch.equal(a, b) for a, b in zip(critic_t, agent.critic_target.parameters()))
+
+
+def test_critic_heads_match_independent_linear_layers():
+    """The stacked critic is two ordinary MLPs: head i equals nn.Linear layers holding its weights."""
+    c = Critic(OBS, ACT, (16, 12), n_heads=2, action_layer=0)
+    obs, act = torch.randn(5, OBS), torch.randn(5, ACT)
+    q = c(obs, act)
+    for i in range(2):
+        x = torch.cat([obs, act], 1)
+        for l, (w, b) in enumerate(zip(c.weights, c.biases)):
+            x = x @ w[i] + b[i]
+            if l < 2:
+                x = torch.relu(x)
+        torch.testing.assert_close(q[i], x)
+    torch.testing.assert_close(c.q1(obs, act), q[0])
+
+
+def test_ddpg_critic_takes_the_action_at_the_second_layer():
+    c = Critic(OBS, ACT, (40, 30), n_heads=1, action_layer=1)
+    assert c.weights[0].shape == (1, OBS, 40) and c.weights[1].shape == (1, 40 + ACT, 30)
+    assert c(torch.randn(3, OBS), torch.randn(3, ACT)).shape == (1, 3, 1)
+
+
+def test_method_presets_differ_from_td3_only_in_their_component():
+    td3 = resolve("td3").to_dict()
+    for method, field, value in [("td3-cdq", "clipped_double_q", False), ("td3-dp", "policy_delay", 1),
+                                 ("td3-tps", "target_policy_smoothing", False)]:
+        cfg = resolve(method).to_dict()
+        assert {k for k in td3 if td3[k] != cfg[k]} == {"method", field} and cfg[field] == value
+    ddpg = resolve("ddpg")
+    assert (ddpg.hidden, ddpg.actor_lr, ddpg.critic_lr, ddpg.critic_weight_decay, ddpg.tau, ddpg.batch_size) == (
+        (400, 300), 1e-4, 1e-3, 1e-2, 1e-3, 64)
+    ours = resolve("ourddpg")
+    assert (ours.hidden, ours.batch_size, ours.clipped_double_q, ours.policy_delay, ours.target_policy_smoothing) == (
+        (256, 256), 256, False, 1, False)

@@ -1,0 +1,158 @@
+"""Whole runs through the command line: determinism, resume after a kill, divergence, bad input."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import torch
+
+TINY = ["--hidden", "32,32", "--batch-size", "32", "--start-steps", "200", "--eval-every", "500",
+        "--eval-episodes", "2", "--log-every", "500"]
+
+
+def run(out, *extra, check=True):
+    cmd = [sys.executable, "-m", "td3core", "train", "--out", str(out), *TINY, *extra]
+    p = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+    if check and p.returncode:
+        raise AssertionError(p.stdout + p.stderr)
+    return p
+
+
+def test_same_arguments_give_identical_evaluations(tmp_path):
+    run(tmp_path / "a", "--total-steps", "1000", "--seed", "3")
+    run(tmp_path / "b", "--total-steps", "1000", "--seed", "3")
+    run(tmp_path / "c", "--total-steps", "1000", "--seed", "4")
+    a, b, c = ((tmp_path / x / "evaluations.csv").read_bytes() for x in "abc")
+    assert a == b and a != c
+    assert (tmp_path / "a" / "actor.pt").exists() and not (tmp_path / "a" / "checkpoint.pt").exists()
+    rows = a.decode().splitlines()
+    assert rows[0] == "step,mean_return,std_return,episode_returns"
+    assert [int(r.split(",")[0]) for r in rows[1:]] == [0, 500, 1000]
+
+
+def test_killed_run_resumes_to_the_same_evaluations(tmp_path):
+    args = ["--total-steps", "2500", "--checkpoint-every", "500", "--seed", "1", "--measure-every", "1000",
+            "--value-states", "500", "--true-value-rollouts", "50", "--true-value-horizon", "60"]
+    run(tmp_path / "whole", *args)
+
+    out = tmp_path / "killed"
+    cmd = [sys.executable, "-m", "td3core", "train", "--out", str(out), *TINY, *args]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.time() + 300
+    while not (out / "checkpoint.pt").exists() and proc.poll() is None and time.time() < deadline:
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    assert (out / "checkpoint.pt").exists() and not (out / "run.json").exists()
+    assert not (out / "evaluations.csv").exists()  # nothing half-written among the final outputs
+
+    p = run(out, *args)
+    assert "resumed from" in p.stdout
+    info = json.loads((out / "run.json").read_text())
+    assert info["resumed_from"] in (500, 1000, 1500, 2000)
+    for name in ("evaluations.csv", "values.csv"):
+        assert (out / name).read_bytes() == (tmp_path / "whole" / name).read_bytes(), name
+    for name in ("actor.pt", "critic.pt"):
+        a = torch.load(out / name, weights_only=True)
+        b = torch.load(tmp_path / "whole" / name, weights_only=True)
+        assert all(torch.equal(a[k], b[k]) for k in a)
+
+
+def _partial_checkpoint(tmp_path, *extra):
+    """A run stopped right after its first checkpoint (SIGKILL once the file appears)."""
+    out = tmp_path / "run"
+    cmd = [sys.executable, "-m", "td3core", "train", "--out", str(out), *TINY, "--total-steps", "100000",
+           "--checkpoint-every", "300", *extra]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    while not (out / "checkpoint.pt").exists() and proc.poll() is None:
+        time.sleep(0.05)
+    proc.kill()
+    proc.wait()
+    return out
+
+
+def test_checkpoint_with_other_hyperparameters_is_refused_by_name(tmp_path):
+    out = _partial_checkpoint(tmp_path)
+    before = (out / "checkpoint.pt").read_bytes()
+    p = run(out, "--total-steps", "100000", "--checkpoint-every", "300", "--tau", "0.01", check=False)
+    assert p.returncode != 0
+    assert "checkpoint.pt" in p.stderr and "tau" in p.stderr
+    assert (out / "checkpoint.pt").read_bytes() == before  # nothing lost
+    assert not (out / "run.json").exists()
+
+
+def test_truncated_checkpoint_is_reported_and_restart_starts_over(tmp_path):
+    out = _partial_checkpoint(tmp_path)
+    data = (out / "checkpoint.pt").read_bytes()
+    (out / "checkpoint.pt").write_bytes(data[: len(data) // 2])
+    p = run(out, "--total-steps", "600", check=False)
+    assert p.returncode != 0 and "checkpoint.pt" in p.stderr and "cannot be loaded" in p.stderr
+    p = run(out, "--total-steps", "600", "--restart")
+    assert "starting over" in p.stdout
+    assert json.loads((out / "run.json").read_text())["resumed_from"] is None
+
+
+def test_divergence_is_recorded_not_a_crash(tmp_path):
+    out = tmp_path / "div"
+    run(out, "--total-steps", "3000", "--divergence-bound", "1e-3", "--seed", "0")
+    info = json.loads((out / "run.json").read_text())
+    assert info["diverged"] is True and info["diverged_step"] == 1000 and info["completed_steps"] == 1000
+    assert (out / "evaluations.csv").read_text().splitlines()[-1].startswith("1000,")
+
+
+def test_fixed_actor_mode_trains_critic_only(tmp_path):
+    run(tmp_path / "src", "--total-steps", "400")
+    actor = tmp_path / "src" / "actor.pt"
+    run(tmp_path / "fixed", "--total-steps", "700", "--fixed-actor", str(actor), "--tau", "1")
+    a, b = torch.load(actor, weights_only=True), torch.load(tmp_path / "fixed" / "actor.pt", weights_only=True)
+    assert all(torch.equal(a[k], b[k]) for k in a)
+    c0 = torch.load(tmp_path / "src" / "critic.pt", weights_only=True)
+    c1 = torch.load(tmp_path / "fixed" / "critic.pt", weights_only=True)
+    assert not all(torch.equal(c0[k], c1[k]) for k in c0)
+
+
+@pytest.mark.parametrize("args, names", [
+    (["--method", "td4"], "method"),
+    (["--total-steps", "-1"], "total_steps"),
+    (["--tau", "0"], "tau"),
+    (["--tau", "1.5"], "tau"),
+    (["--policy-delay", "0"], "policy_delay"),
+    (["--config", "/no/such/file.yaml"], "/no/such/file.yaml"),
+    (["--hidden", "abc"], "hidden"),
+    (["--threads", "0"], "threads"),
+])
+def test_bad_input_names_the_argument_and_writes_nothing(tmp_path, args, names):
+    out = tmp_path / "out"
+    p = run(out, *args, check=False)
+    assert p.returncode != 0 and names in p.stderr, p.stderr
+    assert not out.exists()
+
+
+def test_unparsable_config_file_is_named(tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("tau: [unclosed\n")
+    p = run(tmp_path / "out", "--config", str(bad), check=False)
+    assert p.returncode != 0 and "bad.yaml" in p.stderr
+    bad.write_text("taus: 0.1\n")
+    p = run(tmp_path / "out", "--config", str(bad), check=False)
+    assert p.returncode != 0 and "taus" in p.stderr
+
+
+def test_finished_run_is_not_overwritten(tmp_path):
+    run(tmp_path / "r", "--total-steps", "300")
+    before = (tmp_path / "r" / "evaluations.csv").read_bytes()
+    p = run(tmp_path / "r", "--total-steps", "300", "--seed", "9", check=False)
+    assert p.returncode != 0 and "run.json" in p.stderr
+    assert (tmp_path / "r" / "evaluations.csv").read_bytes() == before
+
+
+def test_presets_command_prints_every_method():
+    p = subprocess.run([sys.executable, "-m", "td3core", "presets"], capture_output=True, text=True, check=True)
+    presets = json.loads(p.stdout)
+    assert set(presets) == {"td3", "td3-cdq", "td3-dp", "td3-tps", "ourddpg", "ddpg"}
+    assert presets["td3-dp"]["policy_delay"] == 1 and presets["td3"]["policy_delay"] == 2

@@ -43,7 +43,7 @@ def new_axes(title: str, figsize=(6.4, 4.2)):
     fig, ax = plt.subplots(figsize=figsize, constrained_layout=True)
     ax.set_title(title)
     ax.set_xlabel("environment steps")
-    ax.set_ylabel("average return (10 evaluation episodes)")
+    ax.set_ylabel("average return of the evaluation episodes")
     ax.grid(alpha=0.3)
     return fig, ax
 

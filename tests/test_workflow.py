@@ -273,7 +273,7 @@ def test_killed_run_resumes_from_its_checkpoint(tmp_path, presets):
     run = next(m.run for m in study_grid.experiment_members(cfg, "learning_curve", presets))
     target = f"{run.dir}/run.json"
     cmd = [sys.executable, "-m", "snakemake", "-s", str(REPO / "Snakefile"), "--directory", str(tmp_path),
-           "--cores", "1", "--config", "scale=smoke", target]
+           target, "--cores", "1", "--config", "scale=smoke"]  # targets before --config (nargs=*)
     proc = subprocess.Popen(cmd, cwd=REPO, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                             start_new_session=True)
     checkpoint = tmp_path / run.dir / "checkpoint.pt"
@@ -286,6 +286,7 @@ def test_killed_run_resumes_from_its_checkpoint(tmp_path, presets):
     os.killpg(proc.pid, signal.SIGKILL)  # snakemake and its training job, as a crash would
     proc.wait()
     assert checkpoint.exists()
-    snakemake("--cores", "1", "--config", "scale=smoke", target, workdir=tmp_path)
+    snakemake("--unlock", workdir=tmp_path)  # a killed snakemake leaves its lock
+    snakemake(target, "--cores", "1", "--config", "scale=smoke", workdir=tmp_path)
     info = json.loads((tmp_path / target).read_text())
     assert info["resumed_from"] is not None and info["completed_steps"] == run.steps

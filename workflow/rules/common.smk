@@ -1,6 +1,7 @@
 # Shared helpers: config validation, the experiment grid and the list of final targets.
 import glob
 import os
+import shlex
 import sys
 
 from snakemake.exceptions import WorkflowError
@@ -20,6 +21,10 @@ try:
 except study_grid.ConfigError as e:
     raise WorkflowError(f"config.yaml (or --config/--configfile): {e}") from None
 validate(config, "../schemas/config.schema.yaml")
+
+# Jobs run `python -m td3core` from wherever --directory points. A shell prefix, not a param, so
+# that moving the repository does not count as a parameter change that retrains every run.
+shell.prefix(f"export PYTHONPATH={shlex.quote(REPO)}${{{{PYTHONPATH:+:$PYTHONPATH}}}}; ")
 
 SCALE = config["scale"]
 SETTINGS = config["scales"][SCALE]

@@ -23,7 +23,6 @@ rule fig1_render:
             category="Environment",
         ),
     params:
-        repo=REPO,
         seed=1000,  # an episode (target position) the policy never trained on
         frames=8,
     conda:
@@ -33,8 +32,7 @@ rule fig1_render:
     threads: 1
     shell:
         # MuJoCo's offscreen renderer without a display: EGL (Mesa, software) by default.
-        "MUJOCO_GL=${{MUJOCO_GL:-egl}} PYTHONPATH={params.repo}${{PYTHONPATH:+:$PYTHONPATH}}"
-        " python -m td3core render"
+        "MUJOCO_GL=${{MUJOCO_GL:-egl}} python -m td3core render"
         " --out-scene {output.scene} --actor {input.actor}"
         " --out-filmstrip {output.filmstrip} --gif {output.gif}"
         " --seed {params.seed} --frames {params.frames} > {log} 2>&1"

@@ -28,7 +28,6 @@ rule train:
         f"results/benchmarks/train/{RUN}.tsv"
     params:
         out=lambda wildcards, output: os.path.dirname(output.run_json),
-        repo=REPO,
         eval_every=SETTINGS["eval_every"],
         measure_every=SETTINGS["measurement"]["measure_every"],
         extra=train_extra_args,
@@ -42,8 +41,7 @@ rule train:
         mem_mb=lambda wildcards: 1500 + int(wildcards.steps) // 500,
     shell:
         # >> keeps the log of an interrupted attempt above the resumed one.
-        "PYTHONPATH={params.repo}${{PYTHONPATH:+:$PYTHONPATH}}"
-        " python -m td3core train --method {wildcards.method} --seed {wildcards.seed}"
+        "python -m td3core train --method {wildcards.method} --seed {wildcards.seed}"
         " --out {params.out} --total-steps {wildcards.steps}"
         " --tau {wildcards.tau} --policy-delay {wildcards.d}"
         " --eval-every {params.eval_every} --measure-every {params.measure_every}"

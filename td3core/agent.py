@@ -8,13 +8,13 @@
 
 from __future__ import annotations
 
-import contextlib
 import copy
 from typing import NamedTuple
 
 import numpy as np
 import torch
 
+from td3core import backprop
 from td3core.config import TD3Config
 from td3core.networks import Actor, Critic
 
@@ -37,6 +37,11 @@ def soft_update(target: torch.nn.Module, source: torch.nn.Module, tau: float) ->
         torch._foreach_lerp_(t_params, s_params, tau)
 
 
+def _set_grads(params: list[torch.nn.Parameter], grads: list[torch.Tensor]) -> None:
+    for p, g in zip(params, grads):
+        p.grad = g
+
+
 def _adam(params, lr: float, weight_decay: float) -> torch.optim.Adam:
     # The fused kernel updates every tensor in one pass: ~10% of a step on CPU (same arithmetic).
     return torch.optim.Adam(params, lr=lr, weight_decay=weight_decay, fused=True)
@@ -57,18 +62,17 @@ class TD3Agent:
         self.critic = Critic(obs_dim, act_dim, cfg.hidden, n_heads, cfg.critic_action_layer).to(self.device)
         self.actor_target = copy.deepcopy(self.actor).requires_grad_(False)
         self.critic_target = copy.deepcopy(self.critic).requires_grad_(False)
-        self.actor_opt = _adam(self.actor.parameters(), cfg.actor_lr, 0.0)
-        self.critic_opt = _adam(self.critic.parameters(), cfg.critic_lr, cfg.critic_weight_decay)
+        # Parameter order matches the gradients backprop returns: critic weights then biases
+        # (per layer), actor weight0, bias0, weight1, ...
+        self.critic_params = [*self.critic.weights, *self.critic.biases]
+        self.actor_params = list(self.actor.parameters())
+        self.actor_opt = _adam(self.actor_params, cfg.actor_lr, 0.0)
+        self.critic_opt = _adam(self.critic_params, cfg.critic_lr, cfg.critic_weight_decay)
         self.noise_gen = torch.Generator(device=self.device).manual_seed(cfg.seed)
         self.critic_updates = 0
         self.actor_updates = 0
         # Largest |Q| of the latest batch, kept as a tensor so the hot loop never syncs on it.
         self.last_q_abs_max = torch.zeros((), device=self.device)
-
-    def precision_context(self):
-        if self.cfg.precision == "bf16":
-            return torch.autocast(device_type=self.device.type, dtype=torch.bfloat16)
-        return contextlib.nullcontext()
 
     @torch.no_grad()
     def act(self, obs: np.ndarray) -> np.ndarray:
@@ -93,25 +97,32 @@ class TD3Agent:
         # not_done is 0 only at true terminations: a time-limit truncation still bootstraps.
         return b.reward + b.not_done * self.cfg.discount * q_next
 
+    @torch.no_grad()
     def update(self, b: Batch) -> None:
-        with self.precision_context():
-            y = self.bellman_target(b)
-            q = self.critic(b.obs, b.action)
-            # Sum over heads of each head's MSE, as in the paper: every critic regresses to y.
-            critic_loss = (q.float() - y.float()).pow(2).mean(dim=(1, 2)).sum()
-        self.critic_opt.zero_grad(set_to_none=True)
-        critic_loss.backward()
+        """One critic step; every d-th call also an actor step and the target updates.
+
+        Gradients come from the closed-form backward passes in `backprop` (same function as
+        autograd on the modules, checked in the tests, without building a graph per step).
+        """
+        y = self.bellman_target(b)
+        q, inputs = backprop.critic_forward(self.critic, b.obs, b.action)
+        # Loss = sum over heads of each head's mean squared error to y (every critic regresses to y).
+        grad_q = (q - y).mul_(2.0 / q.shape[1])
+        w_grads, b_grads, _ = backprop.critic_backward(self.critic, inputs, grad_q)
+        _set_grads(self.critic_params, [*w_grads, *b_grads])
         self.critic_opt.step()
         self.critic_updates += 1
-        self.last_q_abs_max = q.detach().abs().max()
+        self.last_q_abs_max = q.abs().max()
 
         if self.critic_updates % self.cfg.policy_delay == 0:
             if not self.fixed_actor:
-                with self.precision_context():
-                    actor_loss = -self.critic.q1(b.obs, self.actor(b.obs)).float().mean()
-                self.actor_opt.zero_grad(set_to_none=True)
-                # Only the actor's gradients are needed; the critic's are left untouched.
-                actor_loss.backward(inputs=list(self.actor.parameters()))
+                # Deterministic policy gradient through the first head: loss = -mean Q1(s, pi(s)).
+                a, cache = backprop.actor_forward(self.actor, b.obs)
+                q1, q1_inputs = backprop.critic_forward(self.critic, b.obs, a, heads=slice(0, 1))
+                grad_q1 = torch.full_like(q1, -1.0 / q1.shape[1])
+                _, _, grad_a = backprop.critic_backward(self.critic, q1_inputs, grad_q1, heads=slice(0, 1),
+                                                        need_weights=False, need_action=True)
+                _set_grads(self.actor_params, backprop.actor_backward(self.actor, cache, grad_a))
                 self.actor_opt.step()
                 self.actor_updates += 1
                 soft_update(self.actor_target, self.actor, self.cfg.tau)

@@ -41,6 +41,7 @@ class Critic(nn.Module):
     def __init__(self, obs_dim: int, act_dim: int, hidden: tuple[int, ...] = (256, 256),
                  n_heads: int = 2, action_layer: int = 0):
         super().__init__()
+        self.obs_dim, self.act_dim = obs_dim, act_dim
         self.n_heads = n_heads
         self.action_layer = action_layer
         sizes_in, width = [], obs_dim

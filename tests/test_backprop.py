@@ -1,0 +1,67 @@
+"""The hand-written backward passes and the fast update compute what autograd computes."""
+
+import pytest
+import torch
+
+from td3core import backprop
+from td3core.agent import Batch, TD3Agent
+from td3core.config import resolve
+from td3core.networks import Actor, Critic
+from reference_td3 import ReferenceTD3
+
+OBS, ACT = 10, 2
+
+
+@pytest.mark.parametrize("heads, action_layer", [(2, 0), (1, 0), (1, 1), (2, 1)])
+def test_critic_backward_matches_autograd(heads, action_layer):
+    torch.manual_seed(0)
+    c = Critic(OBS, ACT, (24, 16), heads, action_layer)
+    obs, act, y = torch.randn(32, OBS), torch.randn(32, ACT, requires_grad=True), torch.randn(32, 1)
+    loss = (c(obs, act) - y).pow(2).mean(dim=(1, 2)).sum()
+    loss.backward()
+    with torch.no_grad():
+        q, inputs = backprop.critic_forward(c, obs, act)
+        w, b, ga = backprop.critic_backward(c, inputs, (q - y) * 2 / 32, need_action=True)
+    for p, g in zip([*c.weights, *c.biases], [*w, *b]):
+        torch.testing.assert_close(g, p.grad, rtol=1e-5, atol=1e-6)
+    torch.testing.assert_close(ga, act.grad, rtol=1e-5, atol=1e-6)
+
+
+def test_actor_backward_matches_autograd():
+    torch.manual_seed(0)
+    a = Actor(OBS, ACT, (24, 16), max_action=2.0)
+    obs, ga = torch.randn(32, OBS), torch.randn(32, ACT)
+    (a(obs) * ga).sum().backward()
+    with torch.no_grad():
+        out, cache = backprop.actor_forward(a, obs)
+        grads = backprop.actor_backward(a, cache, ga)
+    torch.testing.assert_close(out, a(obs).detach())
+    for p, g in zip(a.parameters(), grads):
+        torch.testing.assert_close(g, p.grad, rtol=1e-5, atol=1e-6)
+
+
+@pytest.mark.parametrize("method", ["td3", "td3-cdq", "td3-tps", "ourddpg", "ddpg"])
+def test_fast_update_equals_straightforward_update(method):
+    """Same weights, same batches, same smoothing noise: same new weights after several updates."""
+    torch.manual_seed(0)
+    cfg = resolve(method, {"hidden": "64,48"})
+    fast = TD3Agent(cfg, OBS, ACT, 1.0)
+    ref = ReferenceTD3(fast)
+    g = torch.Generator().manual_seed(5)
+    for step in range(4):
+        n = 64
+        b = Batch(torch.randn(n, OBS, generator=g), torch.rand(n, ACT, generator=g) * 2 - 1,
+                  torch.randn(n, 1, generator=g), torch.randn(n, OBS, generator=g), torch.ones(n, 1))
+        # The reference draws the same smoothing noise the fast agent is about to draw.
+        noise = torch.randn((n, ACT), generator=fast.noise_gen.clone_state())
+        fast.update(b)
+        ref.train(b, noise)
+    for h, net in enumerate(ref.critics):
+        for l, lin in enumerate(net.layers):
+            torch.testing.assert_close(fast.critic.weights[l][h].t(), lin.weight, rtol=1e-4, atol=1e-6)
+            torch.testing.assert_close(fast.critic.biases[l][h, 0], lin.bias, rtol=1e-4, atol=1e-6)
+    for p, rp in zip(fast.actor.parameters(), ref.actor.parameters()):
+        torch.testing.assert_close(p, rp, rtol=1e-4, atol=1e-6)
+    for h, net in enumerate(ref.critic_targets):
+        for l, lin in enumerate(net.layers):
+            torch.testing.assert_close(fast.critic_target.weights[l][h].t(), lin.weight, rtol=1e-4, atol=1e-6)

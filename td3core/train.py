@@ -126,6 +126,9 @@ def _config_differences(saved: dict, cfg: TD3Config) -> list[str]:
 def train(cfg: TD3Config, opts: RunOptions, log: Callable[[str], None] = print) -> dict:
     """Run (or resume) one training run and write its outputs; returns the run.json content."""
     torch.set_num_threads(opts.threads)
+    # bf16 (opt-in): oneDNN runs the fp32 matrix products with bf16 inputs on AMX/AVX512-BF16 units,
+    # accumulating in fp32; weights, optimiser state and everything elementwise stay fp32.
+    torch.backends.mkldnn.matmul.fp32_precision = "bf16" if cfg.precision == "bf16" else "none"
     device = resolve_device(opts.device)
     torch.manual_seed(cfg.seed)
     env, eval_env = Env(cfg.env_id), Env(cfg.env_id)
@@ -196,7 +199,7 @@ def train(cfg: TD3Config, opts: RunOptions, log: Callable[[str], None] = print) 
 
     if start_step == 0:
         do_evaluation(0)
-    learn_t, learn_steps = 0.0, 0
+    learn_t, update_t, learn_steps = 0.0, 0.0, 0
     last_log_t, last_log_step = time.perf_counter(), start_step
     act_low, act_high = -env.max_action, env.max_action
     step = start_step
@@ -213,8 +216,11 @@ def train(cfg: TD3Config, opts: RunOptions, log: Callable[[str], None] = print) 
         buffer.add(obs, action, reward, next_obs, terminated, qpos, qvel, episode_t)
         obs = env.reset() if (terminated or truncated) else next_obs
         if step >= cfg.start_steps:
+            tock = time.perf_counter()
             agent.update(buffer.sample(rng, cfg.batch_size, device))
-            learn_t += time.perf_counter() - tick
+            done = time.perf_counter()
+            update_t += done - tock
+            learn_t += done - tick
             learn_steps += 1
         step += 1
 
@@ -243,6 +249,8 @@ def train(cfg: TD3Config, opts: RunOptions, log: Callable[[str], None] = print) 
         "completed_steps": step, "total_seconds": round(total, 3),
         "steps_per_second": round((step - start_step) / max(time.perf_counter() - t0, 1e-9), 2),
         "learning_steps_per_second": round(learn_steps / learn_t, 2) if learn_t else None,
+        # Share of a learning step spent sampling the minibatch and updating the networks.
+        "update_share": round(update_t / learn_t, 4) if learn_t else None,
         "diverged": hist.diverged_step is not None, "diverged_step": hist.diverged_step,
         "resumed_from": resumed_from, "device": str(device), "threads": opts.threads,
         "fixed_actor": str(opts.fixed_actor) if opts.fixed_actor else None,

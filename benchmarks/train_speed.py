@@ -1,0 +1,189 @@
+"""Training speed side by side: this project's TD3 against the authors'-style update and SB3's TD3.
+
+    python benchmarks/train_speed.py                 # full table (needs benchmarks/requirements.txt for SB3)
+    python benchmarks/train_speed.py --steps 300 --reps 1 --threads 1 --impls ours,authors   # a smoke run
+
+Each measurement is a fresh process that fills 1000 uniform-random steps (the start phase) and then
+times N learning steps of Reacher-v5 (act with exploration noise, env step, store, sample, update).
+Implementations alternate inside every repetition so that drift of a shared machine hits all alike;
+the table shows the median steps/s over repetitions, and each ratio's median with its min-max.
+
+- ours: `td3core.train.train` itself (the real training loop), fp32 and bf16.
+- authors: the straightforward update of tests/reference_td3.py (two critic modules, autograd,
+  per-tensor Adam, per-parameter soft-update loop) in the authors' main-loop shape (sfujim/TD3).
+- sb3: Stable-Baselines3 TD3 with the same hyper-parameters (256-256, batch 256, lr 3e-4,
+  train_freq 1, one gradient step, policy delay 2, target noise 0.2 clipped 0.5, N(0, 0.1)).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+START = 1000
+
+
+def worker_ours(steps: int, threads: int, precision: str) -> dict:
+    from td3core.config import resolve
+    from td3core.train import RunOptions, train
+
+    cfg = resolve("td3", {"total_steps": START + steps, "eval_every": 10**9, "eval_episodes": 1,
+                          "checkpoint_every": 0, "precision": precision})
+    with tempfile.TemporaryDirectory() as d:
+        info = train(cfg, RunOptions(out=Path(d), threads=threads, device="cpu", log_every=10**9), log=lambda s: None)
+    return {"steps_per_second": info["learning_steps_per_second"], "update_share": info["update_share"]}
+
+
+def worker_authors(steps: int, threads: int, precision: str) -> dict:
+    import numpy as np
+    import torch
+
+    sys.path.insert(0, str(ROOT / "tests"))
+    from reference_td3 import ReferenceTD3
+    from td3core.agent import Batch, TD3Agent
+    from td3core.config import resolve
+    from td3core.envs import Env
+
+    torch.set_num_threads(threads)
+    torch.manual_seed(0)
+    cfg = resolve("td3")
+    env = Env()
+    agent = ReferenceTD3(TD3Agent(cfg, env.obs_dim, env.act_dim, env.max_action))
+    n = START + steps
+    # The authors' ReplayBuffer: numpy arrays, a float tensor per field per sample.
+    buf = {k: np.zeros((n, dim)) for k, dim in (("s", env.obs_dim), ("a", env.act_dim), ("r", 1),
+                                                  ("s2", env.obs_dim), ("nd", 1))}
+    rng = np.random.default_rng(0)
+    obs = env.reset(seed=0)
+    update_t, t0 = 0.0, None
+    for t in range(n):
+        if t == START:
+            t0 = time.perf_counter()
+        if t < START:
+            a = rng.uniform(-1, 1, env.act_dim)
+        else:
+            with torch.no_grad():
+                a = agent.actor(torch.FloatTensor(obs.reshape(1, -1))).numpy().flatten()
+            a = (a + rng.normal(0, 0.1, env.act_dim)).clip(-1, 1)
+        nxt, r, term, trunc = env.step(a)
+        for k, v in (("s", obs), ("a", a), ("r", r), ("s2", nxt), ("nd", 1.0 - term)):
+            buf[k][t] = v
+        obs = env.reset() if term or trunc else nxt
+        if t >= START:
+            tick = time.perf_counter()
+            idx = rng.integers(0, t + 1, size=256)
+            b = Batch(*(torch.FloatTensor(buf[k][idx]) for k in ("s", "a", "r", "s2", "nd")))
+            agent.train(b, torch.randn(256, env.act_dim))
+            update_t += time.perf_counter() - tick
+    total = time.perf_counter() - t0
+    return {"steps_per_second": steps / total, "update_share": update_t / total}
+
+
+def worker_sb3(steps: int, threads: int, precision: str) -> dict:
+    import gymnasium as gym
+    import numpy as np
+    import torch
+    from stable_baselines3 import TD3
+    from stable_baselines3.common.callbacks import BaseCallback
+    from stable_baselines3.common.noise import NormalActionNoise
+
+    torch.set_num_threads(threads)
+
+    class Clock(BaseCallback):
+        def _on_step(self) -> bool:
+            if self.num_timesteps == START:
+                self.t0 = time.perf_counter()
+            return True
+
+    env = gym.make("Reacher-v5")
+    model = TD3("MlpPolicy", env, learning_rate=3e-4, buffer_size=START + steps, learning_starts=START,
+                batch_size=256, tau=0.005, gamma=0.99, train_freq=1, gradient_steps=1, policy_delay=2,
+                target_policy_noise=0.2, target_noise_clip=0.5, device="cpu", seed=0,
+                action_noise=NormalActionNoise(np.zeros(2), 0.1 * np.ones(2)),
+                policy_kwargs={"net_arch": [256, 256]})
+    clock = Clock()
+    model.learn(total_timesteps=START + steps, callback=clock)
+    return {"steps_per_second": steps / (time.perf_counter() - clock.t0), "update_share": None}
+
+
+WORKERS = {"ours": worker_ours, "authors": worker_authors, "sb3": worker_sb3}
+
+
+def measure(impl: str, steps: int, threads: int, precision: str) -> dict:
+    cmd = [sys.executable, __file__, "--worker", impl, "--steps", str(steps), "--threads", str(threads),
+           "--precision", precision]
+    env = {**os.environ, "OMP_NUM_THREADS": str(threads)}
+    out = subprocess.run(cmd, capture_output=True, text=True, env=env, cwd=ROOT)
+    if out.returncode:
+        raise RuntimeError(f"{impl} worker failed:\n{out.stderr[-2000:]}")
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def main() -> int:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--steps", type=int, default=3000, help="timed learning steps per measurement")
+    p.add_argument("--reps", type=int, default=3, help="repetitions (implementations alternate within each)")
+    p.add_argument("--threads", default="1,2", help="comma-separated torch thread counts")
+    p.add_argument("--impls", default="ours,authors,sb3", help="comma-separated subset of ours,authors,sb3")
+    p.add_argument("--precisions", default="fp32,bf16", help="precisions of 'ours'")
+    p.add_argument("--json", type=Path, help="also write every measurement here")
+    p.add_argument("--worker", help=argparse.SUPPRESS)
+    p.add_argument("--precision", default="fp32", help=argparse.SUPPRESS)
+    a = p.parse_args()
+    if a.worker:
+        print(json.dumps(WORKERS[a.worker](a.steps, int(a.threads), a.precision)))
+        return 0
+
+    impls = a.impls.split(",")
+    if "sb3" in impls:
+        try:
+            import stable_baselines3  # noqa: F401
+        except ImportError:
+            print("stable-baselines3 is not installed (pip install -r benchmarks/requirements.txt); skipping sb3")
+            impls.remove("sb3")
+    variants = [(i, pr) for i in impls for pr in (a.precisions.split(",") if i == "ours" else ["fp32"])]
+    threads = [int(t) for t in a.threads.split(",")]
+    results: dict[tuple, list[dict]] = {}
+    for rep in range(a.reps):
+        for t in threads:
+            for impl, pr in variants:
+                r = measure(impl, a.steps, t, pr)
+                results.setdefault((impl, pr, t), []).append(r)
+                print(f"rep {rep + 1}/{a.reps}  {impl:8s} {pr}  threads {t}: {r['steps_per_second']:.1f} steps/s",
+                      file=sys.stderr, flush=True)
+
+    def sps(key):
+        return [r["steps_per_second"] for r in results[key]]
+
+    print(f"\nReacher-v5 learning phase, {a.steps} timed steps x {a.reps} reps, torch threads as shown\n")
+    print("| implementation | precision | threads | steps/s (median) | update share | vs authors | vs sb3 |")
+    print("|---|---|---|---|---|---|---|")
+    for t in threads:
+        for impl, pr in variants:
+            key = (impl, pr, t)
+            share = [r["update_share"] for r in results[key] if r["update_share"] is not None]
+            cols = []
+            for base in ("authors", "sb3"):
+                bkey = (base, "fp32", t)
+                if bkey in results and impl != base:
+                    ratios = [x / y for x, y in zip(sps(key), sps(bkey))]
+                    cols.append(f"{statistics.median(ratios):.2f}x ({min(ratios):.2f}-{max(ratios):.2f})")
+                else:
+                    cols.append("")
+            print(f"| {impl} | {pr} | {t} | {statistics.median(sps(key)):.1f} | "
+                  f"{f'{statistics.median(share):.0%}' if share else ''} | {cols[0]} | {cols[1]} |")
+    if a.json:
+        a.json.write_text(json.dumps({f"{k[0]}/{k[1]}/{k[2]}": v for k, v in results.items()}, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -75,8 +75,8 @@ def curve_figure(evaluations: pd.DataFrame, groups, title: str, references=None,
                  reference_algorithms=("td3",)):
     """One band per group; groups = [(label, colour, mask over evaluations)].
 
-    The y axis focuses on the learned range (the untrained policy's return, about -40, would
-    squash differences of one point): it spans the bands after the first 10% of training.
+    The y axis focuses on the learned range (early, poor evaluations would squash differences of
+    one point between methods): it spans the bands after the first 10% of training.
     """
     fig, ax = new_axes(title)
     max_step = evaluations["step"].max()

@@ -37,8 +37,8 @@ scales:
     measurement:
       measure_every: 5000
       value_states: 10000
-      true_value_rollouts: 200
-      true_value_horizon: 300
+      true_value_rollouts: 500    # fewer rollouts than paper (noisier), but the full horizon:
+      true_value_horizon: 500     # 0.99^300 = 5% of the value would be cut off (biased)
   smoke:
     eval_every: 1000
     eval_episodes: 2
@@ -49,7 +49,7 @@ scales:
       measure_every: 1000
       value_states: 500
       true_value_rollouts: 10
-      true_value_horizon: 50
+      true_value_horizon: 500     # as at every scale (0.08 s per measurement at 10 rollouts)
 
 # Each experiment is a grid methods x tau x d x seeds at a number of steps, both per scale.
 # tau / d: "default" means the method's own preset value (td3: tau 0.005, d 2; ddpg: tau 0.001, d 1).

@@ -27,9 +27,15 @@ latency-wait: 60
 # a failed or preempted/killed training job is resubmitted once; it resumes from its
 # checkpoint (never a declared output, so snakemake leaves it in place)
 retries: 1
-# the plugin polls `sacct` (slurmdbd) for the state of all jobs of this run, by job name; its
-# first poll comes this many seconds after a submission (the plugin's default is 40)
+# Job states: the plugin polls the states of all jobs of this run at once, by job name (the
+# run's uuid), first this many seconds after a submission (plugin default 40), then ever less
+# often (+10 s per poll without news, at most 180 s).
 slurm-init-seconds-before-status-checks: 20
+# ... with squeue, not sacct: plugin 2.8.0 does not recognise sacct's "CANCELLED by <uid>" (a
+# job killed with scancel) as failed and would wait for it forever; squeue says "CANCELLED".
+# Where squeue forgets finished jobs too soon (MinJobAge < 3 x the interval above) the plugin
+# falls back to sacct by itself.
+slurm-status-command: squeue
 # resubmit jobs SLURM requeued after a node failure rather than failing them
 slurm-requeue: true
 

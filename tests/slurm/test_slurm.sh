@@ -1,0 +1,224 @@
+#!/usr/bin/env bash
+# The workflow on a real SLURM (slurmctld + slurmd + slurmdbd/MariaDB + munge, all on this
+# machine) through snakemake-executor-plugin-slurm and workflow/profiles/slurm.
+#
+#   bash tests/slurm/test_slurm.sh        (as root; installs the Debian packages if missing)
+#
+# 1. the smoke scale of one experiment (learning_curve: 2 training runs + their aggregation)
+#    runs as SLURM jobs; every training job is COMPLETED in sacct; every run's evaluations.csv
+#    and values.csv equal, byte for byte, those of a local run of the same config;
+# 2. preemption: with longer runs (3000 steps, checkpoint every 500), one training job is
+#    scancel'ed while RUNNING once its checkpoint exists; the workflow is rerun; that run
+#    resumed from its checkpoint (run.json resumed_from) and its evaluations.csv equals an
+#    uninterrupted local run's.
+# The daemons are always stopped (trap), whatever happens. A few minutes on 2 cores.
+set -euo pipefail
+
+REPO=$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)
+CLUSTER=$REPO/workflow/slurm/local-cluster.sh
+# a cluster of its own, on ports of its own, so a developer's local cluster is not touched
+export TD3_SLURM_DIR=${TD3_SLURM_TEST_DIR:-/tmp/td3-slurm-test}
+export TD3_SLURM_PORT_BASE=${TD3_SLURM_TEST_PORT_BASE:-16900}
+# exercise the profile's site settings (sbatch -A / -p); the test cluster has both
+export TD3_SLURM_ACCOUNT=td3 TD3_SLURM_PARTITION=debug
+WORK=$(mktemp -d /tmp/td3-slurm-work.XXXXXX)
+TARGET=results/tables/learning_curve_evaluations.csv
+SMK_PID=
+T0=$SECONDS
+PASSED=0
+
+log() { printf '[test_slurm %3ds] %s\n' $((SECONDS - T0)) "$*"; }
+fail() {
+  log "FAIL: $*"
+  exit 1
+}
+
+cleanup() {
+  local rc=$?
+  trap - EXIT INT TERM
+  if [ -n "$SMK_PID" ] && kill -0 "$SMK_PID" 2>/dev/null; then
+    # SIGINT is snakemake's orderly stop (it scancels its jobs); SIGKILL if it takes > 30 s
+    kill -INT "$SMK_PID" 2>/dev/null || true
+    for ((i = 0; i < 60; i++)); do kill -0 "$SMK_PID" 2>/dev/null || break; sleep 0.5; done
+    kill -KILL "$SMK_PID" 2>/dev/null || true
+  fi
+  if [ $rc != 0 ]; then
+    for f in "$WORK"/*.log; do
+      [ -s "$f" ] && {
+        echo "----- tail of $f"
+        tail -n 40 "$f"
+      }
+    done
+    for f in "$TD3_SLURM_DIR"/log/slurmctld.log "$TD3_SLURM_DIR"/log/slurmd.log; do
+      [ -s "$f" ] && {
+        echo "----- tail of $f"
+        tail -n 15 "$f"
+      }
+    done
+  fi
+  "$CLUSTER" clean >/dev/null 2>&1 || "$CLUSTER" stop || true
+  rm -rf "$WORK"
+  log "finished in $((SECONDS - T0)) s"
+  if [ $rc = 0 ]; then
+    echo "test_slurm: $PASSED passed, 0 failed"
+  else
+    echo "test_slurm: $PASSED passed, 1 failed"
+  fi
+  exit $rc
+}
+trap cleanup EXIT
+trap 'exit 130' INT TERM
+
+[ "$(id -u)" = 0 ] || fail "must run as root (it installs packages and starts the SLURM daemons)"
+
+# --- the executor plugin, as pinned in environment.lock
+if ! python -c "import snakemake_executor_plugin_slurm" 2>/dev/null; then
+  log "installing the SLURM executor plugin from environment.lock"
+  pip install -q $(grep -E '^snakemake-executor-plugin-slurm' "$REPO/environment.lock") ||
+    fail "pip install of the executor plugin failed"
+fi
+
+# --- the cluster
+"$CLUSTER" install
+"$CLUSTER" clean >/dev/null 2>&1 || true
+"$CLUSTER" start
+eval "$("$CLUSTER" env)"
+log "cluster up: $(sinfo -h -o '%P %T %c cpus')"
+
+# every snakemake invocation: scratch directory as workdir, the repository's Snakefile (so the
+# workflow's default profile applies too), the SLURM profile, fast first status poll for CI
+smk_slurm() {
+  snakemake -s "$REPO/Snakefile" --profile "$REPO/workflow/profiles/slurm" \
+    --slurm-init-seconds-before-status-checks 2 --slurm-keep-successful-logs "$@"
+}
+smk_local() { snakemake -s "$REPO/Snakefile" --cores 2 "$@"; }
+
+# sacct rows (JobID|State|Comment) of the training jobs since the test began
+train_jobs() {
+  sacct -X -n -P -S "$START_TS" -o JobID,State,Comment | awk -F'|' '$3 ~ /^rule_train_/'
+}
+# run dir of a training job's comment: rule_train_wildcards_<method>_<tau>_<d>_<steps>_<seed>
+comment_dir() {
+  echo "$1" | sed -n 's/^rule_train_wildcards_\([^_]*\)_\([^_]*\)_\([^_]*\)_\([^_]*\)_\([^_]*\)$/results\/runs\/\1\/tau\2_d\3\/steps\4\/seed\5/p'
+}
+same_files() { # same_files DIR_A DIR_B NAME...: every run's NAME equal byte for byte
+  local a=$1 b=$2 n f count=0
+  shift 2
+  for n in "$@"; do
+    while IFS= read -r f; do
+      [ -f "$b/$f" ] || fail "$f exists under $a but not under $b"
+      cmp -s "$a/$f" "$b/$f" || {
+        diff "$a/$f" "$b/$f" | head -n 10
+        fail "$f differs between $a and $b"
+      }
+      count=$((count + 1))
+    done < <(cd "$a" && find results/runs -name "$n" | sort)
+  done
+  [ $count -gt 0 ] || fail "no run files to compare under $a"
+  log "  $count run files identical ($*)"
+}
+
+# A snapshot of the repository (tracked and untracked-but-not-ignored files) to run from, so
+# that edits made while the test runs cannot make the SLURM and the local runs differ.
+mkdir -p "$WORK/repo"
+if git -C "$REPO" rev-parse --git-dir >/dev/null 2>&1; then
+  git -C "$REPO" ls-files -z --cached --others --exclude-standard |
+    tar -C "$REPO" --null --ignore-failed-read -T - -cf - 2>/dev/null | tar -C "$WORK/repo" -xf -
+else
+  tar -C "$REPO" --exclude=./results --exclude=./.snakemake -cf - . | tar -C "$WORK/repo" -xf -
+fi
+REPO=$WORK/repo
+
+START_TS=$(date +%Y-%m-%dT%H:%M:%S)
+
+# ---------------------------------------------------------------- 1. smoke run on SLURM
+log "1. smoke scale on SLURM: $TARGET"
+mkdir -p "$WORK/slurm" "$WORK/local"
+(cd "$WORK/slurm" && smk_slurm --config scale=smoke -- "$TARGET") >"$WORK/1-slurm.log" 2>&1 ||
+  fail "snakemake on SLURM failed (log $WORK/1-slurm.log)"
+[ -s "$WORK/slurm/$TARGET" ] || fail "$TARGET not produced"
+grep -q "submitted with SLURM jobid" "$WORK/1-slurm.log" || fail "no job went through SLURM"
+
+RUN_JSONS=$(cd "$WORK/slurm" && find results/runs -name run.json | wc -l)
+JOBS=$(train_jobs)
+echo "$JOBS" | sed 's/^/    sacct: /'
+N_TRAIN=$(echo "$JOBS" | grep -c . || true)
+N_DONE=$(echo "$JOBS" | awk -F'|' '$2 == "COMPLETED"' | grep -c . || true)
+[ "$N_TRAIN" -ge 1 ] || fail "no training job in sacct"
+[ "$N_TRAIN" = "$RUN_JSONS" ] || fail "$N_TRAIN training jobs in sacct for $RUN_JSONS runs"
+[ "$N_DONE" = "$N_TRAIN" ] || fail "only $N_DONE of $N_TRAIN training jobs COMPLETED in sacct"
+while IFS='|' read -r id state comment; do
+  d=$(comment_dir "$comment")
+  [ -n "$d" ] && [ -s "$WORK/slurm/$d/run.json" ] || fail "job $id ($comment): no $d/run.json"
+done <<<"$JOBS"
+log "  $N_TRAIN training jobs COMPLETED in sacct, one per run"
+PASSED=$((PASSED + 1))
+
+log "   the same config locally"
+(cd "$WORK/local" && smk_local --config scale=smoke -- "$TARGET") >"$WORK/1-local.log" 2>&1 ||
+  fail "local snakemake failed (log $WORK/1-local.log)"
+same_files "$WORK/slurm" "$WORK/local" evaluations.csv values.csv
+PASSED=$((PASSED + 1))
+
+# ------------------------------------------------ 2. a killed training job resumes on rerun
+log "2. scancel a RUNNING training job after its first checkpoint, then rerun"
+LONG=$WORK/long.yaml
+printf 'scales: {smoke: {checkpoint_every: 500}}\nexperiments: {learning_curve: {steps: {smoke: 3000}}}\n' >"$LONG"
+mkdir -p "$WORK/resume" "$WORK/resume-local"
+START_TS=$(date +%Y-%m-%dT%H:%M:%S)
+# --retries 0: the killed job fails this invocation; the rerun below picks it up
+(cd "$WORK/resume" && exec snakemake -s "$REPO/Snakefile" --profile "$REPO/workflow/profiles/slurm" \
+  --slurm-init-seconds-before-status-checks 2 --slurm-keep-successful-logs --retries 0 \
+  --configfile "$LONG" --config scale=smoke -- "$TARGET") >"$WORK/2-killed.log" 2>&1 &
+SMK_PID=$!
+
+KILLED_ID= KILLED_DIR=
+for ((i = 0; i < 240; i++)); do
+  while IFS='|' read -r id comment; do
+    [ -n "$id" ] || continue
+    d=$(comment_dir "$comment")
+    if [ -n "$d" ] && [ -f "$WORK/resume/$d/checkpoint.pt" ] && [ ! -f "$WORK/resume/$d/run.json" ]; then
+      KILLED_ID=$id KILLED_DIR=$d
+      break
+    fi
+  done < <(squeue -h -t RUNNING -o '%i|%k' | grep '|rule_train_' || true)
+  [ -n "$KILLED_ID" ] && break
+  kill -0 "$SMK_PID" 2>/dev/null || fail "snakemake ended before a training job could be killed"
+  sleep 0.5
+done
+[ -n "$KILLED_ID" ] || fail "no RUNNING training job with a checkpoint within 120 s"
+scancel "$KILLED_ID"
+log "  scancel $KILLED_ID ($KILLED_DIR) while RUNNING, with its checkpoint on disk"
+if wait "$SMK_PID"; then
+  SMK_PID=
+  fail "snakemake succeeded although a training job was cancelled"
+fi
+SMK_PID=
+STATE=$(sacct -X -n -P -j "$KILLED_ID" -o State | head -1)
+case $STATE in CANCELLED*) ;; *) fail "job $KILLED_ID is '$STATE' in sacct, not CANCELLED" ;; esac
+[ -f "$WORK/resume/$KILLED_DIR/checkpoint.pt" ] || fail "the checkpoint did not survive the kill"
+[ ! -f "$WORK/resume/$KILLED_DIR/run.json" ] || fail "the killed run has a run.json"
+log "  job $KILLED_ID $STATE in sacct; checkpoint kept, no run.json"
+
+(cd "$WORK/resume" && smk_slurm --configfile "$LONG" --config scale=smoke -- "$TARGET") \
+  >"$WORK/2-rerun.log" 2>&1 || fail "the rerun on SLURM failed (log $WORK/2-rerun.log)"
+RESUMED=$(python -c 'import json,sys; print(json.load(open(sys.argv[1]))["resumed_from"])' \
+  "$WORK/resume/$KILLED_DIR/run.json")
+case $RESUMED in '' | None | null | *[!0-9]*) fail "run.json resumed_from is '$RESUMED', not a step" ;; esac
+[ "$RESUMED" -gt 0 ] && [ "$RESUMED" -lt 3000 ] || fail "resumed_from $RESUMED not inside the run"
+[ ! -f "$WORK/resume/$KILLED_DIR/checkpoint.pt" ] || fail "checkpoint left after the run finished"
+JOBS=$(train_jobs)
+echo "$JOBS" | sed 's/^/    sacct: /'
+LAST=$(echo "$JOBS" | while IFS='|' read -r id st c; do
+  [ "$(comment_dir "$c")" = "$KILLED_DIR" ] && echo "$st"
+done | tail -1)
+[ "$LAST" = COMPLETED ] || fail "the resubmitted job of $KILLED_DIR is '$LAST' in sacct"
+log "  rerun: $KILLED_DIR resumed from step $RESUMED, its new job COMPLETED"
+PASSED=$((PASSED + 1))
+
+log "   uninterrupted runs of the same config, locally"
+(cd "$WORK/resume-local" && smk_local --configfile "$LONG" --config scale=smoke -- "$TARGET") \
+  >"$WORK/2-local.log" 2>&1 || fail "local snakemake failed (log $WORK/2-local.log)"
+same_files "$WORK/resume" "$WORK/resume-local" evaluations.csv
+PASSED=$((PASSED + 1))
+

@@ -1,0 +1,76 @@
+"""Figure 3: value estimate vs true value over training, TD3 (clipped double Q) and OurDDPG.
+
+Panels: one per method with its estimates over value_states replay pairs and its true value
+(Monte Carlo, gamma = 0.99, horizon true_value_horizon; the 50-step-episode truncation of the same
+rollouts thin and dotted), then the bias estimate - true value on the identical pairs
+(estimate_*_paired vs true_value) of every method. Mean over seeds, 95% bootstrap band.
+"""
+import sys
+
+import pandas as pd
+
+import plotting
+import valueplots as vp
+import valuestats
+
+# Which estimates each method shows: (kind, label, line style); single critics have Q1 only.
+TWIN = [("estimate_min", "estimate: min(Q1, Q2) (CDQ target)", "-"),
+        ("estimate_q1", "estimate: Q1 alone", "--")]
+ESTIMATES = {"td3": TWIN, "td3-dp": TWIN, "td3-tps": TWIN}   # the methods with clipped double Q
+SINGLE = [("estimate_q1", "estimate: Q (single critic)", "-")]
+
+
+def make_figure(values: pd.DataFrame, runs: pd.DataFrame, png: str, pdf: str | None = None):
+    methods = list(dict.fromkeys(values["method"])) or list(dict.fromkeys(runs["method"]))
+    names = [plotting.METHOD_SHORT.get(m, m) for m in methods]
+    fig, axes = vp.axes_row(len(methods) + 1, names + ["bias on identical pairs: estimate − true value"])
+    n_div, per_panel = 0, []
+    for ax, method in zip(axes, methods):
+        v, r = values[values["method"] == method], runs[runs["method"] == method]
+        seen = []
+        for kind, label, ls in ESTIMATES.get(method, SINGLE):
+            b = vp.kind_band(ax, v, kind, label, vp.ESTIMATE_COLOR, ls=ls, fill=(ls == "-"))
+            seen.append(b["mean"] if b is not None else [])
+        b = vp.kind_band(ax, v, "true_value", "true value (discounted MC return)", vp.TRUE_COLOR)
+        seen.append(b["mean"] if b is not None else [])
+        vp.kind_band(ax, v, "true_value_episode", "true value cut at the 50-step episode",
+                     vp.TRUE_COLOR, ls=":", lw=1.0, fill=False)
+        n_div += vp.mark_divergence(ax, v, r, "estimate_q1", vp.ESTIMATE_COLOR)
+        ax.set_ylabel("average value (discounted return)")
+        per_panel.append((ax, seen))
+    ax = axes[-1]
+    for method in methods:
+        v = values[values["method"] == method]
+        color = plotting.METHOD_COLORS.get(method)
+        short = plotting.METHOD_SHORT.get(method, method)
+        if method in ESTIMATES:
+            vp.bias_band(ax, v, f"{short}: min(Q1, Q2)", color)
+            vp.bias_band(ax, v, f"{short}: Q1 alone", color, estimate="estimate_q1_paired",
+                         ls="--", fill=False)
+        else:
+            vp.bias_band(ax, v, f"{short}: Q", color)
+    ax.axhline(0, color="black", lw=0.8)
+    ax.set_ylabel("estimate − true value")
+    # The method panels share one y range (linear unless a run diverged).
+    allv = [s for _, seen in per_panel for s in seen]
+    for a, _ in per_panel:
+        vp.maybe_symlog(a, allv, force=n_div > 0)
+    if len(per_panel) > 1:
+        lims = [a.get_ylim() for a, _ in per_panel]
+        for a, _ in per_panel:
+            a.set_ylim(min(lo for lo, _ in lims), max(hi for _, hi in lims))
+    lines = [ln.get_ydata() for ln in ax.get_lines()]
+    vp.maybe_symlog(ax, lines, force=n_div > 0)
+    for a in axes:
+        handles, labels = a.get_legend_handles_labels()
+        if n_div and a is not ax:
+            handles.append(vp.divergence_legend_handle(n_div))
+        if handles:
+            a.legend(handles=handles, fontsize=6.5, loc="best")
+    vp.save(fig, png, pdf)
+
+
+if __name__ == "__main__":
+    sys.stderr = open(snakemake.log[0], "w")  # noqa: F821 (snakemake script)
+    make_figure(pd.read_csv(snakemake.input.values), pd.read_csv(snakemake.input.runs),  # noqa: F821
+                snakemake.output.png, snakemake.output.pdf)  # noqa: F821

@@ -1,0 +1,61 @@
+"""Figure 5: a learned policy (OurDDPG: one critic, no delay, no smoothing) per tau.
+
+Panel a: average estimate Q over value_states replay pairs per tau (solid, 95% band) and the
+true value of the current policy per tau (dashed, same colour); panel b: estimate - true value
+on the identical pairs. A diverged run (|Q| above --divergence-bound, or non-finite) stopped at
+its divergence step: it is marked there with an x at its last measured estimate, the band then
+continues over the remaining seeds, and the y axis is symlog so the blow-up stays readable.
+"""
+import sys
+
+import pandas as pd
+
+import valueplots as vp
+import valuestats
+
+
+def make_figure(values: pd.DataFrame, runs: pd.DataFrame, png: str, pdf: str | None = None):
+    taus = sorted(set(runs["tau"]) | set(values["tau"]), reverse=True)
+    fig, (ax, bx) = vp.axes_row(2, ["average value estimate, learned policy",
+                                     "bias on identical pairs: estimate − true value"])
+    n_div, seen = 0, []
+    for tau in taus:
+        v, r = values[values["tau"] == tau], runs[runs["tau"] == tau]
+        color = vp.tau_color(tau)
+        k = int(valuestats.divergence(r)["diverged"].sum())
+        note = f", {k}/{len(r)} diverged" if k else ""
+        b = vp.kind_band(ax, v, "estimate_q1", f"estimate, {vp.tau_label(tau)}{note}", color)
+        seen.append(b["mean"] if b is not None else [])
+        b = vp.kind_band(ax, v, "true_value", f"true value, {vp.tau_label(tau)}", color, ls="--",
+                         lw=1.1, fill=False)
+        seen.append(b["mean"] if b is not None else [])
+        vp.bias_band(bx, v, vp.tau_label(tau), color, estimate="estimate_q1_paired")
+        n_div += vp.mark_divergence(ax, v, r, "estimate_q1", color)
+        vp.mark_divergence(bx, _bias_as_kind(v), r, "bias", color)
+    ax.set_ylabel("average value (discounted return)")
+    bx.axhline(0, color="black", lw=0.8)
+    bx.set_ylabel("estimate − true value")
+    vp.maybe_symlog(ax, seen, force=n_div > 0)
+    vp.maybe_symlog(bx, [ln.get_ydata() for ln in bx.get_lines()], force=n_div > 0)
+    for a in (ax, bx):
+        handles, _ = a.get_legend_handles_labels()
+        if n_div:
+            handles.append(vp.divergence_legend_handle(n_div))
+        if handles:
+            a.legend(handles=handles, fontsize=7, loc="best")
+    vp.save(fig, png, pdf)
+
+
+def _bias_as_kind(v: pd.DataFrame) -> pd.DataFrame:
+    """Per-seed bias as a pseudo kind 'bias', for the divergence markers of panel b."""
+    out = []
+    for (tau, seed), g in v.groupby(["tau", "seed"]):
+        b = valuestats.bias_curves(g, "estimate_q1_paired")
+        out.append(b.rename(columns={"mean_return": "value"}).assign(tau=tau, kind="bias"))
+    return pd.concat(out, ignore_index=True) if out else pd.DataFrame(columns=["seed", "step", "value", "tau", "kind"])
+
+
+if __name__ == "__main__":
+    sys.stderr = open(snakemake.log[0], "w")  # noqa: F821 (snakemake script)
+    make_figure(pd.read_csv(snakemake.input.values), pd.read_csv(snakemake.input.runs),  # noqa: F821
+                snakemake.output.png, snakemake.output.pdf)  # noqa: F821

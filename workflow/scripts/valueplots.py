@@ -1,0 +1,114 @@
+"""Plot helpers of the value-estimate figures (Figs 3-5 and the d x tau grid).
+
+Style as in plotting.py: mean over seeds with a 95% bootstrap band of that mean
+(studystats.mean_ci_band via valuestats.band). Diverged runs get an x marker at the divergence
+step and, when values span orders of magnitude, the y axis becomes symlog.
+"""
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+import plotting  # noqa: F401  (sets the Agg backend before pyplot is imported)
+import matplotlib.pyplot as plt  # noqa: E402
+from matplotlib.lines import Line2D  # noqa: E402
+
+import valuestats  # noqa: E402
+
+# Target update rates, slow to fast (light to dark would hide tau = 1; use distinct hues).
+TAU_COLORS = {1.0: "#d62728", 0.1: "#ff7f0e", 0.01: "#2ca02c", 0.005: "#1f77b4", 0.001: "#9467bd"}
+TRUE_COLOR = "#1f77b4"      # blue true value, red estimate: as in the study's Figure 3
+ESTIMATE_COLOR = "#d62728"
+# A symlog axis is used when finite values exceed this many times the typical magnitude.
+SYMLOG_RATIO = 30.0
+
+
+def tau_color(tau: float):
+    return TAU_COLORS.get(float(tau), None)
+
+
+def tau_label(tau: float) -> str:
+    return f"τ = {float(tau):g}"
+
+
+def draw_band(ax, b: pd.DataFrame, label: str, color, ls="-", lw=1.6, alpha=0.18, fill=True):
+    """A mean_ci_band frame as line (+ band); label gets the largest number of seeds."""
+    if b is None or b.empty:
+        return
+    n = int(b["n_seeds"].max())
+    ax.plot(b["step"], b["mean"], color=color, ls=ls, lw=lw, label=f"{label} (n={n})")
+    if fill:
+        ax.fill_between(b["step"], b["lo"], b["hi"], color=color, alpha=alpha, lw=0)
+
+
+def kind_band(ax, values: pd.DataFrame, kind: str, label: str, color, **kw):
+    c = valuestats.curves(values, kind)
+    if c.empty:
+        return None
+    b = valuestats.band(values, kind)
+    draw_band(ax, b, label, color, **kw)
+    return b
+
+
+def bias_band(ax, values: pd.DataFrame, label: str, color, estimate=valuestats.ESTIMATE, **kw):
+    c = valuestats.bias_curves(values, estimate)
+    if c.empty:
+        return None
+    import studystats
+
+    b = studystats.mean_ci_band(c)
+    draw_band(ax, b, label, color, **kw)
+    return b
+
+
+def mark_divergence(ax, values: pd.DataFrame, runs: pd.DataFrame, kind: str, color) -> int:
+    """x at each diverged run's divergence step, at its last finite `kind` value; returns count.
+
+    A run that diverged before its first measurement is marked at y = 0.
+    """
+    div = valuestats.divergence(runs)
+    div = div[div["diverged"]]
+    v = valuestats.finite(values[values["kind"] == kind])
+    for _, r in div.iterrows():
+        own = v[v["seed"] == r["seed"]]
+        for k in ("tau", "d", "method"):
+            if k in own and k in r:
+                own = own[own[k] == r[k]]
+        y = float(own.sort_values("step")["value"].iloc[-1]) if len(own) else 0.0
+        x = r["diverged_step"] if np.isfinite(r["diverged_step"]) else v["step"].max()
+        ax.plot([x], [y], marker="X", ms=9, color=color, mec="black", mew=0.8, ls="none", zorder=5)
+    return int(len(div))
+
+
+def divergence_legend_handle(n: int):
+    return Line2D([], [], marker="X", ms=9, color="grey", mec="black", mew=0.8, ls="none",
+                  label=f"diverged run: |Q| > bound or non-finite, at its divergence step ({n})")
+
+
+def maybe_symlog(ax, arrays, force: bool = False) -> bool:
+    """Symlog y axis when values span orders of magnitude (e.g. a diverging run), or if forced."""
+    vals = np.concatenate([np.asarray(a, dtype=float).ravel() for a in arrays] or [np.zeros(0)])
+    vals = np.abs(vals[np.isfinite(vals)])
+    if vals.size == 0:
+        return False
+    typical = max(float(np.median(vals)), 1.0)
+    if force or vals.max() > SYMLOG_RATIO * typical:
+        ax.set_yscale("symlog", linthresh=typical)
+        ax.text(0.01, 0.01, f"symlog y axis (linear within ±{typical:.3g})", transform=ax.transAxes,
+                fontsize=6, color="grey", va="bottom")
+        return True
+    return False
+
+
+def axes_row(n: int, titles, width=4.6, height=4.0):
+    fig, axes = plt.subplots(1, n, figsize=(width * n, height), constrained_layout=True, squeeze=False)
+    axes = axes[0]
+    for ax, t in zip(axes, titles):
+        ax.set_title(t, fontsize=10)
+        ax.set_xlabel("environment steps")
+        ax.grid(alpha=0.3)
+    return fig, axes
+
+
+def save(fig, png: str, pdf: str | None = None):
+    plotting.save(fig, png, pdf)

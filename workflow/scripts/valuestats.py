@@ -1,0 +1,165 @@
+"""Value-estimate statistics (issue 4): estimate vs true value, divergence, the d x tau grid.
+
+Inputs are the tidy tables written by aggregate_runs.py:
+  values: experiment, method, run_method, tau, d, steps, seed, step, kind, value
+          (kinds from docs/run-contract.md: estimate_q1, estimate_min, estimate_q1_paired,
+          estimate_min_paired, true_value, true_value_episode);
+  runs:   one row per run with run.json flattened (diverged, diverged_step, completed_steps, ...);
+  evaluations: ..., step, mean_return.
+
+A run that diverged stopped early: its last measurement is the one before the divergence
+(td3core measures only while |Q| is within --divergence-bound). Non-finite values are treated as
+missing everywhere (they cannot be averaged); the run still counts in n_seeds and n_diverged.
+
+Plain pandas, no matplotlib, so that the tables and the tests can use it.
+"""
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+import studystats
+
+# The estimate compared with the true value. Paired kinds are measured on exactly the state-action
+# pairs the true value was rolled out from, so estimate - true value compares identical pairs.
+ESTIMATE = "estimate_min_paired"      # clipped double Q (min over heads); = Q1 for one critic
+ESTIMATE_Q1 = "estimate_q1_paired"
+TRUE = "true_value"
+# Group keys of a run cell (experiment x method x tau x d).
+CELL = ["experiment", "method", "tau", "d"]
+# Final return of a run: mean of its evaluations in the last FINAL_FRACTION of its own steps.
+FINAL_FRACTION = 0.1
+
+
+def finite(df: pd.DataFrame, column: str = "value") -> pd.DataFrame:
+    return df[np.isfinite(pd.to_numeric(df[column], errors="coerce").astype(float))]
+
+
+def curves(values: pd.DataFrame, kind: str) -> pd.DataFrame:
+    """One kind as studystats curves (seed, step, mean_return), non-finite values dropped."""
+    c = finite(values[values["kind"] == kind])
+    return c[["seed", "step", "value"]].rename(columns={"value": "mean_return"})
+
+
+def band(values: pd.DataFrame, kind: str, confidence: float = 0.95) -> pd.DataFrame:
+    """Mean over seeds with a bootstrap CI band per step (studystats.mean_ci_band)."""
+    return studystats.mean_ci_band(curves(values, kind), confidence=confidence)
+
+
+def wide(values: pd.DataFrame, keys=("seed", "step")) -> pd.DataFrame:
+    """One row per keys, one column per kind (NaN where missing or non-finite)."""
+    v = values.copy()
+    v["value"] = pd.to_numeric(v["value"], errors="coerce").astype(float)
+    v.loc[~np.isfinite(v["value"]), "value"] = np.nan
+    return v.pivot_table(index=list(keys), columns="kind", values="value", aggfunc="first").reset_index()
+
+
+def bias_curves(values: pd.DataFrame, estimate: str = ESTIMATE, true: str = TRUE) -> pd.DataFrame:
+    """Per seed and measurement: estimate - true value on the same pairs (curves format)."""
+    w = wide(values)
+    if estimate not in w or true not in w:
+        return pd.DataFrame(columns=["seed", "step", "mean_return"])
+    w["mean_return"] = w[estimate] - w[true]
+    return finite(w[["seed", "step", "mean_return"]], "mean_return")
+
+
+def divergence(runs: pd.DataFrame) -> pd.DataFrame:
+    """Per run: ids, diverged (bool) and diverged_step (NaN if not)."""
+    r = runs.copy()
+    if "diverged" not in r:
+        r["diverged"] = False
+    r["diverged"] = r["diverged"].astype(str).str.lower().isin(["true", "1", "1.0"])
+    if "diverged_step" not in r:
+        r["diverged_step"] = np.nan
+    r["diverged_step"] = pd.to_numeric(r["diverged_step"], errors="coerce")
+    keep = [c for c in CELL + ["seed", "steps", "diverged", "diverged_step", "completed_steps"] if c in r]
+    return r[keep]
+
+
+def last_measurements(values: pd.DataFrame) -> pd.DataFrame:
+    """Per run (CELL + seed): every kind at the run's last step with a finite true value."""
+    w = wide(values, keys=CELL + ["seed", "step"])
+    if TRUE not in w:
+        return w.iloc[0:0]
+    w = w[np.isfinite(w[TRUE])].sort_values("step")
+    return w.groupby(CELL + ["seed"], sort=False, dropna=False).tail(1).reset_index(drop=True)
+
+
+def findings(values: pd.DataFrame, runs: pd.DataFrame) -> pd.DataFrame:
+    """Per cell (experiment, method, tau, d) at each seed's final measurement.
+
+    Columns: experiment, method, tau, d, step (the last measured step, max over seeds),
+    estimate (mean over seeds of estimate_min_paired), estimate_q1 (of estimate_q1_paired),
+    true_value (mean over seeds), bias = estimate - true_value, bias_q1, bias_std (population
+    std over seeds of the per-seed bias), n_seeds (runs of the cell), n_measured (runs with a
+    finite final measurement), n_overestimating (of those, seeds with bias > 0), n_diverged.
+    """
+    last = last_measurements(values)
+    for kind in (ESTIMATE, ESTIMATE_Q1):
+        if kind not in last:
+            last[kind] = np.nan
+    last["bias"] = last[ESTIMATE] - last[TRUE]
+    div = divergence(runs)
+    rows = []
+    for key, cell in div.groupby(CELL, sort=False, dropna=False):
+        m = last.merge(pd.DataFrame([dict(zip(CELL, key))]), on=CELL)
+        m = m[np.isfinite(m["bias"])]
+        est, q1, true = m[ESTIMATE].mean(), m[ESTIMATE_Q1].mean(), m[TRUE].mean()
+        rows.append({**dict(zip(CELL, key)),
+                     "step": int(m["step"].max()) if len(m) else np.nan,
+                     "estimate": est, "estimate_q1": q1, "true_value": true,
+                     "bias": est - true, "bias_q1": q1 - true,
+                     "bias_std": float(m["bias"].std(ddof=0)) if len(m) else np.nan,
+                     "n_seeds": int(cell["seed"].nunique()), "n_measured": int(len(m)),
+                     "n_overestimating": int((m["bias"] > 0).sum()),
+                     "n_diverged": int(cell["diverged"].sum())})
+    return pd.DataFrame(rows)
+
+
+def final_returns(evaluations: pd.DataFrame, fraction: float = FINAL_FRACTION) -> pd.DataFrame:
+    """Per run (CELL + seed): mean return of its evaluations at step >= (1 - fraction) x its last step.
+
+    Each run is judged at its own end, so a diverged run (stopped early) is judged where it
+    stopped; at least the last evaluation is always used.
+    """
+    ev = finite(evaluations, "mean_return")
+    last = ev.groupby(CELL + ["seed"], dropna=False)["step"].transform("max")
+    ev = ev[ev["step"] >= (1 - fraction) * last]
+    out = (ev.groupby(CELL + ["seed"], dropna=False)
+           .agg(final_return=("mean_return", "mean"), n_evaluations=("step", "size"),
+                first_step=("step", "min"), last_step=("step", "max")).reset_index())
+    return out
+
+
+def grid(evaluations: pd.DataFrame, values: pd.DataFrame, runs: pd.DataFrame) -> pd.DataFrame:
+    """The d x tau grid: per cell, final return and final estimation error over seeds.
+
+    final_return: mean over seeds of each seed's final return (final_returns: evaluations in the
+    last 10% of its steps). final_error: mean over seeds of estimate_min_paired - true_value at
+    the seed's last measurement. *_std: population std over seeds.
+    """
+    fr = final_returns(evaluations)
+    f = findings(values, runs)
+    rows = []
+    for (d, tau), cell in divergence(runs).groupby(["d", "tau"], sort=True):
+        r = fr[(fr["d"] == d) & (fr["tau"] == tau)]
+        e = f[(f["d"] == d) & (f["tau"] == tau)]
+        rows.append({"d": int(d), "tau": float(tau), "n_seeds": int(cell["seed"].nunique()),
+                     "n_diverged": int(cell["diverged"].sum()),
+                     "final_return": r["final_return"].mean(),
+                     "final_return_std": float(r["final_return"].std(ddof=0)) if len(r) else np.nan,
+                     "final_error": float(e["bias"].iloc[0]) if len(e) else np.nan,
+                     "final_error_std": float(e["bias_std"].iloc[0]) if len(e) else np.nan,
+                     "final_estimate": float(e["estimate"].iloc[0]) if len(e) else np.nan,
+                     "final_true_value": float(e["true_value"].iloc[0]) if len(e) else np.nan,
+                     "n_measured": int(e["n_measured"].iloc[0]) if len(e) else 0,
+                     "return_steps": _steps_text(r)})
+    return pd.DataFrame(rows)
+
+
+def _steps_text(r: pd.DataFrame) -> str:
+    """Which evaluation steps the final return averaged, e.g. '180000-200000 (5 evals)'."""
+    if r.empty:
+        return ""
+    lo, hi, n = int(r["first_step"].min()), int(r["last_step"].max()), int(r["n_evaluations"].max())
+    return (f"{lo}" if lo == hi else f"{lo}-{hi}") + f" ({n} eval{'s' if n > 1 else ''})"

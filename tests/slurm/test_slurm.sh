@@ -216,9 +216,14 @@ done | tail -1)
 log "  rerun: $KILLED_DIR resumed from step $RESUMED, its new job COMPLETED"
 PASSED=$((PASSED + 1))
 
-log "   uninterrupted runs of the same config, locally"
-(cd "$WORK/resume-local" && smk_local --configfile "$LONG" --config scale=smoke -- "$TARGET") \
-  >"$WORK/2-local.log" 2>&1 || fail "local snakemake failed (log $WORK/2-local.log)"
-same_files "$WORK/resume" "$WORK/resume-local" evaluations.csv
+log "   the same run uninterrupted, locally"
+(cd "$WORK/resume-local" && smk_local --configfile "$LONG" --config scale=smoke -- \
+  "$KILLED_DIR/evaluations.csv") >"$WORK/2-local.log" 2>&1 ||
+  fail "local snakemake failed (log $WORK/2-local.log)"
+cmp "$WORK/resume/$KILLED_DIR/evaluations.csv" "$WORK/resume-local/$KILLED_DIR/evaluations.csv" || {
+  diff "$WORK/resume/$KILLED_DIR/evaluations.csv" "$WORK/resume-local/$KILLED_DIR/evaluations.csv" | head
+  fail "the resumed run's evaluations.csv differs from the uninterrupted run's"
+}
+log "  resumed run's evaluations.csv identical to the uninterrupted run's"
 PASSED=$((PASSED + 1))
 

@@ -290,3 +290,12 @@ def test_killed_run_resumes_from_its_checkpoint(tmp_path, presets):
     snakemake(target, "--cores", "1", "--config", "scale=smoke", workdir=tmp_path)
     info = json.loads((tmp_path / target).read_text())
     assert info["resumed_from"] is not None and info["completed_steps"] == run.steps
+
+
+@pytest.mark.slow
+def test_report_has_every_exhibit(smoke):
+    snakemake("--report", "report.html", "--config", "scale=smoke", workdir=smoke)
+    html = (smoke / "report.html").read_text()
+    for name in FIGURES + FIG1 + ["table3_returns.csv", "table3_extended.csv", "reference_comparison.csv",
+                                  "table1_hyperparameters.csv", "table2_architecture.csv"]:
+        assert name in html, name

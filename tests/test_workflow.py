@@ -151,12 +151,18 @@ def test_lint_reports_nothing(tmp_path):
 
 def test_paper_dry_run_schedules_each_run_once(tmp_path, presets):
     cfg = study_grid.load_config(scale="paper")
-    expected = {r.dir for r in study_grid.study_runs(cfg, presets)}
+    train = {r.dir for r in study_grid.study_runs(cfg, presets)}
+    # Critic-only runs of the fixed-policy figure are trained by values.smk, when it exists.
+    fixed = {r.dir for r in study_grid.study_runs(cfg, presets, kind="fixed_policy")}
+    if not (REPO / "workflow" / "rules" / "values.smk").exists():
+        fixed = set()
     _, out = snakemake("-n", "--config", "scale=paper", workdir=tmp_path)
     dirs = planned_train_dirs(out)
     assert len(dirs) == len(set(dirs)), "a run is scheduled twice"
-    assert set(dirs) == expected
-    assert planned_rules(out)["train"] == len(expected)
+    assert set(dirs) == train | fixed
+    rules = planned_rules(out)
+    assert rules["train"] == len(train)
+    assert rules.get("train_fixed_policy", 0) == len(fixed)
     assert not (tmp_path / "results").exists()
 
 

@@ -54,13 +54,13 @@ def make_figure(values: pd.DataFrame, runs: pd.DataFrame, png: str, pdf: str | N
     # The method panels share one y range (linear unless a run diverged).
     allv = [s for _, seen in per_panel for s in seen]
     for a, _ in per_panel:
-        vp.maybe_symlog(a, allv, force=n_div > 0)
+        vp.maybe_symlog(a, allv)
     if len(per_panel) > 1:
         lims = [a.get_ylim() for a, _ in per_panel]
         for a, _ in per_panel:
             a.set_ylim(min(lo for lo, _ in lims), max(hi for _, hi in lims))
     lines = [ln.get_ydata() for ln in ax.get_lines()]
-    vp.maybe_symlog(ax, lines, force=n_div > 0)
+    vp.maybe_symlog(ax, lines)
     for a in axes:
         handles, labels = a.get_legend_handles_labels()
         if n_div and a is not ax:

@@ -33,8 +33,8 @@ def make_figure(values: pd.DataFrame, runs: pd.DataFrame, png: str, pdf: str | N
     ax.set_ylabel("average value (discounted return)")
     bx.axhline(0, color="black", lw=0.8)
     bx.set_ylabel("estimate − true value")
-    vp.maybe_symlog(ax, seen, force=n_div > 0)
-    vp.maybe_symlog(bx, [ln.get_ydata() for ln in bx.get_lines()], force=n_div > 0)
+    vp.maybe_symlog(ax, seen)
+    vp.maybe_symlog(bx, [ln.get_ydata() for ln in bx.get_lines()])
     for a in (ax, bx):
         handles, _ = a.get_legend_handles_labels()
         if n_div and a is ax:

@@ -34,6 +34,7 @@ def heatmap(ax, table: pd.DataFrame, column: str, title: str, cmap: str, centred
     ax.set_xlabel("target update rate τ")
     ax.set_ylabel("policy delay d")
     ax.set_title(title, fontsize=10)
+    ax.grid(False)
     cells = table.set_index(["d", "tau"])
     for i, d in enumerate(ds):
         for j, tau in enumerate(taus):
@@ -55,6 +56,7 @@ def make_outputs(evaluations, values, runs, png, pdf, csv, md):
     fig, (ax, bx) = vp.axes_row(2, ["", ""], width=5.2, height=4.4)
     heatmap(ax, table, "final_return", "final return (mean of last 10% of evaluations)", "viridis", False)
     heatmap(bx, table, "final_error", "final estimation error: min(Q1,Q2) − true value", "RdBu_r", True)
+    fig.suptitle("TD3: policy delay d × target update rate τ (hatched: cell with diverged runs)", fontsize=10)
     vp.save(fig, png, pdf)
     table.to_csv(csv, index=False)
     show = table[["d", "tau", "final_return", "final_return_std", "final_error", "final_error_std",

@@ -36,7 +36,8 @@ def draw_band(ax, b: pd.DataFrame, label: str, color, ls="-", lw=1.6, alpha=0.18
     if b is None or b.empty:
         return
     n = int(b["n_seeds"].max())
-    ax.plot(b["step"], b["mean"], color=color, ls=ls, lw=lw, label=f"{label} (n={n})")
+    # Small dots: a curve of one measurement (e.g. a run that diverged early) stays visible.
+    ax.plot(b["step"], b["mean"], color=color, ls=ls, lw=lw, marker="o", ms=2.5, label=f"{label} (n={n})")
     if fill:
         ax.fill_between(b["step"], b["lo"], b["hi"], color=color, alpha=alpha, lw=0)
 
@@ -86,7 +87,11 @@ def divergence_legend_handle(n: int):
 
 
 def maybe_symlog(ax, arrays, force: bool = False) -> bool:
-    """Symlog y axis when values span orders of magnitude (e.g. a diverging run), or if forced."""
+    """Symlog y axis when values span orders of magnitude (e.g. a diverging run), or if forced.
+
+    Linear within +-(median |value|, at least 1), logarithmic beyond; the y label says so. Call
+    after set_ylabel.
+    """
     vals = np.concatenate([np.asarray(a, dtype=float).ravel() for a in arrays] or [np.zeros(0)])
     vals = np.abs(vals[np.isfinite(vals)])
     if vals.size == 0:
@@ -94,8 +99,7 @@ def maybe_symlog(ax, arrays, force: bool = False) -> bool:
     typical = max(float(np.median(vals)), 1.0)
     if force or vals.max() > SYMLOG_RATIO * typical:
         ax.set_yscale("symlog", linthresh=typical)
-        ax.text(0.01, 0.01, f"symlog y axis (linear within ±{typical:.3g})", transform=ax.transAxes,
-                fontsize=6, color="grey", va="bottom")
+        ax.set_ylabel(f"{ax.get_ylabel()}\n(symlog axis: linear within ±{typical:.3g})")
         return True
     return False
 

@@ -1,0 +1,244 @@
+"""Value-estimate exhibits (issue 4): figure scripts, grid aggregation and the findings table.
+
+The figure scripts run on small synthetic tidy tables (as aggregate_runs.py writes them), with
+diverged runs (huge and non-finite values); the grid and the findings table are checked against
+numbers computed here by hand. One test trains a tiny run that diverges (--divergence-bound
+1e-3) and feeds its folder through the aggregation, Figure 5 and the findings table.
+"""
+from __future__ import annotations
+
+import json
+import os
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+import aggregate_runs
+import fig3_overestimation
+import fig4_target_fixed_policy
+import fig5_target_learned_policy
+import fig_delay_tau_grid
+import table_value_findings
+import valuestats
+
+REPO = Path(__file__).resolve().parents[1]
+KINDS = ["estimate_q1", "estimate_min", "estimate_q1_paired", "estimate_min_paired", "true_value",
+         "true_value_episode"]
+MEASURE = [1000, 2000, 3000, 4000]
+
+
+def cell_rows(experiment, method, tau, d, seed, steps=4000, true=-10.0, bias=2.0, diverge_at=None,
+              blowup=False):
+    """values rows of one run: true value `true`, estimates true + bias (q1 a bit higher)."""
+    rows = []
+    steps_measured = [s for s in MEASURE if diverge_at is None or s < diverge_at]
+    for step in steps_measured:
+        tv = true + 0.1 * seed + step / 4000
+        est = tv + bias
+        vals = {"estimate_q1": est + 0.5, "estimate_min": est, "estimate_q1_paired": est + 0.5,
+                "estimate_min_paired": est, "true_value": tv, "true_value_episode": tv / 5}
+        if blowup and step == steps_measured[-1]:   # the blow-up just before the run stopped
+            vals.update(estimate_q1=float("inf"), estimate_min=1e9, estimate_q1_paired=1e9,
+                        estimate_min_paired=1e9)
+        rows += [dict(experiment=experiment, method=method, run_method=method, tau=tau, d=d, steps=steps,
+                      seed=seed, step=step, kind=k, value=vals[k]) for k in KINDS]
+    return rows
+
+
+def run_row(experiment, method, tau, d, seed, steps=4000, diverge_at=None):
+    return dict(experiment=experiment, method=method, run_method=method, tau=tau, d=d, steps=steps,
+                seed=seed, run_dir=f"results/runs/{method}/tau{tau}_d{d}/steps{steps}/seed{seed}",
+                diverged=diverge_at is not None, diverged_step=diverge_at,
+                completed_steps=diverge_at or steps)
+
+
+def tables(experiment, cells):
+    """cells: [(method, tau, d, seed, kwargs)] -> (values, runs) frames, via CSV as in the workflow."""
+    values, runs = [], []
+    for method, tau, d, seed, kw in cells:
+        values += cell_rows(experiment, method, tau, d, seed, **kw)
+        runs.append(run_row(experiment, method, tau, d, seed, diverge_at=kw.get("diverge_at")))
+    return pd.DataFrame(values), pd.DataFrame(runs)
+
+
+def roundtrip(df, path):
+    df.to_csv(path, index=False)
+    return pd.read_csv(path)
+
+
+def assert_figure(tmp_path, name):
+    for ext in ("png", "pdf"):
+        assert (tmp_path / f"{name}.{ext}").stat().st_size > 1000
+
+
+# ----------------------------------------------------------------------------- figures
+
+def test_fig3_with_a_diverged_single_critic_run(tmp_path):
+    cells = [("td3", 0.005, 2, s, dict(bias=-1.0)) for s in range(3)]
+    cells += [("ourddpg", 0.005, 1, s, dict(bias=3.0)) for s in range(2)]
+    cells += [("ourddpg", 0.005, 1, 2, dict(bias=3.0, diverge_at=4000, blowup=True))]
+    values, runs = tables("overestimation", cells)
+    values, runs = roundtrip(values, tmp_path / "v.csv"), roundtrip(runs, tmp_path / "r.csv")
+    fig3_overestimation.make_figure(values, runs, str(tmp_path / "f3.png"), str(tmp_path / "f3.pdf"))
+    assert_figure(tmp_path, "f3")
+
+
+def test_fig4_fixed_policy_per_tau(tmp_path):
+    cells = [("td3", tau, 2, s, dict(bias=b)) for tau, b in [(1.0, 4.0), (0.1, 1.0), (0.01, 0.3), (0.005, 0.1)]
+             for s in range(2)]
+    values, runs = tables("target_fixed_policy", cells)
+    fig4_target_fixed_policy.make_figure(roundtrip(values, tmp_path / "v.csv"), roundtrip(runs, tmp_path / "r.csv"),
+                                         str(tmp_path / "f4.png"), str(tmp_path / "f4.pdf"))
+    assert_figure(tmp_path, "f4")
+
+
+def test_fig5_marks_diverged_runs(tmp_path):
+    cells = [("ourddpg", 1.0, 1, 0, dict(bias=50.0, diverge_at=3000, blowup=True)),
+             ("ourddpg", 1.0, 1, 1, dict(bias=5.0, diverge_at=1000)),   # diverged before any measurement
+             ("ourddpg", 0.1, 1, 0, dict(bias=1.0)), ("ourddpg", 0.01, 1, 0, dict(bias=0.5))]
+    values, runs = tables("target_learned_policy", cells)
+    values, runs = roundtrip(values, tmp_path / "v.csv"), roundtrip(runs, tmp_path / "r.csv")
+    assert not np.isfinite(values["value"]).all() and values["value"].abs().max() >= 1e9
+    fig5_target_learned_policy.make_figure(values, runs, str(tmp_path / "f5.png"), str(tmp_path / "f5.pdf"))
+    assert_figure(tmp_path, "f5")
+
+
+# ----------------------------------------------------------------------------- grid
+
+def grid_inputs():
+    """2 x 2 grid, 2 seeds; cell (d=2, tau=0.01) seed 1 diverged at step 3000."""
+    cells, evals = [], []
+    for d in (1, 2):
+        for tau in (0.005, 0.01):
+            for seed in (0, 1):
+                div = 3000 if (d, tau, seed) == (2, 0.01, 1) else None
+                cells.append(("td3", tau, d, seed, dict(bias=d * 10 + tau * 100 + seed, diverge_at=div)))
+                last = div or 10000
+                for step in range(0, last + 1, 1000):
+                    evals.append(dict(experiment="delay_tau_grid", method="td3", run_method="td3", tau=tau, d=d,
+                                      steps=10000, seed=seed, step=step, mean_return=-(step / 1000) - d - seed,
+                                      std_return=0.0))
+    values, runs = tables("delay_tau_grid", cells)
+    return pd.DataFrame(evals), values, runs
+
+
+def test_grid_picks_the_right_cells(tmp_path):
+    ev, values, runs = grid_inputs()
+    ev, values, runs = (roundtrip(df, tmp_path / f"{n}.csv") for df, n in ((ev, "e"), (values, "v"), (runs, "r")))
+    g = valuestats.grid(ev, values, runs).set_index(["d", "tau"])
+    assert len(g) == 4
+    # (d=1, tau=0.005): both seeds end at 10000; last 10% = steps 9000, 10000.
+    # seed 0: mean(-9-1, -10-1) = -10.5; seed 1: -11.5 -> -11.0. Error: bias = 10 + 0.5 + seed -> 11.0.
+    c = g.loc[(1, 0.005)]
+    assert c["final_return"] == pytest.approx(-11.0)
+    assert c["final_error"] == pytest.approx(11.0)
+    assert (c["n_seeds"], c["n_diverged"]) == (2, 0)
+    # (d=2, tau=0.01): seed 0 as above, -(9+2) & -(10+2) -> -11.5; seed 1 stopped at 3000:
+    # evaluations >= 2700 -> step 3000 only: -(3+2+1) = -6 -> mean -8.75.
+    # Error: seed 0 bias 21, seed 1 bias 22 (its last measurement, at 2000) -> 21.5.
+    c = g.loc[(2, 0.01)]
+    assert c["final_return"] == pytest.approx((-11.5 - 6.0) / 2)
+    assert c["final_error"] == pytest.approx(21.5)
+    assert (c["n_seeds"], c["n_diverged"]) == (2, 1)
+    # The estimate is min(Q1, Q2) on the paired states: error = estimate - true value exactly.
+    assert c["final_estimate"] - c["final_true_value"] == pytest.approx(c["final_error"])
+    out = {k: str(tmp_path / f"grid.{k}") for k in ("png", "pdf", "csv", "md")}
+    fig_delay_tau_grid.make_outputs(ev, values, runs, out["png"], out["pdf"], out["csv"], out["md"])
+    assert_figure(tmp_path, "grid")
+    assert len(pd.read_csv(out["csv"])) == 4 and "n_diverged" in Path(out["md"]).read_text()
+
+
+# ----------------------------------------------------------------------------- findings
+
+def test_findings_bias_is_estimate_minus_true_value(tmp_path):
+    cells = [("td3", 0.005, 2, s, dict(bias=-0.5 + 0.2 * s)) for s in range(3)]
+    cells += [("ourddpg", 0.005, 1, s, dict(bias=2.0 + s)) for s in range(2)]
+    values, runs = tables("overestimation", cells)
+    lp_values, lp_runs = tables("target_learned_policy", [
+        ("ourddpg", 1.0, 1, 0, dict(bias=100.0, diverge_at=3000)), ("ourddpg", 0.01, 1, 0, dict(bias=1.0))])
+    t = table_value_findings.table([values, lp_values], [runs, lp_runs])
+    for _, row in t.iterrows():
+        raw = pd.concat([values, lp_values])
+        raw = raw[(raw["experiment"] == row["experiment"]) & (raw["method"] == row["method"])
+                  & np.isclose(raw["tau"], row["tau"])]
+        # Each seed's last measurement (diverged runs stop early), then the mean over seeds.
+        last = raw[raw["step"] == raw.groupby("seed")["step"].transform("max")]
+        est = last[last["kind"] == "estimate_min_paired"]["value"].mean()
+        true = last[last["kind"] == "true_value"]["value"].mean()
+        assert row["estimate"] == pytest.approx(est)
+        assert row["true_value"] == pytest.approx(true)
+        assert row["bias"] == pytest.approx(est - true)
+    td3 = t[t["method"] == "td3"].iloc[0]
+    assert td3["bias"] == pytest.approx(np.mean([-0.5, -0.3, -0.1]))
+    assert td3["bias_q1"] == pytest.approx(td3["bias"] + 0.5)
+    assert (td3["n_seeds"], td3["n_diverged"], td3["n_overestimating"]) == (3, 0, 0)
+    fast = t[(t["experiment"] == "target_learned_policy") & (t["tau"] == 1.0)].iloc[0]
+    assert (fast["n_diverged"], fast["step"]) == (1, 2000)
+    table_value_findings.write(t, str(tmp_path / "f.csv"), str(tmp_path / "f.md"), "smoke")
+    md = (tmp_path / "f.md").read_text()
+    assert "Single critic overestimates (OurDDPG): holds" in md
+    assert "Clipped double Q at or below the true value (TD3): holds" in md
+    assert "τ = 1 diverges with a learned policy: holds" in md
+    assert "fixed policy converges for every τ: not measured" in md
+
+
+# ----------------------------------------------------------------------------- a real diverged run
+
+def test_a_diverged_run_is_recorded_and_goes_through_figure_and_table(tmp_path, monkeypatch):
+    """A tiny run with --divergence-bound 1e-3 diverges at its first check (step 1000 of 2000)."""
+    monkeypatch.chdir(tmp_path)
+    members = []
+    for tau, bound in [(1.0, "1e-3"), (0.01, "1e6")]:
+        run_dir = f"results/runs/ourddpg/tau{tau:g}_d1/steps2000/seed0"
+        cmd = [sys.executable, "-m", "td3core", "train", "--method", "ourddpg", "--seed", "0", "--out", run_dir,
+               "--total-steps", "2000", "--start-steps", "500", "--eval-every", "500", "--eval-episodes", "1",
+               "--measure-every", "500", "--value-states", "100", "--true-value-rollouts", "5",
+               "--true-value-horizon", "50", "--divergence-bound", bound, "--checkpoint-every", "0",
+               "--hidden", "16,16", "--batch-size", "32", "--tau", str(tau), "--threads", "1"]
+        env = {**os.environ, "PYTHONPATH": os.pathsep.join(filter(None, [str(REPO), os.environ.get("PYTHONPATH")]))}
+        subprocess.run(cmd, check=True, capture_output=True, env=env)
+        members.append({"experiment": "target_learned_policy", "method": "ourddpg", "run_method": "ourddpg",
+                        "tau": tau, "d": 1, "steps": 2000, "seed": 0, "run_dir": run_dir})
+    info = json.loads(Path(members[0]["run_dir"], "run.json").read_text())
+    assert info["diverged"] is True and info["diverged_step"] == 1000 and info["completed_steps"] == 1000
+    ev, va, runs = aggregate_runs.aggregate(members)
+    va, runs = roundtrip(va, tmp_path / "v.csv"), roundtrip(runs, tmp_path / "r.csv")
+    fig5_target_learned_policy.make_figure(va, runs, str(tmp_path / "f5.png"), str(tmp_path / "f5.pdf"))
+    assert_figure(tmp_path, "f5")
+    t = table_value_findings.table([va], [runs]).set_index("tau")
+    assert (t.loc[1.0, "n_diverged"], t.loc[0.01, "n_diverged"]) == (1, 0)
+    assert t.loc[1.0, "step"] == 500 and t.loc[0.01, "step"] == 2000
+
+
+# ----------------------------------------------------------------------------- the DAG
+
+VALUE_TARGETS = [f"results/figures/{n}.{e}" for n in ("fig3_overestimation", "fig4_target_fixed_policy",
+                                                      "fig5_target_learned_policy", "fig_delay_tau_grid")
+                 for e in ("png", "pdf")]
+VALUE_TARGETS += [f"results/tables/{n}.{e}" for n in ("table_delay_tau_grid", "value_findings") for e in ("csv", "md")]
+
+
+@pytest.mark.parametrize("scale", ["smoke", "quick", "paper"])
+def test_rule_all_builds_the_value_exhibits_and_fixed_policy_runs(tmp_path, scale):
+    """At every scale, `rule all` asks for every value exhibit and trains each critic-only run once."""
+    import study_grid
+
+    cmd = [sys.executable, "-m", "snakemake", "-s", str(REPO / "Snakefile"), "--directory", str(tmp_path),
+           "-n", "--config", f"scale={scale}"]
+    out = subprocess.run(cmd, cwd=REPO, capture_output=True, text=True, check=True).stdout
+    rule_all = out[out.rindex("rule all:"):]
+    for target in VALUE_TARGETS:
+        assert target in rule_all, target
+    cfg = study_grid.load_config(scale=scale)
+    fixed = {r.dir for r in study_grid.study_runs(cfg, study_grid.load_presets(), kind="fixed_policy")}
+    planned = re.findall(r"python -m td3core train .*?--out (\S+) .*?--fixed-actor (\S+)", out)
+    assert {d for d, _ in planned} == fixed and len(planned) == len(fixed)
+    # Each critic-only run is trained towards the final actor of the same seed's learning-curve run.
+    src = {m.seed: m.run.dir for m in study_grid.experiment_members(cfg, "learning_curve", study_grid.load_presets())}
+    for run_dir, actor in planned:
+        assert actor == f"{src[int(run_dir.rsplit('seed', 1)[1])]}/actor.pt"

@@ -46,7 +46,7 @@ scales:
     checkpoint_every: 1000
     reference_steps: [0]
     measurement:
-      measure_every: 1000
+      measure_every: 500          # two measurements per 1000-step run: the value figures get lines
       value_states: 500
       true_value_rollouts: 10
       true_value_horizon: 500     # as at every scale (0.08 s per measurement at 10 rollouts)

@@ -43,6 +43,7 @@ def make_figure(values: pd.DataFrame, runs: pd.DataFrame, png: str, pdf: str | N
             handles.append(vp.divergence_legend_handle(n_div))
         if handles:
             a.legend(handles=handles, fontsize=7, loc="best")
+    vp.steps_xlim((ax, bx), runs)
     vp.save(fig, png, pdf)
 
 

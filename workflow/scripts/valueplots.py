@@ -114,5 +114,12 @@ def axes_row(n: int, titles, width=4.6, height=4.0):
     return fig, axes
 
 
+def steps_xlim(axes, runs: pd.DataFrame):
+    """x from 0 to the longest planned run, so short or stopped runs are seen as such."""
+    if "steps" in runs and len(runs):
+        for ax in axes:
+            ax.set_xlim(0, float(runs["steps"].max()) * 1.02)
+
+
 def save(fig, png: str, pdf: str | None = None):
     plotting.save(fig, png, pdf)

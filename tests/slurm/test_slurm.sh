@@ -11,6 +11,8 @@
 #    scancel'ed while RUNNING once its checkpoint exists; the workflow is rerun; that run
 #    resumed from its checkpoint (run.json resumed_from) and its evaluations.csv equals an
 #    uninterrupted local run's.
+# 3. the GPU overlay profile (workflow/profiles/slurm-gpu) on a node with a fake GPU: only the
+#    train rule's job is allocated gres/gpu=1 and sees CUDA_VISIBLE_DEVICES.
 # The daemons are always stopped (trap), whatever happens. A few minutes on 2 cores.
 set -euo pipefail
 
@@ -23,7 +25,7 @@ export TD3_SLURM_PORT_BASE=${TD3_SLURM_TEST_PORT_BASE:-16900}
 export TD3_SLURM_ACCOUNT=td3 TD3_SLURM_PARTITION=debug
 WORK=$(mktemp -d /tmp/td3-slurm-work.XXXXXX)
 TARGET=results/tables/learning_curve_evaluations.csv
-SMK_PID=
+SMK_PID= GPU_PID=
 T0=$SECONDS
 PASSED=0
 
@@ -36,12 +38,14 @@ fail() {
 cleanup() {
   local rc=$?
   trap - EXIT INT TERM
-  if [ -n "$SMK_PID" ] && kill -0 "$SMK_PID" 2>/dev/null; then
+  local p i
+  for p in $SMK_PID $GPU_PID; do
+    kill -0 "$p" 2>/dev/null || continue
     # SIGINT is snakemake's orderly stop (it scancels its jobs); SIGKILL if it takes > 30 s
-    kill -INT "$SMK_PID" 2>/dev/null || true
-    for ((i = 0; i < 60; i++)); do kill -0 "$SMK_PID" 2>/dev/null || break; sleep 0.5; done
-    kill -KILL "$SMK_PID" 2>/dev/null || true
-  fi
+    kill -INT "$p" 2>/dev/null || true
+    for ((i = 0; i < 60; i++)); do kill -0 "$p" 2>/dev/null || break; sleep 0.5; done
+    kill -KILL "$p" 2>/dev/null || true
+  done
   if [ $rc != 0 ]; then
     for f in "$WORK"/*.log; do
       [ -s "$f" ] && {
@@ -81,7 +85,8 @@ fi
 # --- the cluster
 "$CLUSTER" install
 "$CLUSTER" clean >/dev/null 2>&1 || true
-"$CLUSTER" start
+# one fake GPU (a gres without a device) for the GPU-overlay check
+TD3_SLURM_FAKE_GPUS=1 "$CLUSTER" start
 eval "$("$CLUSTER" env)"
 log "cluster up: $(sinfo -h -o '%P %T %c cpus')"
 
@@ -154,10 +159,34 @@ done <<<"$JOBS"
 log "  $N_TRAIN training jobs COMPLETED in sacct, one per run"
 PASSED=$((PASSED + 1))
 
+# the GPU overlay (tiny rules, no training) in the background while the local run trains
+mkdir -p "$WORK/gpu"
+(cd "$WORK/gpu" && exec snakemake -s "$REPO/tests/slurm/gpu_overlay.smk" \
+  --profile "$REPO/workflow/profiles/slurm" --profile "$REPO/workflow/profiles/slurm-gpu" \
+  --slurm-init-seconds-before-status-checks 2 --slurm-keep-successful-logs) >"$WORK/3-gpu.log" 2>&1 &
+GPU_PID=$!
+
 log "   the same config locally"
 (cd "$WORK/local" && smk_local --config scale=smoke -- "$TARGET") >"$WORK/1-local.log" 2>&1 ||
   fail "local snakemake failed (log $WORK/1-local.log)"
 same_files "$WORK/slurm" "$WORK/local" evaluations.csv values.csv
+PASSED=$((PASSED + 1))
+
+log "3. GPU overlay profile: only train jobs request and get a GPU"
+wait "$GPU_PID" || {
+  GPU_PID=
+  fail "snakemake with the slurm-gpu overlay failed (log $WORK/3-gpu.log)"
+}
+GPU_PID=
+grep -qx 'train CUDA_VISIBLE_DEVICES=0' "$WORK/gpu/out/summary.txt" ||
+  fail "the train job saw no GPU: $(cat "$WORK/gpu/out/summary.txt")"
+grep -qx 'summary CUDA_VISIBLE_DEVICES=none' "$WORK/gpu/out/summary.txt" ||
+  fail "a non-train job got a GPU: $(cat "$WORK/gpu/out/summary.txt")"
+TRES=$(sacct -X -n -P -S "$START_TS" -o Comment,AllocTRES | awk -F'|' '$1 == "rule_train" {print $2}')
+case $TRES in *gres/gpu=1*) ;; *) fail "train job's AllocTRES is '$TRES', without gres/gpu=1" ;; esac
+TRES=$(sacct -X -n -P -S "$START_TS" -o Comment,AllocTRES | awk -F'|' '$1 == "rule_summary" {print $2}')
+case $TRES in *gres/gpu*) fail "summary job's AllocTRES '$TRES' has a GPU" ;; esac
+log "  train: gres/gpu=1 and CUDA_VISIBLE_DEVICES=0; summary: no GPU"
 PASSED=$((PASSED + 1))
 
 # ------------------------------------------------ 2. a killed training job resumes on rerun

@@ -145,6 +145,7 @@ def test_grid_picks_the_right_cells(tmp_path):
     assert c["final_return"] == pytest.approx((-11.5 - 6.0) / 2)
     assert c["final_error"] == pytest.approx(21.5)
     assert (c["n_seeds"], c["n_diverged"]) == (2, 1)
+    assert c["return_steps"] == "9000-10000 (2 evals); 3000 (1 eval)"
     # The estimate is min(Q1, Q2) on the paired states: error = estimate - true value exactly.
     assert c["final_estimate"] - c["final_true_value"] == pytest.approx(c["final_error"])
     out = {k: str(tmp_path / f"grid.{k}") for k in ("png", "pdf", "csv", "md")}
@@ -187,6 +188,21 @@ def test_findings_bias_is_estimate_minus_true_value(tmp_path):
     assert "fixed policy converges for every τ: not measured" in md
 
 
+def test_measurement_off_gives_empty_but_valid_exhibits(tmp_path):
+    """values.csv with only its header (measure_every 0): figures drawn, tables say 'not measured'."""
+    values, runs = tables("overestimation", [("td3", 0.005, 2, 0, {}), ("ourddpg", 0.005, 1, 0, {})])
+    empty = values.iloc[0:0]
+    fig3_overestimation.make_figure(empty, runs, str(tmp_path / "f3.png"), str(tmp_path / "f3.pdf"))
+    assert_figure(tmp_path, "f3")
+    t = table_value_findings.table([empty], [runs])
+    assert list(t["n_measured"]) == [0, 0] and t["bias"].isna().all()
+    table_value_findings.write(t, str(tmp_path / "f.csv"), str(tmp_path / "f.md"))
+    assert "Single critic overestimates (OurDDPG): not measured" in (tmp_path / "f.md").read_text()
+    ev, values, runs = grid_inputs()
+    g = valuestats.grid(ev, values.iloc[0:0], runs)
+    assert g["final_error"].isna().all() and g["final_return"].notna().all()
+
+
 # ----------------------------------------------------------------------------- a real diverged run
 
 def test_a_diverged_run_is_recorded_and_goes_through_figure_and_table(tmp_path, monkeypatch):
@@ -205,6 +221,9 @@ def test_a_diverged_run_is_recorded_and_goes_through_figure_and_table(tmp_path, 
         members.append({"experiment": "target_learned_policy", "method": "ourddpg", "run_method": "ourddpg",
                         "tau": tau, "d": 1, "steps": 2000, "seed": 0, "run_dir": run_dir})
     info = json.loads(Path(members[0]["run_dir"], "run.json").read_text())
+    # A diverged run is a finished run: every declared output is there (the DAG goes on).
+    for f in ("evaluations.csv", "values.csv", "run.json", "actor.pt", "critic.pt"):
+        assert Path(members[0]["run_dir"], f).stat().st_size > 0, f
     assert info["diverged"] is True and info["diverged_step"] == 1000 and info["completed_steps"] == 1000
     ev, va, runs = aggregate_runs.aggregate(members)
     va, runs = roundtrip(va, tmp_path / "v.csv"), roundtrip(runs, tmp_path / "r.csv")

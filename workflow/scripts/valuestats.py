@@ -78,9 +78,11 @@ def divergence(runs: pd.DataFrame) -> pd.DataFrame:
 
 def last_measurements(values: pd.DataFrame) -> pd.DataFrame:
     """Per run (CELL + seed): every kind at the run's last step with a finite true value."""
+    if values.empty:     # measurement off (values.csv has only its header)
+        return pd.DataFrame(columns=CELL + ["seed", "step", ESTIMATE, ESTIMATE_Q1, TRUE])
     w = wide(values, keys=CELL + ["seed", "step"])
     if TRUE not in w:
-        return w.iloc[0:0]
+        w[TRUE] = np.nan
     w = w[np.isfinite(w[TRUE])].sort_values("step")
     return w.groupby(CELL + ["seed"], sort=False, dropna=False).tail(1).reset_index(drop=True)
 
@@ -95,9 +97,10 @@ def findings(values: pd.DataFrame, runs: pd.DataFrame) -> pd.DataFrame:
     finite final measurement), n_overestimating (of those, seeds with bias > 0), n_diverged.
     """
     last = last_measurements(values)
-    for kind in (ESTIMATE, ESTIMATE_Q1):
+    for kind in (ESTIMATE, ESTIMATE_Q1, TRUE):
         if kind not in last:
             last[kind] = np.nan
+        last[kind] = last[kind].astype(float)
     last["bias"] = last[ESTIMATE] - last[TRUE]
     div = divergence(runs)
     rows = []
@@ -158,8 +161,13 @@ def grid(evaluations: pd.DataFrame, values: pd.DataFrame, runs: pd.DataFrame) ->
 
 
 def _steps_text(r: pd.DataFrame) -> str:
-    """Which evaluation steps the final return averaged, e.g. '180000-200000 (5 evals)'."""
-    if r.empty:
-        return ""
-    lo, hi, n = int(r["first_step"].min()), int(r["last_step"].max()), int(r["n_evaluations"].max())
-    return (f"{lo}" if lo == hi else f"{lo}-{hi}") + f" ({n} eval{'s' if n > 1 else ''})"
+    """Which evaluation steps the final returns averaged, per distinct range over seeds:
+    e.g. '180000-200000 (5 evals)', or '9000-10000 (2 evals); 3000 (1 eval)' with a run that
+    stopped early."""
+    parts = []
+    for row in r.itertuples():
+        lo, hi, n = int(row.first_step), int(row.last_step), int(row.n_evaluations)
+        text = (f"{lo}" if lo == hi else f"{lo}-{hi}") + f" ({n} eval{'s' if n > 1 else ''})"
+        if text not in parts:
+            parts.append(text)
+    return "; ".join(parts)

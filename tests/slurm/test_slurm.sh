@@ -7,12 +7,12 @@
 # 1. the smoke scale of one experiment (learning_curve: 2 training runs + their aggregation)
 #    runs as SLURM jobs; every training job is COMPLETED in sacct; every run's evaluations.csv
 #    and values.csv equal, byte for byte, those of a local run of the same config;
-# 2. preemption: with longer runs (3000 steps, checkpoint every 500), one training job is
+# 2. the GPU overlay profile (workflow/profiles/slurm-gpu) on a node with a fake GPU: only the
+#    train rule's job is allocated gres/gpu=1 and sees CUDA_VISIBLE_DEVICES;
+# 3. preemption: with longer runs (3000 steps, checkpoint every 500), one training job is
 #    scancel'ed while RUNNING once its checkpoint exists; the workflow is rerun; that run
 #    resumed from its checkpoint (run.json resumed_from) and its evaluations.csv equals an
 #    uninterrupted local run's.
-# 3. the GPU overlay profile (workflow/profiles/slurm-gpu) on a node with a fake GPU: only the
-#    train rule's job is allocated gres/gpu=1 and sees CUDA_VISIBLE_DEVICES.
 # The daemons are always stopped (trap), whatever happens. A few minutes on 2 cores.
 set -euo pipefail
 
@@ -163,7 +163,7 @@ PASSED=$((PASSED + 1))
 mkdir -p "$WORK/gpu"
 (cd "$WORK/gpu" && exec snakemake -s "$REPO/tests/slurm/gpu_overlay.smk" \
   --profile "$REPO/workflow/profiles/slurm" --profile "$REPO/workflow/profiles/slurm-gpu" \
-  --slurm-init-seconds-before-status-checks 2 --slurm-keep-successful-logs) >"$WORK/3-gpu.log" 2>&1 &
+  --slurm-init-seconds-before-status-checks 2 --slurm-keep-successful-logs) >"$WORK/2-gpu.log" 2>&1 &
 GPU_PID=$!
 
 log "   the same config locally"
@@ -172,10 +172,10 @@ log "   the same config locally"
 same_files "$WORK/slurm" "$WORK/local" evaluations.csv values.csv
 PASSED=$((PASSED + 1))
 
-log "3. GPU overlay profile: only train jobs request and get a GPU"
+log "2. GPU overlay profile: only train jobs request and get a GPU"
 wait "$GPU_PID" || {
   GPU_PID=
-  fail "snakemake with the slurm-gpu overlay failed (log $WORK/3-gpu.log)"
+  fail "snakemake with the slurm-gpu overlay failed (log $WORK/2-gpu.log)"
 }
 GPU_PID=
 grep -qx 'train CUDA_VISIBLE_DEVICES=0' "$WORK/gpu/out/summary.txt" ||
@@ -189,8 +189,8 @@ case $TRES in *gres/gpu*) fail "summary job's AllocTRES '$TRES' has a GPU" ;; es
 log "  train: gres/gpu=1 and CUDA_VISIBLE_DEVICES=0; summary: no GPU"
 PASSED=$((PASSED + 1))
 
-# ------------------------------------------------ 2. a killed training job resumes on rerun
-log "2. scancel a RUNNING training job after its first checkpoint, then rerun"
+# ------------------------------------------------ 3. a killed training job resumes on rerun
+log "3. scancel a RUNNING training job after its first checkpoint, then rerun"
 LONG=$WORK/long.yaml
 printf 'scales: {smoke: {checkpoint_every: 500}}\nexperiments: {learning_curve: {steps: {smoke: 3000}}}\n' >"$LONG"
 mkdir -p "$WORK/resume" "$WORK/resume-local"
@@ -198,7 +198,7 @@ START_TS=$(date +%Y-%m-%dT%H:%M:%S)
 # --retries 0: the killed job fails this invocation; the rerun below picks it up
 (cd "$WORK/resume" && exec snakemake -s "$REPO/Snakefile" --profile "$REPO/workflow/profiles/slurm" \
   --slurm-init-seconds-before-status-checks 2 --slurm-keep-successful-logs --retries 0 \
-  --configfile "$LONG" --config scale=smoke -- "$TARGET") >"$WORK/2-killed.log" 2>&1 &
+  --configfile "$LONG" --config scale=smoke -- "$TARGET") >"$WORK/3-killed.log" 2>&1 &
 SMK_PID=$!
 
 KILLED_ID= KILLED_DIR=
@@ -230,7 +230,7 @@ case $STATE in CANCELLED*) ;; *) fail "job $KILLED_ID is '$STATE' in sacct, not 
 log "  job $KILLED_ID $STATE in sacct; checkpoint kept, no run.json"
 
 (cd "$WORK/resume" && smk_slurm --configfile "$LONG" --config scale=smoke -- "$TARGET") \
-  >"$WORK/2-rerun.log" 2>&1 || fail "the rerun on SLURM failed (log $WORK/2-rerun.log)"
+  >"$WORK/3-rerun.log" 2>&1 || fail "the rerun on SLURM failed (log $WORK/3-rerun.log)"
 RESUMED=$(python -c 'import json,sys; print(json.load(open(sys.argv[1]))["resumed_from"])' \
   "$WORK/resume/$KILLED_DIR/run.json")
 case $RESUMED in '' | None | null | *[!0-9]*) fail "run.json resumed_from is '$RESUMED', not a step" ;; esac
@@ -247,8 +247,8 @@ PASSED=$((PASSED + 1))
 
 log "   the same run uninterrupted, locally"
 (cd "$WORK/resume-local" && smk_local --configfile "$LONG" --config scale=smoke -- \
-  "$KILLED_DIR/evaluations.csv") >"$WORK/2-local.log" 2>&1 ||
-  fail "local snakemake failed (log $WORK/2-local.log)"
+  "$KILLED_DIR/evaluations.csv") >"$WORK/3-local.log" 2>&1 ||
+  fail "local snakemake failed (log $WORK/3-local.log)"
 cmp "$WORK/resume/$KILLED_DIR/evaluations.csv" "$WORK/resume-local/$KILLED_DIR/evaluations.csv" || {
   diff "$WORK/resume/$KILLED_DIR/evaluations.csv" "$WORK/resume-local/$KILLED_DIR/evaluations.csv" | head
   fail "the resumed run's evaluations.csv differs from the uninterrupted run's"

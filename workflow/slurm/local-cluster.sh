@@ -132,10 +132,18 @@ cmd_install() {
   fi
   say "installing slurm-wlm slurmdbd mariadb-server munge (apt-get)"
   apt-get update -qq || die "apt-get update failed"
-  # policy-rc.d / no systemd in containers: the packages' own services are not started; we
-  # never use them anyway.
-  apt-get install -y -qq --no-install-recommends slurm-wlm slurmdbd mariadb-server munge >/dev/null ||
-    die "apt-get install failed"
+  # The packages' own services (munge, mariadb, slurm*) are never used here: keep apt from
+  # starting them (and leaving them running) with a temporary policy-rc.d, unless one exists.
+  local policy=/usr/sbin/policy-rc.d own_policy=0
+  if [ ! -e "$policy" ]; then
+    printf '#!/bin/sh\n# temporary, from td3 local-cluster.sh install\nexit 101\n' >"$policy"
+    chmod 755 "$policy"
+    own_policy=1
+  fi
+  local rc=0
+  apt-get install -y -qq --no-install-recommends slurm-wlm slurmdbd mariadb-server munge >/dev/null || rc=$?
+  [ $own_policy = 0 ] || rm -f "$policy"
+  [ $rc = 0 ] || die "apt-get install failed (exit $rc)"
   say "installed: $(slurmctld -V)"
 }
 

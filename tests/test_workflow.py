@@ -182,14 +182,25 @@ def test_invalid_config_stops_before_any_job(tmp_path, bad, needle):
 
 # ----------------------------------------------------------------------------- smoke, end to end
 
+def smoke_config(workdir: Path) -> list[str]:
+    """--configfile with config.yaml as it was when the smoke run started (then scale=smoke), so
+    that an edit of config.yaml while the tests run does not look like a parameter change."""
+    return ["--configfile", str(workdir / "config.snapshot.yaml"), "--config", "scale=smoke"]
+
+
 @pytest.fixture(scope="module")
 def smoke(tmp_path_factory):
     """The whole smoke scale, run once for the tests below."""
     workdir = tmp_path_factory.mktemp("smoke")
+    (workdir / "config.snapshot.yaml").write_text((REPO / "config.yaml").read_text())
     t0 = time.time()
-    snakemake("--cores", "2", "--config", "scale=smoke", workdir=workdir)
+    snakemake("--cores", "2", *smoke_config(workdir), workdir=workdir)
     print(f"smoke scale end to end: {time.time() - t0:.0f} s")
     return workdir
+
+
+def smoke_study(workdir: Path) -> dict:
+    return study_grid.load_config(workdir / "config.snapshot.yaml", scale="smoke")
 
 
 @pytest.mark.slow
@@ -209,7 +220,7 @@ def test_smoke_produces_every_figure_and_table(smoke):
 @pytest.mark.slow
 def test_smoke_table3_matches_the_run_outputs(smoke, presets):
     """Recompute Table 3 from the run folders, independently of the workflow's scripts."""
-    cfg = study_grid.load_config(scale="smoke")
+    cfg = smoke_study(smoke)
     table = pd.read_csv(smoke / "results/tables/table3_returns.csv").set_index("method")
     members = study_grid.experiment_members(cfg, "returns_table", presets)
     assert set(table.index) == {m.method for m in members}
@@ -229,13 +240,13 @@ def test_smoke_table3_matches_the_run_outputs(smoke, presets):
 
 @pytest.mark.slow
 def test_smoke_second_invocation_has_nothing_to_do(smoke):
-    _, out = snakemake("-n", "--config", "scale=smoke", workdir=smoke)
+    _, out = snakemake("-n", *smoke_config(smoke), workdir=smoke)
     assert "Nothing to be done" in out, out
 
 
 @pytest.mark.slow
 def test_deleting_one_run_schedules_that_run_and_its_dependants(smoke, presets, tmp_path):
-    cfg = study_grid.load_config(scale="smoke")
+    cfg = smoke_study(smoke)
     run = next(m.run for m in study_grid.experiment_members(cfg, "ablations", presets)
                if m.method == "td3-cdq" and m.seed == 1)
     saved = tmp_path / "saved"
@@ -243,7 +254,7 @@ def test_deleting_one_run_schedules_that_run_and_its_dependants(smoke, presets, 
     for f in study_grid.RUN_FILES:
         os.replace(smoke / run.dir / f, saved / f)
     try:
-        _, out = snakemake("-n", "--config", "scale=smoke", workdir=smoke)
+        _, out = snakemake("-n", *smoke_config(smoke), workdir=smoke)
         assert planned_train_dirs(out) == [run.dir]
         rules = planned_rules(out)
         # td3-cdq is in the ablations and the returns table, nowhere else.
@@ -253,7 +264,7 @@ def test_deleting_one_run_schedules_that_run_and_its_dependants(smoke, presets, 
     finally:
         for f in study_grid.RUN_FILES:
             os.replace(saved / f, smoke / run.dir / f)
-    _, out = snakemake("-n", "--config", "scale=smoke", workdir=smoke)
+    _, out = snakemake("-n", *smoke_config(smoke), workdir=smoke)
     assert "Nothing to be done" in out
 
 
@@ -264,7 +275,7 @@ def test_changing_plot_code_reruns_only_plots(smoke, tmp_path):
     st = plotting.stat()
     try:
         os.utime(plotting, (st.st_atime, time.time() + 5))
-        _, out = snakemake("-n", "--config", "scale=smoke", workdir=smoke)
+        _, out = snakemake("-n", *smoke_config(smoke), workdir=smoke)
         rules = planned_rules(out)
         assert "train" not in rules and "aggregate" not in rules, out
         assert {"fig7_learning_curve", "fig8_ablations", "fig9_ddpg", "fig6_policy_delay"} <= set(rules)
@@ -300,7 +311,7 @@ def test_killed_run_resumes_from_its_checkpoint(tmp_path, presets):
 
 @pytest.mark.slow
 def test_report_has_every_exhibit(smoke):
-    snakemake("--report", "report.html", "--config", "scale=smoke", workdir=smoke)
+    snakemake("--report", "report.html", *smoke_config(smoke), workdir=smoke)
     html = (smoke / "report.html").read_text()
     for name in FIGURES + FIG1 + ["table3_returns.csv", "table3_extended.csv", "reference_comparison.csv",
                                   "table1_hyperparameters.csv", "table2_architecture.csv"]:

@@ -90,13 +90,15 @@ TD3_SLURM_FAKE_GPUS=1 "$CLUSTER" start
 eval "$("$CLUSTER" env)"
 log "cluster up: $(sinfo -h -o '%P %T %c cpus')"
 
+# no snakemake invocation may hang the CI: SIGINT (orderly stop, scancels its jobs) after 10 min
+SMK="timeout -s INT -k 30 600 snakemake"
 # every snakemake invocation: scratch directory as workdir, the repository's Snakefile (so the
 # workflow's default profile applies too), the SLURM profile, fast first status poll for CI
 smk_slurm() {
-  snakemake -s "$REPO/Snakefile" --profile "$REPO/workflow/profiles/slurm" \
+  $SMK -s "$REPO/Snakefile" --profile "$REPO/workflow/profiles/slurm" \
     --slurm-init-seconds-before-status-checks 2 --slurm-keep-successful-logs "$@"
 }
-smk_local() { snakemake -s "$REPO/Snakefile" --cores 2 "$@"; }
+smk_local() { $SMK -s "$REPO/Snakefile" --cores 2 "$@"; }
 
 # sacct rows (JobID|State|Comment) of the training jobs since the test began
 train_jobs() {
@@ -161,7 +163,7 @@ PASSED=$((PASSED + 1))
 
 # the GPU overlay (tiny rules, no training) in the background while the local run trains
 mkdir -p "$WORK/gpu"
-(cd "$WORK/gpu" && exec snakemake -s "$REPO/tests/slurm/gpu_overlay.smk" \
+(cd "$WORK/gpu" && exec $SMK -s "$REPO/tests/slurm/gpu_overlay.smk" \
   --profile "$REPO/workflow/profiles/slurm" --profile "$REPO/workflow/profiles/slurm-gpu" \
   --slurm-init-seconds-before-status-checks 2 --slurm-keep-successful-logs) >"$WORK/2-gpu.log" 2>&1 &
 GPU_PID=$!
@@ -196,7 +198,7 @@ printf 'scales: {smoke: {checkpoint_every: 500}}\nexperiments: {learning_curve: 
 mkdir -p "$WORK/resume" "$WORK/resume-local"
 START_TS=$(date +%Y-%m-%dT%H:%M:%S)
 # --retries 0: the killed job fails this invocation; the rerun below picks it up
-(cd "$WORK/resume" && exec snakemake -s "$REPO/Snakefile" --profile "$REPO/workflow/profiles/slurm" \
+(cd "$WORK/resume" && exec $SMK -s "$REPO/Snakefile" --profile "$REPO/workflow/profiles/slurm" \
   --slurm-init-seconds-before-status-checks 2 --slurm-keep-successful-logs --retries 0 \
   --configfile "$LONG" --config scale=smoke -- "$TARGET") >"$WORK/3-killed.log" 2>&1 &
 SMK_PID=$!

@@ -36,7 +36,8 @@ slurm-init-seconds-before-status-checks: 20
 # Where squeue forgets finished jobs too soon (MinJobAge < 3 x the interval above) the plugin
 # falls back to sacct by itself.
 slurm-status-command: squeue
-# resubmit jobs SLURM requeued after a node failure rather than failing them
+# sbatch --requeue: SLURM may requeue a job after a node failure or a preemption (where the
+# site's PreemptMode is REQUEUE); snakemake keeps waiting for it, and it resumes too
 slurm-requeue: true
 
 default-resources:

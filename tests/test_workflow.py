@@ -269,18 +269,22 @@ def test_deleting_one_run_schedules_that_run_and_its_dependants(smoke, presets, 
 
 
 @pytest.mark.slow
-def test_changing_plot_code_reruns_only_plots(smoke, tmp_path):
-    """Touching the shared plotting module reruns the figures, no training or aggregation."""
+def test_changing_plot_code_reruns_only_plots(smoke):
+    """Editing the shared plotting module reruns the figures, no training or aggregation.
+
+    (A mere touch is not a change: snakemake compares the checksums of small inputs.)
+    """
     plotting = REPO / "workflow" / "scripts" / "plotting.py"
-    st = plotting.stat()
+    original, st = plotting.read_bytes(), plotting.stat()
     try:
-        os.utime(plotting, (st.st_atime, time.time() + 5))
+        plotting.write_bytes(original + b"\n# a change to the plotting code\n")
         _, out = snakemake("-n", *smoke_config(smoke), workdir=smoke)
         rules = planned_rules(out)
         assert "train" not in rules and "aggregate" not in rules, out
-        assert {"fig7_learning_curve", "fig8_ablations", "fig9_ddpg", "fig6_policy_delay"} <= set(rules)
+        assert {"fig7_learning_curve", "fig8_ablations", "fig9_ddpg", "fig6_policy_delay"} <= set(rules), out
     finally:
-        os.utime(plotting, (st.st_atime, st.st_mtime))
+        plotting.write_bytes(original)
+        os.utime(plotting, ns=(st.st_atime_ns, st.st_mtime_ns))
 
 
 @pytest.mark.slow

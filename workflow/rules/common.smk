@@ -67,8 +67,11 @@ def train_runtime_min(steps):
     return int(1.5 * steps / study_grid.DEFAULT_STEPS_PER_SECOND / 60) + 10
 
 
-# Final targets; figures.smk/exhibits.smk (and values.smk) append theirs.
-ALL_TARGETS = [tables(e)[k] for e in TRAIN_EXPERIMENTS for k in ("evaluations", "values", "runs")]
+# Final targets; figures.smk/exhibits.smk (and values.smk) append theirs. The run files are
+# targets too: snakemake does not rebuild a deleted intermediate file while everything
+# downstream is up to date, so a deleted run would otherwise never be retrained.
+ALL_TARGETS = [f for run in RUNS for f in run.files()]
+ALL_TARGETS += [tables(e)[k] for e in TRAIN_EXPERIMENTS for k in ("evaluations", "values", "runs")]
 
 
 def train_extra_args(wildcards):

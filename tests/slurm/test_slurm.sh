@@ -90,15 +90,17 @@ TD3_SLURM_FAKE_GPUS=1 "$CLUSTER" start
 eval "$("$CLUSTER" env)"
 log "cluster up: $(sinfo -h -o '%P %T %c cpus')"
 
-# no snakemake invocation may hang the CI: SIGINT (orderly stop, scancels its jobs) after 10 min
-SMK="timeout -s INT -k 30 600 snakemake"
-# every snakemake invocation: scratch directory as workdir, the repository's Snakefile (so the
-# workflow's default profile applies too), the SLURM profile, fast first status poll for CI
-smk_slurm() {
-  $SMK -s "$REPO/Snakefile" --profile "$REPO/workflow/profiles/slurm" \
-    --slurm-init-seconds-before-status-checks 2 --slurm-keep-successful-logs "$@"
+# in_dir DIR LOG CMD...: run CMD in DIR, output to LOG; in the background with `wait`, so that a
+# signal reaches the trap at once (bash runs traps only after a foreground command ends)
+in_dir() {
+  local dir=$1 out=$2 rc=0
+  shift 2
+  (cd "$dir" && exec "$@") >"$out" 2>&1 &
+  SMK_PID=$!
+  wait "$SMK_PID" || rc=$?
+  SMK_PID=
+  return $rc
 }
-smk_local() { $SMK -s "$REPO/Snakefile" --cores 2 "$@"; }
 
 # sacct rows (JobID|State|Comment) of the training jobs since the test began
 train_jobs() {
@@ -136,12 +138,20 @@ else
 fi
 REPO=$WORK/repo
 
+# Every snakemake invocation: a scratch directory as workdir, the repository's Snakefile (so the
+# workflow's default profile applies too), for SLURM the profile and a fast first status poll.
+# None may hang the CI: SIGINT (orderly stop, it scancels its jobs) after 10 min.
+SMK=(timeout -s INT -k 30 600 snakemake -s "$REPO/Snakefile")
+SMK_SLURM=("${SMK[@]}" --profile "$REPO/workflow/profiles/slurm"
+  --slurm-init-seconds-before-status-checks 2 --slurm-keep-successful-logs)
+SMK_LOCAL=("${SMK[@]}" --cores 2)
+
 START_TS=$(date +%Y-%m-%dT%H:%M:%S)
 
 # ---------------------------------------------------------------- 1. smoke run on SLURM
 log "1. smoke scale on SLURM: $TARGET"
 mkdir -p "$WORK/slurm" "$WORK/local"
-(cd "$WORK/slurm" && smk_slurm --config scale=smoke -- "$TARGET") >"$WORK/1-slurm.log" 2>&1 ||
+in_dir "$WORK/slurm" "$WORK/1-slurm.log" "${SMK_SLURM[@]}" --config scale=smoke -- "$TARGET" ||
   fail "snakemake on SLURM failed (log $WORK/1-slurm.log)"
 [ -s "$WORK/slurm/$TARGET" ] || fail "$TARGET not produced"
 grep -q "submitted with SLURM jobid" "$WORK/1-slurm.log" || fail "no job went through SLURM"
@@ -163,13 +173,12 @@ PASSED=$((PASSED + 1))
 
 # the GPU overlay (tiny rules, no training) in the background while the local run trains
 mkdir -p "$WORK/gpu"
-(cd "$WORK/gpu" && exec $SMK -s "$REPO/tests/slurm/gpu_overlay.smk" \
-  --profile "$REPO/workflow/profiles/slurm" --profile "$REPO/workflow/profiles/slurm-gpu" \
-  --slurm-init-seconds-before-status-checks 2 --slurm-keep-successful-logs) >"$WORK/2-gpu.log" 2>&1 &
+(cd "$WORK/gpu" && exec "${SMK_SLURM[@]}" -s "$REPO/tests/slurm/gpu_overlay.smk" \
+  --profile "$REPO/workflow/profiles/slurm-gpu") >"$WORK/2-gpu.log" 2>&1 &
 GPU_PID=$!
 
 log "   the same config locally"
-(cd "$WORK/local" && smk_local --config scale=smoke -- "$TARGET") >"$WORK/1-local.log" 2>&1 ||
+in_dir "$WORK/local" "$WORK/1-local.log" "${SMK_LOCAL[@]}" --config scale=smoke -- "$TARGET" ||
   fail "local snakemake failed (log $WORK/1-local.log)"
 same_files "$WORK/slurm" "$WORK/local" evaluations.csv values.csv
 PASSED=$((PASSED + 1))
@@ -198,8 +207,7 @@ printf 'scales: {smoke: {checkpoint_every: 500}}\nexperiments: {learning_curve: 
 mkdir -p "$WORK/resume" "$WORK/resume-local"
 START_TS=$(date +%Y-%m-%dT%H:%M:%S)
 # --retries 0: the killed job fails this invocation; the rerun below picks it up
-(cd "$WORK/resume" && exec $SMK -s "$REPO/Snakefile" --profile "$REPO/workflow/profiles/slurm" \
-  --slurm-init-seconds-before-status-checks 2 --slurm-keep-successful-logs --retries 0 \
+(cd "$WORK/resume" && exec "${SMK_SLURM[@]}" --retries 0 \
   --configfile "$LONG" --config scale=smoke -- "$TARGET") >"$WORK/3-killed.log" 2>&1 &
 SMK_PID=$!
 
@@ -231,8 +239,8 @@ case $STATE in CANCELLED*) ;; *) fail "job $KILLED_ID is '$STATE' in sacct, not 
 [ ! -f "$WORK/resume/$KILLED_DIR/run.json" ] || fail "the killed run has a run.json"
 log "  job $KILLED_ID $STATE in sacct; checkpoint kept, no run.json"
 
-(cd "$WORK/resume" && smk_slurm --configfile "$LONG" --config scale=smoke -- "$TARGET") \
-  >"$WORK/3-rerun.log" 2>&1 || fail "the rerun on SLURM failed (log $WORK/3-rerun.log)"
+in_dir "$WORK/resume" "$WORK/3-rerun.log" "${SMK_SLURM[@]}" --configfile "$LONG" \
+  --config scale=smoke -- "$TARGET" || fail "the rerun on SLURM failed (log $WORK/3-rerun.log)"
 RESUMED=$(python -c 'import json,sys; print(json.load(open(sys.argv[1]))["resumed_from"])' \
   "$WORK/resume/$KILLED_DIR/run.json")
 case $RESUMED in '' | None | null | *[!0-9]*) fail "run.json resumed_from is '$RESUMED', not a step" ;; esac
@@ -248,8 +256,8 @@ log "  rerun: $KILLED_DIR resumed from step $RESUMED, its new job COMPLETED"
 PASSED=$((PASSED + 1))
 
 log "   the same run uninterrupted, locally"
-(cd "$WORK/resume-local" && smk_local --configfile "$LONG" --config scale=smoke -- \
-  "$KILLED_DIR/evaluations.csv") >"$WORK/3-local.log" 2>&1 ||
+in_dir "$WORK/resume-local" "$WORK/3-local.log" "${SMK_LOCAL[@]}" --configfile "$LONG" \
+  --config scale=smoke -- "$KILLED_DIR/evaluations.csv" ||
   fail "local snakemake failed (log $WORK/3-local.log)"
 cmp "$WORK/resume/$KILLED_DIR/evaluations.csv" "$WORK/resume-local/$KILLED_DIR/evaluations.csv" || {
   diff "$WORK/resume/$KILLED_DIR/evaluations.csv" "$WORK/resume-local/$KILLED_DIR/evaluations.csv" | head

@@ -16,6 +16,12 @@
 # (SlurmUser=root, SlurmdUser=root, mariadbd --user=root): acceptable for a throwaway test
 # cluster, never for a real one. Containers have no usable cgroups, hence
 # ProctrackType=proctrack/linuxproc and TaskPlugin=task/none (no CPU/memory enforcement).
+# Other settings (environment): TD3_SLURM_CLUSTER (td3local), TD3_SLURM_ACCOUNT_NAME (td3: the
+# account root and $SUDO_USER are registered in), TD3_SLURM_PARTITION_NAME (debug),
+# TD3_SLURM_CPUS / TD3_SLURM_MEM_MB (the machine's), TD3_SLURM_FAKE_GPUS (0; N > 0 advertises
+# N GPU GRES backed by /dev/null, to test GPU requests on a CPU machine).
+# `status` exits 3 when any daemon is down. Each daemon runs in the foreground mode under
+# setsid; its pid is in $TD3_SLURM_DIR/run/<daemon>.pid, its output in log/<daemon>.{log,out}.
 set -euo pipefail
 
 STATE=${TD3_SLURM_DIR:-/tmp/td3-slurm}

@@ -76,9 +76,9 @@ trap 'exit 130' INT TERM
 [ "$(id -u)" = 0 ] || fail "must run as root (it installs packages and starts the SLURM daemons)"
 
 # --- the executor plugin, as pinned in environment.lock
-if ! python -c "import snakemake_executor_plugin_slurm" 2>/dev/null; then
+if ! python3 -c "import snakemake_executor_plugin_slurm" 2>/dev/null; then
   log "installing the SLURM executor plugin from environment.lock"
-  pip install -q $(grep -E '^snakemake-executor-plugin-slurm' "$REPO/environment.lock") ||
+  python3 -m pip install -q --disable-pip-version-check $(grep -E '^snakemake-executor-plugin-slurm' "$REPO/environment.lock") ||
     fail "pip install of the executor plugin failed"
 fi
 
@@ -241,7 +241,7 @@ log "  job $KILLED_ID $STATE in sacct; checkpoint kept, no run.json"
 
 in_dir "$WORK/resume" "$WORK/3-rerun.log" "${SMK_SLURM[@]}" --configfile "$LONG" \
   --config scale=smoke -- "$TARGET" || fail "the rerun on SLURM failed (log $WORK/3-rerun.log)"
-RESUMED=$(python -c 'import json,sys; print(json.load(open(sys.argv[1]))["resumed_from"])' \
+RESUMED=$(python3 -c 'import json,sys; print(json.load(open(sys.argv[1]))["resumed_from"])' \
   "$WORK/resume/$KILLED_DIR/run.json")
 case $RESUMED in '' | None | null | *[!0-9]*) fail "run.json resumed_from is '$RESUMED', not a step" ;; esac
 [ "$RESUMED" -gt 0 ] && [ "$RESUMED" -lt 3000 ] || fail "resumed_from $RESUMED not inside the run"

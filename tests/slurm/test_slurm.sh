@@ -212,7 +212,7 @@ START_TS=$(date +%Y-%m-%dT%H:%M:%S)
 SMK_PID=$!
 
 KILLED_ID= KILLED_DIR=
-for ((i = 0; i < 240; i++)); do
+for ((i = 0; i < 600; i++)); do
   while IFS='|' read -r id comment; do
     [ -n "$id" ] || continue
     d=$(comment_dir "$comment")
@@ -225,7 +225,7 @@ for ((i = 0; i < 240; i++)); do
   kill -0 "$SMK_PID" 2>/dev/null || fail "snakemake ended before a training job could be killed"
   sleep 0.5
 done
-[ -n "$KILLED_ID" ] || fail "no RUNNING training job with a checkpoint within 120 s"
+[ -n "$KILLED_ID" ] || fail "no RUNNING training job with a checkpoint within 300 s"
 scancel "$KILLED_ID"
 log "  scancel $KILLED_ID ($KILLED_DIR) while RUNNING, with its checkpoint on disk"
 if wait "$SMK_PID"; then

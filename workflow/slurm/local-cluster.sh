@@ -33,7 +33,9 @@ DB_PORT=$((PORT_BASE + 6))
 CLUSTER=${TD3_SLURM_CLUSTER:-td3local}
 ACCOUNT=${TD3_SLURM_ACCOUNT_NAME:-td3}
 PARTITION=${TD3_SLURM_PARTITION_NAME:-debug}
-START_TIMEOUT=${TD3_SLURM_START_TIMEOUT:-90}
+# seconds each daemon may take to answer (it fails at once if the daemon exits); slow,
+# shared machines need minutes for MariaDB's first start
+START_TIMEOUT=${TD3_SLURM_START_TIMEOUT:-240}
 NODE=$(hostname -s)
 # daemons in start order; stop goes in reverse
 DAEMONS=(munged mariadbd slurmdbd slurmctld slurmd)
@@ -277,7 +279,7 @@ start_munged() {
   rm -f "$RUN/munge.socket" "$RUN/munge.socket.lock"
   launch munged munged --foreground --force --key-file="$ETC/munge.key" --socket="$RUN/munge.socket" \
     --pid-file="$RUN/munged.daemon.pid" --log-file="$LOG/munged.log" --seed-file="$RUN/munged.seed"
-  wait_for 20 munged sh -c "munge -s x -S '$RUN/munge.socket' | unmunge -S '$RUN/munge.socket'" ||
+  wait_for "$START_TIMEOUT" munged sh -c "munge -s x -S '$RUN/munge.socket' | unmunge -S '$RUN/munge.socket'" ||
     fail_start munged "munged did not answer on $RUN/munge.socket"
 }
 
@@ -296,7 +298,7 @@ start_mariadbd() {
     --bind-address=127.0.0.1 --skip-name-resolve --pid-file="$RUN/mariadbd.daemon.pid" \
     --log-error="$LOG/mariadbd.log" --user=root --innodb-buffer-pool-size=64M \
     --innodb-log-file-size=16M --innodb-lock-wait-timeout=900
-  wait_for 60 mariadbd mariadb-admin --no-defaults -S "$RUN/mysqld.sock" -u root ping ||
+  wait_for "$START_TIMEOUT" mariadbd mariadb-admin --no-defaults -S "$RUN/mysqld.sock" -u root ping ||
     fail_start mariadbd "mariadbd did not answer on $RUN/mysqld.sock"
   local pw
   pw=$(cat "$ETC/db.pass")
@@ -310,7 +312,7 @@ start_slurmdbd() {
   # slurmdbd has no -f: it reads slurmdbd.conf from the directory of $SLURM_CONF
   launch slurmdbd slurmdbd -D
   # sacctmgr talks to slurmdbd directly: it answering means the DB schema is up
-  wait_for 60 slurmdbd sacctmgr -n -P list cluster format=cluster ||
+  wait_for "$START_TIMEOUT" slurmdbd sacctmgr -n -P list cluster format=cluster ||
     fail_start slurmdbd "slurmdbd did not answer on 127.0.0.1:$DBD_PORT"
 }
 
@@ -337,7 +339,7 @@ node_idle() { timeout 10 sinfo -h -n "$NODE" -o %T | grep -qx idle; }
 
 start_slurmctld() {
   launch slurmctld slurmctld -D -f "$ETC/slurm.conf"
-  wait_for 60 slurmctld scontrol ping ||
+  wait_for "$START_TIMEOUT" slurmctld scontrol ping ||
     fail_start slurmctld "slurmctld did not answer on 127.0.0.1:$CTLD_PORT"
 }
 
@@ -379,7 +381,7 @@ cmd_start() {
   register_accounting
   start_slurmctld
   start_slurmd
-  wait_for 30 slurmdbd sacct -n -X -S now-1hours ||
+  wait_for "$START_TIMEOUT" slurmdbd sacct -n -X -S now-1hours ||
     fail_start slurmdbd "sacct does not answer"
   say "ready: $(sinfo -h -o '%P %D %T %c cpus %m MB')"
   say "use it with: eval \"\$($0 env)\""

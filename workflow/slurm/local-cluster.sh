@@ -391,13 +391,24 @@ node_idle_or_busy() { timeout 10 sinfo -h -n "$NODE" -o %T 2>/dev/null | grep -E
 
 # pids of processes tagged with our TD3_SLURM_OWNER (slurmstepd, job steps, orphans)
 owned_pids() {
-  local p
+  grep -lzxF "TD3_SLURM_OWNER=$STATE" /proc/[0-9]*/environ 2>/dev/null |
+    sed -n 's|^/proc/\([0-9]*\)/environ$|\1|p' | grep -vx "$$" || true
+}
+
+# slurmstepd processes of this cluster (they keep $LOG/slurmd.log open) and all their
+# descendants (the jobs' processes): only left over if slurmd died while jobs ran
+stepd_pids() {
+  local p stepds=""
   for p in /proc/[0-9]*; do
-    [ "${p#/proc/}" = "$$" ] && continue
-    if tr '\0' '\n' 2>/dev/null <"$p/environ" | grep -qxF "TD3_SLURM_OWNER=$STATE"; then
-      echo "${p#/proc/}"
-    fi
+    case "$(tr '\0' ' ' 2>/dev/null <"$p/cmdline")" in
+    "slurmstepd: "*) ls -l "$p/fd" 2>/dev/null | grep -qF "$STATE/" && stepds="$stepds ${p#/proc/}" ;;
+    esac
   done
+  [ -n "$stepds" ] || return 0
+  ps -eo pid=,ppid= | awk -v roots="$stepds" '
+    BEGIN { n = split(roots, r, " "); for (i = 1; i <= n; i++) root[r[i]] = 1 }
+    { parent[$1] = $2 }
+    END { for (p in parent) { q = p; while (q != "" && q > 1) { if (q in root) { print p; break } q = parent[q] } } }'
 }
 
 stop_pid() { # stop_pid NAME PID
@@ -433,13 +444,13 @@ cmd_stop() {
     rm -f "$(pidfile "$n")"
   done
   local left
-  left=$(owned_pids)
+  left=$(owned_pids; stepd_pids)
   if [ -n "$left" ]; then
     say "killing leftover processes of this cluster: $(echo $left)"
     for p in $left; do kill -KILL "$p" 2>/dev/null || true; done
     sleep 0.5
   fi
-  left=$(owned_pids)
+  left=$(owned_pids; stepd_pids)
   [ -z "$left" ] || die "processes still running: $(echo $left)"
   say "stopped; nothing of $STATE is running"
 }

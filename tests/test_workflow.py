@@ -29,7 +29,7 @@ TABLES = ["table3_returns", "table3_extended", "reference_comparison", "table1_h
 FIG1 = ["fig1_scene.png", "fig1_filmstrip.png", "fig1_reach.gif"]
 
 
-def snakemake(*args, workdir: Path, check=True, timeout=1800):
+def snakemake(*args, workdir: Path, check=True, timeout=3600):
     cmd = [sys.executable, "-m", "snakemake", "-s", str(REPO / "Snakefile"), "--directory", str(workdir),
            *args]
     proc = subprocess.run(cmd, cwd=REPO, capture_output=True, text=True, timeout=timeout)

@@ -140,8 +140,9 @@ REPO=$WORK/repo
 
 # Every snakemake invocation: a scratch directory as workdir, the repository's Snakefile (so the
 # workflow's default profile applies too), for SLURM the profile and a fast first status poll.
-# None may hang the CI: SIGINT (orderly stop, it scancels its jobs) after 10 min.
-SMK=(timeout -s INT -k 30 600 snakemake -s "$REPO/Snakefile")
+# None may hang the CI: SIGINT (orderly stop, it scancels its jobs) after $TD3_SLURM_TEST_TIMEOUT s
+# (default 600; an idle 2-core machine needs about a minute per call).
+SMK=(timeout -s INT -k 30 "${TD3_SLURM_TEST_TIMEOUT:-600}" snakemake -s "$REPO/Snakefile")
 SMK_SLURM=("${SMK[@]}" --profile "$REPO/workflow/profiles/slurm"
   --slurm-init-seconds-before-status-checks 2 --slurm-keep-successful-logs)
 SMK_LOCAL=("${SMK[@]}" --cores 2)

@@ -8,5 +8,4 @@ keep-going: true           # one failed run does not stop the other runs
 # train rule is a shell command and td3core is not tracked; after changing the training core
 # use --forcerun train). Shared plotting/statistics modules are declared inputs of the figures.
 rerun-triggers: [mtime, params, input, software-env, code]
-latency-wait: 10
 show-failed-logs: true

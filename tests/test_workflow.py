@@ -23,9 +23,10 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO / "workflow" / "scripts"))
 import study_grid  # noqa: E402
 
-FIGURES = ["fig7_learning_curve", "fig8_ablations", "fig9_ddpg", "fig6_policy_delay", "poi_pairwise"]
+FIGURES = ["fig7_learning_curve", "fig8_ablations", "fig9_ddpg", "fig6_policy_delay", "poi_pairwise",
+           "fig3_overestimation", "fig4_target_fixed_policy", "fig5_target_learned_policy", "fig_delay_tau_grid"]
 TABLES = ["table3_returns", "table3_extended", "reference_comparison", "table1_hyperparameters",
-          "table2_architecture"]
+          "table2_architecture", "table_delay_tau_grid", "value_findings"]
 FIG1 = ["fig1_scene.png", "fig1_filmstrip.png", "fig1_reach.gif"]
 
 
@@ -317,6 +318,5 @@ def test_killed_run_resumes_from_its_checkpoint(tmp_path, presets):
 def test_report_has_every_exhibit(smoke):
     snakemake("--report", "report.html", *smoke_config(smoke), workdir=smoke)
     html = (smoke / "report.html").read_text()
-    for name in FIGURES + FIG1 + ["table3_returns.csv", "table3_extended.csv", "reference_comparison.csv",
-                                  "table1_hyperparameters.csv", "table2_architecture.csv"]:
+    for name in FIGURES + FIG1 + [f"{t}.csv" for t in TABLES]:
         assert name in html, name

@@ -71,7 +71,7 @@ def main() -> int:
         size = (Path(d) / "checkpoint.pt").stat().st_size / 2**20
     rows.append((f"after saving a checkpoint ({size:.0f} MiB file)", rss_mb(), peak_mb()))
 
-    print(f"| phase | resident MiB | peak so far MiB |\n|---|---:|---:|")
+    print("| phase | resident MiB | peak so far MiB |\n|---|---:|---:|")
     for name, now, peak in rows:
         print(f"| {name} | {now:.0f} | {peak:.0f} |")
     print(f"\nbuffer arithmetic: {a.capacity * 164 / 2**20:.0f} MiB (164 bytes per transition)")

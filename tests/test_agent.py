@@ -1,7 +1,5 @@
 """The TD3 update: clipped double Q, target smoothing, policy delay, soft updates."""
 
-import numpy as np
-import pytest
 import torch
 
 from td3core.agent import Batch, TD3Agent, soft_update

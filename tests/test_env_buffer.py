@@ -1,7 +1,6 @@
 """Reacher-v5 stepping, truncation, and putting a simulator back into a buffered state."""
 
 import numpy as np
-import pytest
 import torch
 
 from td3core.buffer import ReplayBuffer

@@ -1,6 +1,5 @@
 """The shipped reference CSVs load, validate, and reproduce the published summary numbers."""
 import numpy as np
-import pandas as pd
 import pytest
 
 import references

@@ -1,12 +1,10 @@
 """Whole runs through the command line: determinism, resume after a kill, divergence, bad input."""
 
 import json
-import os
 import signal
 import subprocess
 import sys
 import time
-from pathlib import Path
 
 import pytest
 import torch

@@ -17,6 +17,7 @@ import torch
 from td3core import backprop
 from td3core.config import TD3Config
 from td3core.networks import Actor, Critic
+from td3core.optim import FusedAdam
 
 
 class Batch(NamedTuple):
@@ -29,22 +30,14 @@ class Batch(NamedTuple):
 
 def soft_update(target: torch.nn.Module, source: torch.nn.Module, tau: float) -> None:
     """theta' <- tau * theta + (1 - tau) * theta'; tau = 1 copies exactly (no target network)."""
-    t_params = [p.data for p in target.parameters()]
-    s_params = [p.data for p in source.parameters()]
+    _soft_update([p.detach() for p in target.parameters()], [p.detach() for p in source.parameters()], tau)
+
+
+def _soft_update(targets: list[torch.Tensor], sources: list[torch.Tensor], tau: float) -> None:
     if tau == 1.0:
-        torch._foreach_copy_(t_params, s_params)
+        torch._foreach_copy_(targets, sources)
     else:
-        torch._foreach_lerp_(t_params, s_params, tau)
-
-
-def _set_grads(params: list[torch.nn.Parameter], grads: list[torch.Tensor]) -> None:
-    for p, g in zip(params, grads):
-        p.grad = g
-
-
-def _adam(params, lr: float, weight_decay: float) -> torch.optim.Adam:
-    # The fused kernel updates every tensor in one pass: ~10% of a step on CPU (same arithmetic).
-    return torch.optim.Adam(params, lr=lr, weight_decay=weight_decay, fused=True)
+        torch._foreach_lerp_(targets, sources, tau)
 
 
 class TD3Agent:
@@ -66,8 +59,18 @@ class TD3Agent:
         # (per layer), actor weight0, bias0, weight1, ...
         self.critic_params = [*self.critic.weights, *self.critic.biases]
         self.actor_params = list(self.actor.parameters())
-        self.actor_opt = _adam(self.actor_params, cfg.actor_lr, 0.0)
-        self.critic_opt = _adam(self.critic_params, cfg.critic_lr, cfg.critic_weight_decay)
+        self.actor_opt = FusedAdam(self.actor_params, cfg.actor_lr)
+        self.critic_opt = FusedAdam(self.critic_params, cfg.critic_lr, cfg.critic_weight_decay)
+        # Tensor views the hot path reuses every step (they alias the parameters, so they follow
+        # every in-place optimiser step and every load_state_dict).
+        self._critic = backprop.critic_tensors(self.critic)
+        self._critic_q1 = backprop.critic_tensors(self.critic, slice(0, 1))
+        self._critic_target = backprop.critic_tensors(self.critic_target)
+        self._actor = backprop.actor_tensors(self.actor)
+        self._actor_target = backprop.actor_tensors(self.actor_target)
+        self._targets = [p.detach() for m in (self.critic_target, self.actor_target) for p in m.parameters()]
+        self._sources = [p.detach() for m in (self.critic, self.actor) for p in m.parameters()]
+        self._n_critic = len(self.critic_params)
         self.noise_gen = torch.Generator(device=self.device).manual_seed(cfg.seed)
         self.critic_updates = 0
         self.actor_updates = 0
@@ -82,20 +85,19 @@ class TD3Agent:
 
     @torch.no_grad()
     def target_action(self, next_obs: torch.Tensor) -> torch.Tensor:
-        a = self.actor_target(next_obs)
+        a, _ = backprop.actor_forward(self._actor_target, next_obs)
         if self.cfg.target_policy_smoothing:
+            c, m = self.cfg.noise_clip * self.max_action, self.max_action
             noise = torch.randn(a.shape, generator=self.noise_gen, device=self.device)
-            noise = (noise * self.cfg.policy_noise * self.max_action).clamp(
-                -self.cfg.noise_clip * self.max_action, self.cfg.noise_clip * self.max_action)
-            a = (a + noise).clamp(-self.max_action, self.max_action)
+            a = a.add_(noise.mul_(self.cfg.policy_noise * m).clamp_(-c, c)).clamp_(-m, m)
         return a
 
     @torch.no_grad()
     def bellman_target(self, b: Batch) -> torch.Tensor:
-        q_next = self.critic_target(b.next_obs, self.target_action(b.next_obs))  # (heads, B, 1)
-        q_next = q_next.min(dim=0).values if self.cfg.clipped_double_q else q_next[0]
+        q_next, _ = backprop.critic_forward(self._critic_target, b.next_obs, self.target_action(b.next_obs))
+        q_next = q_next.amin(dim=0) if self.cfg.clipped_double_q else q_next[0]  # heads (2 or 1), B, 1
         # not_done is 0 only at true terminations: a time-limit truncation still bootstraps.
-        return b.reward + b.not_done * self.cfg.discount * q_next
+        return torch.addcmul(b.reward, b.not_done, q_next, value=self.cfg.discount)
 
     @torch.no_grad()
     def update(self, b: Batch) -> None:
@@ -105,28 +107,27 @@ class TD3Agent:
         autograd on the modules, checked in the tests, without building a graph per step).
         """
         y = self.bellman_target(b)
-        q, inputs = backprop.critic_forward(self.critic, b.obs, b.action)
+        q, inputs = backprop.critic_forward(self._critic, b.obs, b.action)
         # Loss = sum over heads of each head's mean squared error to y (every critic regresses to y).
-        grad_q = (q - y).mul_(2.0 / q.shape[1])
-        w_grads, b_grads, _ = backprop.critic_backward(self.critic, inputs, grad_q)
-        _set_grads(self.critic_params, [*w_grads, *b_grads])
-        self.critic_opt.step()
+        grad_q = torch.sub(q, y).mul_(2.0 / q.shape[1])
+        w_grads, b_grads, _ = backprop.critic_backward(self._critic, inputs, grad_q)
+        self.critic_opt.step([*w_grads, *b_grads])
         self.critic_updates += 1
         self.last_q_abs_max = q.abs().max()
 
         if self.critic_updates % self.cfg.policy_delay == 0:
             if not self.fixed_actor:
                 # Deterministic policy gradient through the first head: loss = -mean Q1(s, pi(s)).
-                a, cache = backprop.actor_forward(self.actor, b.obs)
-                q1, q1_inputs = backprop.critic_forward(self.critic, b.obs, a, heads=slice(0, 1))
+                a, cache = backprop.actor_forward(self._actor, b.obs)
+                q1, q1_inputs = backprop.critic_forward(self._critic_q1, b.obs, a)
                 grad_q1 = torch.full_like(q1, -1.0 / q1.shape[1])
-                _, _, grad_a = backprop.critic_backward(self.critic, q1_inputs, grad_q1, heads=slice(0, 1),
+                _, _, grad_a = backprop.critic_backward(self._critic_q1, q1_inputs, grad_q1,
                                                         need_weights=False, need_action=True)
-                _set_grads(self.actor_params, backprop.actor_backward(self.actor, cache, grad_a))
-                self.actor_opt.step()
+                self.actor_opt.step(backprop.actor_backward(self._actor, cache, grad_a))
                 self.actor_updates += 1
-                soft_update(self.actor_target, self.actor, self.cfg.tau)
-            soft_update(self.critic_target, self.critic, self.cfg.tau)
+                _soft_update(self._targets, self._sources, self.cfg.tau)  # critic and actor targets
+            else:
+                _soft_update(self._targets[:self._n_critic], self._sources[:self._n_critic], self.cfg.tau)
 
     # --- checkpointing -------------------------------------------------------------------------
     def state_dict(self) -> dict:

@@ -3,86 +3,127 @@
 The update needs three gradients: the critic's weights under the squared TD error, the first
 critic head with respect to its action input, and the actor's weights given dQ1/da. Autograd
 builds a graph and allocates a tensor per node on every step; these closed forms do the same
-matrix products directly (about a quarter of the update's time on one CPU thread). They compute
-the same function as autograd (tests/test_backprop.py), and the modules' ordinary `forward`
-stays the reference everywhere else.
+matrix products directly. They compute the same function as autograd (tests/test_backprop.py),
+and the modules' ordinary `forward` stays the reference everywhere else.
+
+On one CPU thread the update is a few dozen 256-wide matrix products plus Python and dispatch
+overhead per torch call, so the passes below work on tensor lists gathered once (`CriticTensors`,
+`ActorTensors`: detached aliases of the parameters, which see every in-place optimiser step), keep
+the op count low and work in place where a buffer is dead.
 """
 
 from __future__ import annotations
+
+from typing import NamedTuple
 
 import torch
 
 from td3core.networks import Actor, Critic
 
 
-def critic_forward(critic: Critic, obs: torch.Tensor, action: torch.Tensor, heads: slice = slice(None)):
-    """Q of the selected heads (heads, B, 1), with each layer's input kept for the backward pass."""
+class CriticTensors(NamedTuple):
+    """Aliases of some of a Critic's heads: weights[l] (heads, in, out), biases[l] (heads, 1, out)."""
+
+    weights: list[torch.Tensor]
+    biases: list[torch.Tensor]
+    weights_t: list[torch.Tensor]  # weights[l].transpose(1, 2), for the input gradients
+    action_layer: int
+    act_dim: int
+
+
+class ActorTensors(NamedTuple):
+    """Aliases of an Actor's Linear layers: weights_t[l] (in, out), weights[l] (out, in), biases[l] (out)."""
+
+    weights: list[torch.Tensor]
+    weights_t: list[torch.Tensor]
+    biases: list[torch.Tensor]
+    max_action: float
+
+
+def critic_tensors(critic: Critic, heads: slice = slice(None)) -> CriticTensors:
+    ws = [w.detach()[heads] for w in critic.weights]
+    return CriticTensors(ws, [b.detach()[heads] for b in critic.biases], [w.transpose(1, 2) for w in ws],
+                         critic.action_layer, critic.act_dim)
+
+
+def actor_tensors(actor: Actor) -> ActorTensors:
+    layers = [m for m in actor.net if isinstance(m, torch.nn.Linear)]
+    ws = [lin.weight.detach() for lin in layers]
+    return ActorTensors(ws, [w.t() for w in ws], [lin.bias.detach() for lin in layers], actor.max_action)
+
+
+def critic_forward(c: CriticTensors, obs: torch.Tensor, action: torch.Tensor):
+    """Q of the heads in `c` (heads, B, 1), with each layer's input kept for the backward pass."""
     inputs = []
     x = obs
-    last = len(critic.weights) - 1
-    for i, (w, b) in enumerate(zip(critic.weights, critic.biases)):
-        w, b = w[heads], b[heads]
-        if i == critic.action_layer:
-            x = torch.cat([x, action if x.dim() == 2 else action.expand(x.shape[0], *action.shape)], dim=-1)
+    heads = c.weights[0].shape[0]
+    last = len(c.weights) - 1
+    for i, (w, b) in enumerate(zip(c.weights, c.biases)):
+        if i == c.action_layer:
+            x = torch.cat((x, action if x.dim() == 2 else action.expand(heads, *action.shape)), dim=-1)
         inputs.append(x)
-        x = torch.baddbmm(b, x.expand(w.shape[0], *x.shape) if x.dim() == 2 else x, w)
+        x = torch.baddbmm(b, x if x.dim() == 3 else x.expand(heads, *x.shape), w)
         if i < last:
-            x = x.relu_()
+            x.relu_()
     return x, inputs
 
 
-def critic_backward(critic: Critic, inputs: list[torch.Tensor], grad_q: torch.Tensor, heads: slice = slice(None),
+def critic_backward(c: CriticTensors, inputs: list[torch.Tensor], grad_q: torch.Tensor,
                     need_weights: bool = True, need_action: bool = False):
     """Gradients given dLoss/dQ (heads, B, 1): weight and bias grads per layer, and dLoss/da.
 
     ReLU's derivative is read off the stored layer inputs (a ReLU output is > 0 exactly where its
-    derivative is 1). dLoss/da is summed over the selected heads.
+    derivative is 1). dLoss/da is summed over the heads.
     """
     g = grad_q
     w_grads, b_grads, grad_action = [], [], None
-    for i in range(len(critic.weights) - 1, -1, -1):
+    for i in range(len(c.weights) - 1, -1, -1):
         x = inputs[i]
         if need_weights:
-            w_grads.append(torch.matmul(x.transpose(-1, -2), g))  # (heads, in, out); a 2-D x broadcasts
+            # (heads, in, out); layer 0's input is (B, in), shared by the heads.
+            w_grads.append(torch.bmm(x.transpose(1, 2), g) if x.dim() == 3 else torch.matmul(x.t(), g))
             b_grads.append(g.sum(dim=1, keepdim=True))
-        if i == 0 and not (need_action and critic.action_layer == 0):
+        if i == 0 and not (need_action and c.action_layer == 0):
             break
-        gx = torch.bmm(g, critic.weights[i][heads].transpose(1, 2))  # dLoss/d(input of layer i)
-        if i == critic.action_layer:
+        # dLoss/d(input of layer i); the last layer has one output, so this is an outer product.
+        gx = g * c.weights_t[i] if g.shape[-1] == 1 else torch.bmm(g, c.weights_t[i])
+        if i == c.action_layer:
             if need_action:
-                grad_action = gx[..., -critic.act_dim:].sum(dim=0)
-            gx = gx[..., :-critic.act_dim]
+                grad_action = gx[..., -c.act_dim:].sum(dim=0)
             if i == 0:
                 break
+            gx, x = gx[..., :-c.act_dim], x[..., :-c.act_dim]
         # Through the ReLU that produced layer i's input (one fused kernel, ~8x a mask multiply).
-        g = torch.ops.aten.threshold_backward(gx, x[..., : gx.shape[-1]], 0)
+        g = torch.ops.aten.threshold_backward(gx, x, 0)
     return w_grads[::-1], b_grads[::-1], grad_action
 
 
-def actor_forward(actor: Actor, obs: torch.Tensor):
+def actor_forward(a: ActorTensors, obs: torch.Tensor):
     """pi(s) with each Linear's input and the tanh output kept for the backward pass."""
-    layers = [m for m in actor.net if isinstance(m, torch.nn.Linear)]
     inputs = []
     x = obs
-    for i, lin in enumerate(layers):
+    last = len(a.weights) - 1
+    for i, (wt, b) in enumerate(zip(a.weights_t, a.biases)):
         inputs.append(x)
-        x = torch.addmm(lin.bias, x, lin.weight.t())
-        if i < len(layers) - 1:
-            x = x.relu_()
-    t = torch.tanh(x)
-    return actor.max_action * t, (inputs, t)
+        x = torch.addmm(b, x, wt)
+        if i < last:
+            x.relu_()
+    t = x.tanh_()
+    return (t * a.max_action if a.max_action != 1.0 else t), (inputs, t)
 
 
-def actor_backward(actor: Actor, cache, grad_action: torch.Tensor):
+def actor_backward(a: ActorTensors, cache, grad_action: torch.Tensor):
     """Weight and bias grads of the actor's Linear layers, in parameter order, given dLoss/da."""
     inputs, t = cache
-    layers = [m for m in actor.net if isinstance(m, torch.nn.Linear)]
-    g = grad_action * actor.max_action * (1 - t * t)
+    # d tanh = 1 - t^2
+    g = grad_action * (1 - t * t)
+    if a.max_action != 1.0:
+        g.mul_(a.max_action)
     grads = []
-    for i in range(len(layers) - 1, -1, -1):
+    for i in range(len(a.weights) - 1, -1, -1):
         x = inputs[i]
         grads.append(g.sum(dim=0))  # bias
         grads.append(g.t().mm(x))  # weight (out, in)
         if i:
-            g = torch.ops.aten.threshold_backward(g.mm(layers[i].weight), x, 0)
+            g = torch.ops.aten.threshold_backward(g.mm(a.weights[i]), x, 0)
     return grads[::-1]  # weight0, bias0, weight1, bias1, ...

@@ -126,6 +126,10 @@ def _config_differences(saved: dict, cfg: TD3Config) -> list[str]:
 def train(cfg: TD3Config, opts: RunOptions, log: Callable[[str], None] = print) -> dict:
     """Run (or resume) one training run and write its outputs; returns the run.json content."""
     torch.set_num_threads(opts.threads)
+    # Flush denormals to zero: Adam's moments of dead ReLU units decay geometrically into the
+    # denormal range, where every CPU operation on them is ~100x slower (measured: 10% of a step).
+    # Set before torch starts its worker threads, which inherit it.
+    torch.set_flush_denormal(True)
     # bf16 (opt-in): oneDNN runs the fp32 matrix products with bf16 inputs on AMX/AVX512-BF16 units,
     # accumulating in fp32; weights, optimiser state and everything elementwise stay fp32.
     torch.backends.mkldnn.matmul.fp32_precision = "bf16" if cfg.precision == "bf16" else "none"

@@ -1,5 +1,6 @@
 """The TD3 update: clipped double Q, target smoothing, policy delay, soft updates."""
 
+import pytest
 import torch
 
 from td3core.agent import Batch, TD3Agent, soft_update
@@ -140,3 +141,27 @@ def test_method_presets_differ_from_td3_only_in_their_component():
     ours = resolve("ourddpg")
     assert (ours.hidden, ours.batch_size, ours.clipped_double_q, ours.policy_delay, ours.target_policy_smoothing) == (
         (256, 256), 256, False, 1, False)
+
+
+@pytest.mark.parametrize("weight_decay", [0.0, 1e-2])
+def test_fused_adam_equals_torch_adam_and_round_trips(weight_decay):
+    """FusedAdam's direct kernel calls take the steps torch.optim.Adam takes, also after a reload."""
+    from td3core.optim import FusedAdam
+
+    torch.manual_seed(0)
+    ours = [torch.nn.Parameter(torch.randn(3, 5)), torch.nn.Parameter(torch.randn(7))]
+    theirs = [torch.nn.Parameter(p.detach().clone()) for p in ours]
+    opt, ref = FusedAdam(ours, 1e-2, weight_decay), torch.optim.Adam(theirs, lr=1e-2, weight_decay=weight_decay)
+    grads = [[torch.randn_like(p) for p in ours] for _ in range(6)]
+    for k, gs in enumerate(grads):
+        if k == 3:  # a checkpoint round trip in the middle
+            state = opt.state_dict()
+            opt = FusedAdam(ours, 1e-2, weight_decay)
+            opt.load_state_dict(state)
+        opt.step(gs)
+        for p, g in zip(theirs, gs):
+            p.grad = g
+        ref.step()
+    for a, b in zip(ours, theirs):
+        torch.testing.assert_close(a, b, rtol=1e-6, atol=1e-7)
+    assert int(opt.state_dict()["state"][0]["step"]) == 6

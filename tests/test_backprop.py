@@ -20,8 +20,9 @@ def test_critic_backward_matches_autograd(heads, action_layer):
     loss = (c(obs, act) - y).pow(2).mean(dim=(1, 2)).sum()
     loss.backward()
     with torch.no_grad():
-        q, inputs = backprop.critic_forward(c, obs, act)
-        w, b, ga = backprop.critic_backward(c, inputs, (q - y) * 2 / 32, need_action=True)
+        ct = backprop.critic_tensors(c)
+        q, inputs = backprop.critic_forward(ct, obs, act)
+        w, b, ga = backprop.critic_backward(ct, inputs, (q - y) * 2 / 32, need_action=True)
     for p, g in zip([*c.weights, *c.biases], [*w, *b]):
         torch.testing.assert_close(g, p.grad, rtol=1e-5, atol=1e-6)
     torch.testing.assert_close(ga, act.grad, rtol=1e-5, atol=1e-6)
@@ -33,11 +34,39 @@ def test_actor_backward_matches_autograd():
     obs, ga = torch.randn(32, OBS), torch.randn(32, ACT)
     (a(obs) * ga).sum().backward()
     with torch.no_grad():
-        out, cache = backprop.actor_forward(a, obs)
-        grads = backprop.actor_backward(a, cache, ga)
+        out, cache = backprop.actor_forward(backprop.actor_tensors(a), obs)
+        grads = backprop.actor_backward(backprop.actor_tensors(a), cache, ga)
     torch.testing.assert_close(out, a(obs).detach())
     for p, g in zip(a.parameters(), grads):
         torch.testing.assert_close(g, p.grad, rtol=1e-5, atol=1e-6)
+
+
+@pytest.mark.parametrize("action_layer", [0, 1])
+def test_first_head_action_gradient_matches_autograd(action_layer):
+    """The actor step's path: head 1 alone, dQ1/da only, through the tensors aliasing head 0."""
+    torch.manual_seed(1)
+    c = Critic(OBS, ACT, (24, 16), 2, action_layer)
+    obs, act = torch.randn(32, OBS), torch.randn(32, ACT, requires_grad=True)
+    c.q1(obs, act).mean().backward()
+    with torch.no_grad():
+        q1 = backprop.critic_tensors(c, slice(0, 1))
+        q, inputs = backprop.critic_forward(q1, obs, act)
+        _, _, ga = backprop.critic_backward(q1, inputs, torch.full_like(q, 1 / 32), need_weights=False,
+                                            need_action=True)
+    torch.testing.assert_close(q[0], c.q1(obs, act).detach())
+    torch.testing.assert_close(ga, act.grad, rtol=1e-5, atol=1e-7)
+
+
+def test_cached_tensors_follow_in_place_updates_and_loads():
+    """The aliases gathered once see optimiser steps and load_state_dict (both write in place)."""
+    c, other = Critic(OBS, ACT, (8, 8)), Critic(OBS, ACT, (8, 8))
+    ct = backprop.critic_tensors(c)
+    with torch.no_grad():
+        c.weights[1].add_(1.0)
+    torch.testing.assert_close(ct.weights[1], c.weights[1].detach())
+    c.load_state_dict(other.state_dict())
+    torch.testing.assert_close(ct.weights[1], other.weights[1].detach())
+    torch.testing.assert_close(ct.weights_t[1], other.weights[1].detach().transpose(1, 2))
 
 
 @pytest.mark.parametrize("method", ["td3", "td3-cdq", "td3-tps", "ourddpg", "ddpg"])

@@ -63,25 +63,43 @@ class TD3Agent:
         self.critic_opt = FusedAdam(self.critic_params, cfg.critic_lr, cfg.critic_weight_decay)
         # Tensor views the hot path reuses every step (they alias the parameters, so they follow
         # every in-place optimiser step and every load_state_dict).
-        self._critic = backprop.critic_tensors(self.critic)
-        self._critic_q1 = backprop.critic_tensors(self.critic, slice(0, 1))
-        self._critic_target = backprop.critic_tensors(self.critic_target)
-        self._actor = backprop.actor_tensors(self.actor)
-        self._actor_target = backprop.actor_tensors(self.actor_target)
+        p = cfg.precision
+        self._critic = backprop.critic_tensors(self.critic, precision=p)
+        self._critic_q1 = backprop.critic_tensors(self.critic, slice(0, 1), p)
+        self._critic_target = backprop.critic_tensors(self.critic_target, precision=p)
+        self._actor = backprop.actor_tensors(self.actor, p)
+        self._actor_target = backprop.actor_tensors(self.actor_target, p)
+        if self.device.type == "cpu":
+            self._actor_np = [(w.numpy(), b.numpy()) for w, b in zip(self._actor.weights, self._actor.biases)]
         self._targets = [p.detach() for m in (self.critic_target, self.actor_target) for p in m.parameters()]
         self._sources = [p.detach() for m in (self.critic, self.actor) for p in m.parameters()]
         self._n_critic = len(self.critic_params)
         self.noise_gen = torch.Generator(device=self.device).manual_seed(cfg.seed)
         self.critic_updates = 0
         self.actor_updates = 0
-        # Largest |Q| of the latest batch, kept as a tensor so the hot loop never syncs on it.
-        self.last_q_abs_max = torch.zeros((), device=self.device)
+        self._last_q = torch.zeros(1, device=self.device)  # Q of the latest batch (divergence check)
+        self._minus_mean: dict[tuple, torch.Tensor] = {}  # d(-mean Q1)/dQ1, one constant per batch shape
+
+    @property
+    def last_q_abs_max(self) -> float:
+        """Largest |Q| of the latest batch; computed on demand, so the hot loop never syncs on it."""
+        return float(self._last_q.abs().max())
 
     @torch.no_grad()
     def act(self, obs: np.ndarray) -> np.ndarray:
         """Deterministic action pi(s) for one observation."""
-        o = torch.as_tensor(obs, dtype=torch.float32, device=self.device).unsqueeze(0)
-        return self.actor(o)[0].cpu().numpy().astype(np.float64)
+        if self.device.type != "cpu":
+            o = torch.as_tensor(obs, dtype=torch.float32, device=self.device).unsqueeze(0)
+            return self.actor(o)[0].cpu().numpy().astype(np.float64)
+        # One observation on the CPU: three numpy matrix-vector products on views of the actor's
+        # weights take a fifth of the time of a chain of torch calls (always in fp32).
+        x = np.asarray(obs, dtype=np.float32)
+        last = len(self._actor_np) - 1
+        for i, (w, b) in enumerate(self._actor_np):
+            x = w @ x + b
+            if i < last:
+                np.maximum(x, 0.0, out=x)
+        return np.tanh(x).astype(np.float64) * self.max_action
 
     @torch.no_grad()
     def target_action(self, next_obs: torch.Tensor) -> torch.Tensor:
@@ -113,14 +131,16 @@ class TD3Agent:
         w_grads, b_grads, _ = backprop.critic_backward(self._critic, inputs, grad_q)
         self.critic_opt.step([*w_grads, *b_grads])
         self.critic_updates += 1
-        self.last_q_abs_max = q.abs().max()
+        self._last_q = q
 
         if self.critic_updates % self.cfg.policy_delay == 0:
             if not self.fixed_actor:
                 # Deterministic policy gradient through the first head: loss = -mean Q1(s, pi(s)).
                 a, cache = backprop.actor_forward(self._actor, b.obs)
                 q1, q1_inputs = backprop.critic_forward(self._critic_q1, b.obs, a)
-                grad_q1 = torch.full_like(q1, -1.0 / q1.shape[1])
+                grad_q1 = self._minus_mean.get(q1.shape)
+                if grad_q1 is None:
+                    grad_q1 = self._minus_mean[q1.shape] = torch.full_like(q1, -1.0 / q1.shape[1])
                 _, _, grad_a = backprop.critic_backward(self._critic_q1, q1_inputs, grad_q1,
                                                         need_weights=False, need_action=True)
                 self.actor_opt.step(backprop.actor_backward(self._actor, cache, grad_a))

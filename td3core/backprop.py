@@ -20,6 +20,25 @@ import torch
 
 from td3core.networks import Actor, Critic
 
+_MATMUL = torch.backends.mkldnn.matmul
+# Layers at least this wide on both sides are "hidden" layers: the bf16 option runs their products
+# in bf16. The thin first and last layers (12 -> 256, 256 -> 1) stay fp32: they are memory-bound,
+# and oneDNN's per-call cost makes them slower in bf16 than on MKL's fp32 path.
+WIDE = 64
+
+
+def _bf16(op, *args):
+    """op(*args) with oneDNN computing fp32 matrix products from bf16 inputs (fp32 accumulation)."""
+    _MATMUL.fp32_precision = "bf16"
+    try:
+        return op(*args)
+    finally:
+        _MATMUL.fp32_precision = "none"
+
+
+def _mm(bf16: bool, op, *args):
+    return _bf16(op, *args) if bf16 else op(*args)
+
 
 class CriticTensors(NamedTuple):
     """Aliases of some of a Critic's heads: weights[l] (heads, in, out), biases[l] (heads, 1, out)."""
@@ -29,6 +48,7 @@ class CriticTensors(NamedTuple):
     weights_t: list[torch.Tensor]  # weights[l].transpose(1, 2), for the input gradients
     action_layer: int
     act_dim: int
+    bf16: list[bool]  # per layer: run its products in bf16
 
 
 class ActorTensors(NamedTuple):
@@ -38,18 +58,20 @@ class ActorTensors(NamedTuple):
     weights_t: list[torch.Tensor]
     biases: list[torch.Tensor]
     max_action: float
+    bf16: list[bool]
 
 
-def critic_tensors(critic: Critic, heads: slice = slice(None)) -> CriticTensors:
+def critic_tensors(critic: Critic, heads: slice = slice(None), precision: str = "fp32") -> CriticTensors:
     ws = [w.detach()[heads] for w in critic.weights]
     return CriticTensors(ws, [b.detach()[heads] for b in critic.biases], [w.transpose(1, 2) for w in ws],
-                         critic.action_layer, critic.act_dim)
+                         critic.action_layer, critic.act_dim, [precision == "bf16" and min(w.shape[1:]) >= WIDE for w in ws])
 
 
-def actor_tensors(actor: Actor) -> ActorTensors:
+def actor_tensors(actor: Actor, precision: str = "fp32") -> ActorTensors:
     layers = [m for m in actor.net if isinstance(m, torch.nn.Linear)]
     ws = [lin.weight.detach() for lin in layers]
-    return ActorTensors(ws, [w.t() for w in ws], [lin.bias.detach() for lin in layers], actor.max_action)
+    return ActorTensors(ws, [w.t() for w in ws], [lin.bias.detach() for lin in layers], actor.max_action,
+                        [precision == "bf16" and min(w.shape) >= WIDE for w in ws])
 
 
 def critic_forward(c: CriticTensors, obs: torch.Tensor, action: torch.Tensor):
@@ -62,7 +84,7 @@ def critic_forward(c: CriticTensors, obs: torch.Tensor, action: torch.Tensor):
         if i == c.action_layer:
             x = torch.cat((x, action if x.dim() == 2 else action.expand(heads, *action.shape)), dim=-1)
         inputs.append(x)
-        x = torch.baddbmm(b, x if x.dim() == 3 else x.expand(heads, *x.shape), w)
+        x = _mm(c.bf16[i], torch.baddbmm, b, x if x.dim() == 3 else x.expand(heads, *x.shape), w)
         if i < last:
             x.relu_()
     return x, inputs
@@ -81,12 +103,13 @@ def critic_backward(c: CriticTensors, inputs: list[torch.Tensor], grad_q: torch.
         x = inputs[i]
         if need_weights:
             # (heads, in, out); layer 0's input is (B, in), shared by the heads.
-            w_grads.append(torch.bmm(x.transpose(1, 2), g) if x.dim() == 3 else torch.matmul(x.t(), g))
+            w_grads.append(_mm(c.bf16[i], torch.bmm, x.transpose(1, 2), g) if x.dim() == 3
+                           else torch.matmul(x.t(), g))
             b_grads.append(g.sum(dim=1, keepdim=True))
         if i == 0 and not (need_action and c.action_layer == 0):
             break
         # dLoss/d(input of layer i); the last layer has one output, so this is an outer product.
-        gx = g * c.weights_t[i] if g.shape[-1] == 1 else torch.bmm(g, c.weights_t[i])
+        gx = g * c.weights_t[i] if g.shape[-1] == 1 else _mm(c.bf16[i], torch.bmm, g, c.weights_t[i])
         if i == c.action_layer:
             if need_action:
                 grad_action = gx[..., -c.act_dim:].sum(dim=0)
@@ -105,7 +128,7 @@ def actor_forward(a: ActorTensors, obs: torch.Tensor):
     last = len(a.weights) - 1
     for i, (wt, b) in enumerate(zip(a.weights_t, a.biases)):
         inputs.append(x)
-        x = torch.addmm(b, x, wt)
+        x = _mm(a.bf16[i], torch.addmm, b, x, wt)
         if i < last:
             x.relu_()
     t = x.tanh_()
@@ -123,7 +146,7 @@ def actor_backward(a: ActorTensors, cache, grad_action: torch.Tensor):
     for i in range(len(a.weights) - 1, -1, -1):
         x = inputs[i]
         grads.append(g.sum(dim=0))  # bias
-        grads.append(g.t().mm(x))  # weight (out, in)
+        grads.append(_mm(a.bf16[i], torch.mm, g.t(), x))  # weight (out, in)
         if i:
-            g = torch.ops.aten.threshold_backward(g.mm(a.weights[i]), x, 0)
+            g = torch.ops.aten.threshold_backward(_mm(a.bf16[i], torch.mm, g, a.weights[i]), x, 0)
     return grads[::-1]  # weight0, bias0, weight1, bias1, ...

@@ -21,16 +21,17 @@ class ReplayBuffer:
         self.capacity = capacity
         self.ptr = 0
         self.size = 0
-        self.obs = np.zeros((capacity, obs_dim), np.float32)
-        self.action = np.zeros((capacity, act_dim), np.float32)
-        self.reward = np.zeros((capacity, 1), np.float32)
-        self.next_obs = np.zeros((capacity, obs_dim), np.float32)
-        self.not_done = np.zeros((capacity, 1), np.float32)
+        # The five fields a minibatch needs are columns of one table: sampling is one row gather.
+        widths = (obs_dim, act_dim, 1, obs_dim, 1)
+        self._table = np.zeros((capacity, sum(widths)), np.float32)
+        cols = np.cumsum((0,) + widths)
+        self.obs, self.action, self.reward, self.next_obs, self.not_done = (
+            self._table[:, a:b] for a, b in zip(cols[:-1], cols[1:]))
+        self._widths = list(widths)
+        self._table_t = torch.from_numpy(self._table)
         self.qpos = np.zeros((capacity, nq), np.float64)
         self.qvel = np.zeros((capacity, nv), np.float64)
         self.t = np.zeros(capacity, np.int32)  # time step of s within its episode
-        # Torch views share memory with the arrays, so sampling gathers without a copy per field.
-        self._views = [torch.from_numpy(getattr(self, f)) for f in ("obs", "action", "reward", "next_obs", "not_done")]
 
     def add(self, obs, action, reward, next_obs, terminated: bool, qpos, qvel, t: int) -> None:
         i = self.ptr
@@ -49,8 +50,8 @@ class ReplayBuffer:
         return rng.integers(0, self.size, size=n)
 
     def batch(self, idx: np.ndarray, device: torch.device) -> Batch:
-        i = torch.from_numpy(idx)
-        return Batch(*(v.index_select(0, i).to(device, non_blocking=True) for v in self._views))
+        rows = self._table_t.index_select(0, torch.from_numpy(idx)).to(device, non_blocking=True)
+        return Batch(*rows.split(self._widths, dim=1))
 
     def sample(self, rng: np.random.Generator, n: int, device: torch.device) -> Batch:
         return self.batch(self.sample_indices(rng, n), device)

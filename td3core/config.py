@@ -79,7 +79,7 @@ class TD3Config:
     divergence_bound: float = 1e6
     """A run whose |Q| exceeds this, or becomes non-finite, stops and is recorded as diverged."""
     precision: str = "fp32"
-    """fp32, or bf16 matrix products (opt-in)."""
+    """fp32, or bf16: the update's hidden-layer matrix products take bf16 inputs, accumulate in fp32 (opt-in)."""
 
     def to_dict(self) -> dict[str, Any]:
         d = dataclasses.asdict(self)

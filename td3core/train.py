@@ -9,6 +9,7 @@ evaluation sees the same 10 episodes, as in the authors' `eval_policy`).
 
 from __future__ import annotations
 
+import ctypes
 import json
 import math
 import platform
@@ -123,6 +124,20 @@ def _config_differences(saved: dict, cfg: TD3Config) -> list[str]:
             if k not in RESUMABLE_CHANGES and saved.get(k) != now[k]]
 
 
+def _keep_freed_memory() -> None:
+    """Keep freed activation buffers in the heap instead of returning them to the OS.
+
+    glibc trims the heap (and unmaps large blocks) on free, so every step page-faulted its
+    half-megabyte activations back in. No-op where libc has no mallopt.
+    """
+    try:
+        libc = ctypes.CDLL("libc.so.6")
+        libc.mallopt(-1, 1 << 30)  # M_TRIM_THRESHOLD
+        libc.mallopt(-3, 1 << 25)  # M_MMAP_THRESHOLD (glibc's maximum, 32 MiB)
+    except (OSError, AttributeError):
+        pass
+
+
 def train(cfg: TD3Config, opts: RunOptions, log: Callable[[str], None] = print) -> dict:
     """Run (or resume) one training run and write its outputs; returns the run.json content."""
     torch.set_num_threads(opts.threads)
@@ -130,9 +145,10 @@ def train(cfg: TD3Config, opts: RunOptions, log: Callable[[str], None] = print) 
     # denormal range, where every CPU operation on them is ~100x slower (measured: 10% of a step).
     # Set before torch starts its worker threads, which inherit it.
     torch.set_flush_denormal(True)
-    # bf16 (opt-in): oneDNN runs the fp32 matrix products with bf16 inputs on AMX/AVX512-BF16 units,
-    # accumulating in fp32; weights, optimiser state and everything elementwise stay fp32.
-    torch.backends.mkldnn.matmul.fp32_precision = "bf16" if cfg.precision == "bf16" else "none"
+    _keep_freed_memory()
+    # bf16 (opt-in) is applied by the agent to the hidden layers' products of the update alone
+    # (td3core/backprop.py); everything else runs fp32.
+    torch.backends.mkldnn.matmul.fp32_precision = "none"
     device = resolve_device(opts.device)
     torch.manual_seed(cfg.seed)
     env, eval_env = Env(cfg.env_id), Env(cfg.env_id)
@@ -229,7 +245,7 @@ def train(cfg: TD3Config, opts: RunOptions, log: Callable[[str], None] = print) 
         step += 1
 
         if step % 1000 == 0 or step == cfg.total_steps:
-            q = float(agent.last_q_abs_max)
+            q = agent.last_q_abs_max
             if not math.isfinite(q) or q > cfg.divergence_bound:
                 hist.diverged_step = step
                 log(f"step {step}: diverged (max |Q| of the latest batch = {q:.3g} > {cfg.divergence_bound:g})")

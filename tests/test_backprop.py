@@ -94,3 +94,25 @@ def test_fast_update_equals_straightforward_update(method):
     for h, net in enumerate(ref.critic_targets):
         for l, lin in enumerate(net.layers):
             torch.testing.assert_close(fast.critic_target.weights[l][h].t(), lin.weight, rtol=1e-4, atol=1e-6)
+
+
+def test_bf16_applies_to_hidden_layers_only_and_stays_close_to_fp32():
+    """bf16 runs the 256x256 products with bf16 inputs: same gradients to bf16 accuracy, and the
+    thin first and last layers stay exact fp32 (their products are not switched)."""
+    torch.manual_seed(0)
+    c = Critic(OBS, ACT, (256, 256), 2, 0)
+    fp32, bf16 = backprop.critic_tensors(c), backprop.critic_tensors(c, precision="bf16")
+    assert bf16.bf16 == [False, True, False] and not any(fp32.bf16)
+    assert backprop.actor_tensors(Actor(OBS, ACT), "bf16").bf16 == [False, True, False]
+    obs, act = torch.randn(256, OBS), torch.rand(256, ACT) * 2 - 1
+    with torch.no_grad():
+        grads = []
+        for ct in (fp32, bf16):
+            q, inputs = backprop.critic_forward(ct, obs, act)
+            grads.append(backprop.critic_backward(ct, inputs, q / 256)[0])
+    for g32, g16 in zip(*grads):
+        rel = (g16 - g32).norm() / g32.norm()
+        assert rel < 2e-2, rel  # bf16 keeps 8 bits of mantissa: ~0.4% per product
+        if torch.ops.mkldnn._is_mkldnn_bf16_supported():
+            assert rel > 0  # the hidden products really ran in bf16
+    assert torch.backends.mkldnn.matmul.fp32_precision == "none"  # the switch is restored

@@ -101,7 +101,7 @@ class TD3Agent:
                 np.maximum(x, 0.0, out=x)
         return np.tanh(x).astype(np.float64) * self.max_action
 
-    @torch.no_grad()
+    @torch.inference_mode()
     def target_action(self, next_obs: torch.Tensor) -> torch.Tensor:
         a, _ = backprop.actor_forward(self._actor_target, next_obs)
         if self.cfg.target_policy_smoothing:
@@ -110,14 +110,14 @@ class TD3Agent:
             a = a.add_(noise.mul_(self.cfg.policy_noise * m).clamp_(-c, c)).clamp_(-m, m)
         return a
 
-    @torch.no_grad()
+    @torch.inference_mode()
     def bellman_target(self, b: Batch) -> torch.Tensor:
         q_next, _ = backprop.critic_forward(self._critic_target, b.next_obs, self.target_action(b.next_obs))
         q_next = q_next.amin(dim=0) if self.cfg.clipped_double_q else q_next[0]  # heads (2 or 1), B, 1
         # not_done is 0 only at true terminations: a time-limit truncation still bootstraps.
         return torch.addcmul(b.reward, b.not_done, q_next, value=self.cfg.discount)
 
-    @torch.no_grad()
+    @torch.inference_mode()
     def update(self, b: Batch) -> None:
         """One critic step; every d-th call also an actor step and the target updates.
 

@@ -19,6 +19,27 @@ def fill(env, buffer, steps, seed=0):
         obs = env.reset() if term or trunc else nxt
 
 
+def test_reacher_step_equals_gymnasium_bit_for_bit():
+    """The fast Reacher step gives gymnasium's observations and rewards exactly, across resets."""
+    import gymnasium as gym
+
+    ours, theirs = Env(), gym.make("Reacher-v5").unwrapped
+    assert ours._fast_reacher
+    rng = np.random.default_rng(3)
+    o1, (o2, _) = ours.reset(seed=7), theirs.reset(seed=7)
+    for t in range(120):
+        a = rng.uniform(-1, 1, 2) * (3.0 if t % 17 == 0 else 1.0)  # now and then beyond the limits
+        o1, r1, term, trunc = ours.step(a)
+        o2, r2, *_ = theirs.step(a)
+        np.testing.assert_array_equal(o1, o2)
+        assert r1 == r2 and not term
+        if trunc:
+            o1, (o2, _) = ours.reset(), theirs.reset()
+            np.testing.assert_array_equal(o1, o2)
+    with np.testing.assert_raises(ValueError):
+        ours.step(np.zeros(3))
+
+
 def test_time_limit_is_a_truncation_not_a_termination():
     env = Env()
     env.reset(seed=0)

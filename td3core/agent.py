@@ -63,12 +63,12 @@ class TD3Agent:
         self.critic_opt = FusedAdam(self.critic_params, cfg.critic_lr, cfg.critic_weight_decay)
         # Tensor views the hot path reuses every step (they alias the parameters, so they follow
         # every in-place optimiser step and every load_state_dict).
-        p = cfg.precision
-        self._critic = backprop.critic_tensors(self.critic, precision=p)
-        self._critic_q1 = backprop.critic_tensors(self.critic, slice(0, 1), p)
-        self._critic_target = backprop.critic_tensors(self.critic_target, precision=p)
-        self._actor = backprop.actor_tensors(self.actor, p)
-        self._actor_target = backprop.actor_tensors(self.actor_target, p)
+        precision = cfg.precision
+        self._critic = backprop.critic_tensors(self.critic, precision=precision)
+        self._critic_q1 = backprop.critic_tensors(self.critic, slice(0, 1), precision)
+        self._critic_target = backprop.critic_tensors(self.critic_target, precision=precision)
+        self._actor = backprop.actor_tensors(self.actor, precision)
+        self._actor_target = backprop.actor_tensors(self.actor_target, precision)
         if self.device.type == "cpu":
             self._actor_np = [(w.numpy(), b.numpy()) for w, b in zip(self._actor.weights, self._actor.biases)]
         self._targets = [p.detach() for m in (self.critic_target, self.actor_target) for p in m.parameters()]

@@ -42,10 +42,11 @@ def main() -> int:
     from td3core.buffer import ReplayBuffer
     from td3core.config import resolve
     from td3core.envs import Env
-    from td3core.train import _keep_freed_memory, evaluate
+    from td3core.allocator import keep_freed_memory
+    from td3core.train import evaluate
 
     torch.set_num_threads(1)
-    _keep_freed_memory()  # as train() does: freed heap memory is kept, so it counts here too
+    keep_freed_memory()  # as train() does: freed heap memory is kept, so it counts here too
     rows = [("python + torch + mujoco imported", rss_mb(), peak_mb())]
     cfg = resolve("td3", {"buffer_size": a.capacity})
     env, eval_env = Env(), Env()

@@ -8,9 +8,10 @@ times N learning steps of Reacher-v5 (act with exploration noise, env step, stor
 Implementations alternate inside every repetition so that drift of a shared machine hits all alike;
 the table shows the median steps/s over repetitions, and each ratio's median with its min-max.
 
-- ours: `td3core.train.train` itself (the real training loop), fp32 and bf16.
+- ours: `python -m td3core train` itself (the real training loop), fp32 and bf16.
 - authors: the straightforward update of tests/reference_td3.py (two critic modules, autograd,
-  per-tensor Adam, per-parameter soft-update loop) in the authors' main-loop shape (sfujim/TD3).
+  per-tensor Adam, per-parameter soft-update loop) in the authors' main-loop shape (sfujim/TD3),
+  on gymnasium's `gym.make("Reacher-v5")` as their main.py steps it.
 - sb3: Stable-Baselines3 TD3 with the same hyper-parameters (256-256, batch 256, lr 3e-4,
   train_freq 1, one gradient step, policy delay 2, target noise 0.2 clipped 0.5, N(0, 0.1)).
 """
@@ -33,17 +34,18 @@ START = 1000
 
 
 def worker_ours(steps: int, threads: int, precision: str) -> dict:
-    from td3core.config import resolve
-    from td3core.train import RunOptions, train
-
-    cfg = resolve("td3", {"total_steps": START + steps, "eval_every": 10**9, "eval_episodes": 1,
-                          "checkpoint_every": 0, "precision": precision})
+    # The real command, as the workflow runs it.
     with tempfile.TemporaryDirectory() as d:
-        info = train(cfg, RunOptions(out=Path(d), threads=threads, device="cpu", log_every=10**9), log=lambda s: None)
+        subprocess.run([sys.executable, "-m", "td3core", "train", "--total-steps", str(START + steps),
+                        "--eval-every", str(10**9), "--eval-episodes", "1", "--checkpoint-every", "0",
+                        "--precision", precision, "--threads", str(threads), "--out", d, "--log-every", str(10**9)],
+                       cwd=ROOT, check=True, capture_output=True)
+        info = json.loads((Path(d) / "run.json").read_text())
     return {"steps_per_second": info["learning_steps_per_second"], "update_share": info["update_share"]}
 
 
 def worker_authors(steps: int, threads: int, precision: str) -> dict:
+    import gymnasium as gym
     import numpy as np
     import torch
 
@@ -51,38 +53,39 @@ def worker_authors(steps: int, threads: int, precision: str) -> dict:
     from reference_td3 import ReferenceTD3
     from td3core.agent import Batch, TD3Agent
     from td3core.config import resolve
-    from td3core.envs import Env
 
     torch.set_num_threads(threads)
     torch.manual_seed(0)
     cfg = resolve("td3")
-    env = Env()
-    agent = ReferenceTD3(TD3Agent(cfg, env.obs_dim, env.act_dim, env.max_action))
+    # The authors' main.py: gym.make with its wrappers (time limit, checks), stepped as is.
+    env = gym.make("Reacher-v5")
+    obs_dim, act_dim = env.observation_space.shape[0], env.action_space.shape[0]
+    agent = ReferenceTD3(TD3Agent(cfg, obs_dim, act_dim, float(env.action_space.high[0])))
     n = START + steps
     # The authors' ReplayBuffer: numpy arrays, a float tensor per field per sample.
-    buf = {k: np.zeros((n, dim)) for k, dim in (("s", env.obs_dim), ("a", env.act_dim), ("r", 1),
-                                                  ("s2", env.obs_dim), ("nd", 1))}
+    buf = {k: np.zeros((n, dim)) for k, dim in (("s", obs_dim), ("a", act_dim), ("r", 1),
+                                                  ("s2", obs_dim), ("nd", 1))}
     rng = np.random.default_rng(0)
-    obs = env.reset(seed=0)
+    obs, _ = env.reset(seed=0)
     update_t, t0 = 0.0, None
     for t in range(n):
         if t == START:
             t0 = time.perf_counter()
         if t < START:
-            a = rng.uniform(-1, 1, env.act_dim)
+            a = rng.uniform(-1, 1, act_dim)
         else:
             with torch.no_grad():
                 a = agent.actor(torch.FloatTensor(obs.reshape(1, -1))).numpy().flatten()
-            a = (a + rng.normal(0, 0.1, env.act_dim)).clip(-1, 1)
-        nxt, r, term, trunc = env.step(a)
+            a = (a + rng.normal(0, 0.1, act_dim)).clip(-1, 1)
+        nxt, r, term, trunc, _ = env.step(a)
         for k, v in (("s", obs), ("a", a), ("r", r), ("s2", nxt), ("nd", 1.0 - term)):
             buf[k][t] = v
-        obs = env.reset() if term or trunc else nxt
+        obs = env.reset()[0] if term or trunc else nxt
         if t >= START:
             tick = time.perf_counter()
             idx = rng.integers(0, t + 1, size=256)
             b = Batch(*(torch.FloatTensor(buf[k][idx]) for k in ("s", "a", "r", "s2", "nd")))
-            agent.train(b, torch.randn(256, env.act_dim))
+            agent.train(b, torch.randn(256, act_dim))
             update_t += time.perf_counter() - tick
     total = time.perf_counter() - t0
     return {"steps_per_second": steps / total, "update_share": update_t / total}

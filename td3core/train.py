@@ -9,7 +9,6 @@ evaluation sees the same 10 episodes, as in the authors' `eval_policy`).
 
 from __future__ import annotations
 
-import ctypes
 import json
 import math
 import platform
@@ -22,6 +21,7 @@ from typing import Callable
 import numpy as np
 import torch
 
+from td3core import allocator
 from td3core import checkpoint as ckpt
 from td3core.agent import TD3Agent
 from td3core.buffer import ReplayBuffer
@@ -124,20 +124,6 @@ def _config_differences(saved: dict, cfg: TD3Config) -> list[str]:
             if k not in RESUMABLE_CHANGES and saved.get(k) != now[k]]
 
 
-def _keep_freed_memory() -> None:
-    """Keep freed activation buffers in the heap instead of returning them to the OS.
-
-    glibc trims the heap (and unmaps large blocks) on free, so every step page-faulted its
-    half-megabyte activations back in. No-op where libc has no mallopt.
-    """
-    try:
-        libc = ctypes.CDLL("libc.so.6")
-        libc.mallopt(-1, 1 << 30)  # M_TRIM_THRESHOLD
-        libc.mallopt(-3, 1 << 25)  # M_MMAP_THRESHOLD (glibc's maximum, 32 MiB)
-    except (OSError, AttributeError):
-        pass
-
-
 def train(cfg: TD3Config, opts: RunOptions, log: Callable[[str], None] = print) -> dict:
     """Run (or resume) one training run and write its outputs; returns the run.json content."""
     torch.set_num_threads(opts.threads)
@@ -145,7 +131,7 @@ def train(cfg: TD3Config, opts: RunOptions, log: Callable[[str], None] = print) 
     # denormal range, where every CPU operation on them is ~100x slower (measured: 10% of a step).
     # Set before torch starts its worker threads, which inherit it.
     torch.set_flush_denormal(True)
-    _keep_freed_memory()
+    allocator.keep_freed_memory()
     # bf16 (opt-in) is applied by the agent to the hidden layers' products of the update alone
     # (td3core/backprop.py); everything else runs fp32.
     torch.backends.mkldnn.matmul.fp32_precision = "none"

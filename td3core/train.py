@@ -126,11 +126,11 @@ def _config_differences(saved: dict, cfg: TD3Config) -> list[str]:
 
 def train(cfg: TD3Config, opts: RunOptions, log: Callable[[str], None] = print) -> dict:
     """Run (or resume) one training run and write its outputs; returns the run.json content."""
-    torch.set_num_threads(opts.threads)
     # Flush denormals to zero: Adam's moments of dead ReLU units decay geometrically into the
     # denormal range, where every CPU operation on them is ~100x slower (measured: 10% of a step).
     # Set before torch starts its worker threads, which inherit it.
     torch.set_flush_denormal(True)
+    torch.set_num_threads(opts.threads)
     allocator.keep_freed_memory()
     # bf16 (opt-in) is applied by the agent to the hidden layers' products of the update alone
     # (td3core/backprop.py); everything else runs fp32.

@@ -36,10 +36,12 @@ START = 1000
 def worker_ours(steps: int, threads: int, precision: str) -> dict:
     # The real command, as the workflow runs it.
     with tempfile.TemporaryDirectory() as d:
-        subprocess.run([sys.executable, "-m", "td3core", "train", "--total-steps", str(START + steps),
-                        "--eval-every", str(10**9), "--eval-episodes", "1", "--checkpoint-every", "0",
-                        "--precision", precision, "--threads", str(threads), "--out", d, "--log-every", str(10**9)],
-                       cwd=ROOT, check=True, capture_output=True)
+        run = subprocess.run([sys.executable, "-m", "td3core", "train", "--total-steps", str(START + steps),
+                              "--eval-every", str(10**9), "--eval-episodes", "1", "--checkpoint-every", "0",
+                              "--precision", precision, "--threads", str(threads), "--out", d,
+                              "--log-every", str(10**9)], cwd=ROOT, capture_output=True, text=True)
+        if run.returncode:
+            raise RuntimeError(f"python -m td3core train failed:\n{run.stderr[-2000:]}")
         info = json.loads((Path(d) / "run.json").read_text())
     return {"steps_per_second": info["learning_steps_per_second"], "update_share": info["update_share"]}
 

@@ -71,9 +71,11 @@ class TD3Agent:
         self._actor_target = backprop.actor_tensors(self.actor_target, precision)
         if self.device.type == "cpu":
             self._actor_np = [(w.numpy(), b.numpy()) for w, b in zip(self._actor.weights, self._actor.biases)]
-        self._targets = [p.detach() for m in (self.critic_target, self.actor_target) for p in m.parameters()]
-        self._sources = [p.detach() for m in (self.critic, self.actor) for p in m.parameters()]
-        self._n_critic = len(self.critic_params)
+        # (targets, sources) of every target network, and of the critic's alone (fixed-policy mode).
+        critic_pair = ([p.detach() for p in self.critic_target.parameters()], [p.detach() for p in self.critic_params])
+        actor_pair = ([p.detach() for p in self.actor_target.parameters()], [p.detach() for p in self.actor_params])
+        self._all_targets = (critic_pair[0] + actor_pair[0], critic_pair[1] + actor_pair[1])
+        self._critic_targets = critic_pair
         self.noise_gen = torch.Generator(device=self.device).manual_seed(cfg.seed)
         self.critic_updates = 0
         self.actor_updates = 0
@@ -145,9 +147,9 @@ class TD3Agent:
                                                         need_weights=False, need_action=True)
                 self.actor_opt.step(backprop.actor_backward(self._actor, cache, grad_a))
                 self.actor_updates += 1
-                _soft_update(self._targets, self._sources, self.cfg.tau)  # critic and actor targets
+                _soft_update(*self._all_targets, self.cfg.tau)  # critic and actor targets
             else:
-                _soft_update(self._targets[:self._n_critic], self._sources[:self._n_critic], self.cfg.tau)
+                _soft_update(*self._critic_targets, self.cfg.tau)
 
     # --- checkpointing -------------------------------------------------------------------------
     def state_dict(self) -> dict:

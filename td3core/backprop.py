@@ -27,8 +27,10 @@ _MATMUL = torch.backends.mkldnn.matmul
 WIDE = 64
 
 
-def _bf16(op, *args):
-    """op(*args) with oneDNN computing fp32 matrix products from bf16 inputs (fp32 accumulation)."""
+def _mm(bf16: bool, op, *args):
+    """op(*args); with bf16, oneDNN computes its fp32 matrix products from bf16 inputs (fp32 accumulation)."""
+    if not bf16:
+        return op(*args)
     _MATMUL.fp32_precision = "bf16"
     try:
         return op(*args)
@@ -36,8 +38,9 @@ def _bf16(op, *args):
         _MATMUL.fp32_precision = "none"
 
 
-def _mm(bf16: bool, op, *args):
-    return _bf16(op, *args) if bf16 else op(*args)
+def _bf16_layers(precision: str, shapes) -> list[bool]:
+    """Per layer: run its products in bf16 (bf16 requested and the layer is wide on both sides)."""
+    return [precision == "bf16" and min(shape) >= WIDE for shape in shapes]
 
 
 class CriticTensors(NamedTuple):
@@ -64,14 +67,14 @@ class ActorTensors(NamedTuple):
 def critic_tensors(critic: Critic, heads: slice = slice(None), precision: str = "fp32") -> CriticTensors:
     ws = [w.detach()[heads] for w in critic.weights]
     return CriticTensors(ws, [b.detach()[heads] for b in critic.biases], [w.transpose(1, 2) for w in ws],
-                         critic.action_layer, critic.act_dim, [precision == "bf16" and min(w.shape[1:]) >= WIDE for w in ws])
+                         critic.action_layer, critic.act_dim, _bf16_layers(precision, [w.shape[1:] for w in ws]))
 
 
 def actor_tensors(actor: Actor, precision: str = "fp32") -> ActorTensors:
     layers = [m for m in actor.net if isinstance(m, torch.nn.Linear)]
     ws = [lin.weight.detach() for lin in layers]
     return ActorTensors(ws, [w.t() for w in ws], [lin.bias.detach() for lin in layers], actor.max_action,
-                        [precision == "bf16" and min(w.shape) >= WIDE for w in ws])
+                        _bf16_layers(precision, [w.shape for w in ws]))
 
 
 def critic_forward(c: CriticTensors, obs: torch.Tensor, action: torch.Tensor):

@@ -1,14 +1,18 @@
-"""Training speed side by side: this project's TD3 against the authors'-style update and SB3's TD3.
+"""Training speed side by side: this project's TD3 (one run, and groups of K runs in one process)
+against the authors'-style update and SB3's TD3.
 
     python benchmarks/train_speed.py                 # full table (needs benchmarks/requirements.txt for SB3)
     python benchmarks/train_speed.py --steps 300 --reps 1 --threads 1 --impls ours,authors   # a smoke run
+    python benchmarks/train_speed.py --members 1,10,20 --threads 1    # group sizes of 'ours'
 
 Each measurement is a fresh process that fills 1000 uniform-random steps (the start phase) and then
 times N learning steps of Reacher-v5 (act with exploration noise, env step, store, sample, update).
 Implementations alternate inside every repetition so that drift of a shared machine hits all alike;
 the table shows the median steps/s over repetitions, and each ratio's median with its min-max.
 
-- ours: `python -m td3core train` itself (the real training loop), fp32 and bf16.
+- ours: `python -m td3core train` itself (the real training loop), fp32 and bf16, as one run
+  (`--seed 0`) and as groups (`--seeds 0-{K-1}`: K runs as batched networks, one process). Its
+  speed is member-steps/s: K environment steps (one per run) per loop step.
 - authors: the straightforward update of tests/reference_td3.py (two critic modules, autograd,
   per-tensor Adam, per-parameter soft-update loop) in the authors' main-loop shape (sfujim/TD3),
   on gymnasium's `gym.make("Reacher-v5")` as their main.py steps it.
@@ -33,17 +37,18 @@ sys.path.insert(0, str(ROOT))  # the checkout's td3core, installed or not
 START = 1000
 
 
-def worker_ours(steps: int, threads: int, precision: str) -> dict:
+def worker_ours(steps: int, threads: int, precision: str, members: int = 1) -> dict:
     # The real command, as the workflow runs it.
     with tempfile.TemporaryDirectory() as d:
+        who = ["--seed", "0", "--out", d] if members == 1 else ["--seeds", f"0-{members - 1}", "--out", d + "/s{seed}"]
         run = subprocess.run([sys.executable, "-m", "td3core", "train", "--total-steps", str(START + steps),
                               "--eval-every", str(10**9), "--eval-episodes", "1", "--checkpoint-every", "0",
-                              "--precision", precision, "--threads", str(threads), "--out", d,
+                              "--precision", precision, "--threads", str(threads), *who,
                               "--log-every", str(10**9)], cwd=ROOT, capture_output=True, text=True)
         if run.returncode:
             raise RuntimeError(f"python -m td3core train failed:\n{run.stderr[-2000:]}")
-        info = json.loads((Path(d) / "run.json").read_text())
-    return {"steps_per_second": info["learning_steps_per_second"], "update_share": info["update_share"]}
+        info = json.loads((Path(d) / ("run.json" if members == 1 else "s0/run.json")).read_text())
+    return {"steps_per_second": info["learning_steps_per_second"] * members, "update_share": info["update_share"]}
 
 
 def worker_authors(steps: int, threads: int, precision: str) -> dict:
@@ -62,7 +67,7 @@ def worker_authors(steps: int, threads: int, precision: str) -> dict:
     # The authors' main.py: gym.make with its wrappers (time limit, checks), stepped as is.
     env = gym.make("Reacher-v5")
     obs_dim, act_dim = env.observation_space.shape[0], env.action_space.shape[0]
-    agent = ReferenceTD3(TD3Agent(cfg, obs_dim, act_dim, float(env.action_space.high[0])))
+    agent = ReferenceTD3(TD3Agent(cfg, [0], obs_dim, act_dim, float(env.action_space.high[0])))
     n = START + steps
     # The authors' ReplayBuffer: numpy arrays, a float tensor per field per sample.
     buf = {k: np.zeros((n, dim)) for k, dim in (("s", obs_dim), ("a", act_dim), ("r", 1),
@@ -123,9 +128,9 @@ def worker_sb3(steps: int, threads: int, precision: str) -> dict:
 WORKERS = {"ours": worker_ours, "authors": worker_authors, "sb3": worker_sb3}
 
 
-def measure(impl: str, steps: int, threads: int, precision: str) -> dict:
+def measure(impl: str, steps: int, threads: int, precision: str, members: int = 1) -> dict:
     cmd = [sys.executable, __file__, "--worker", impl, "--steps", str(steps), "--threads", str(threads),
-           "--precision", precision]
+           "--precision", precision, "--members", str(members)]
     env = {**os.environ, "OMP_NUM_THREADS": str(threads)}
     out = subprocess.run(cmd, capture_output=True, text=True, env=env, cwd=ROOT)
     if out.returncode:
@@ -137,15 +142,17 @@ def main() -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--steps", type=int, default=3000, help="timed learning steps per measurement")
     p.add_argument("--reps", type=int, default=3, help="repetitions (implementations alternate within each)")
-    p.add_argument("--threads", default="1,2", help="comma-separated torch thread counts")
+    p.add_argument("--threads", default="1", help="comma-separated torch thread counts")
     p.add_argument("--impls", default="ours,authors,sb3", help="comma-separated subset of ours,authors,sb3")
     p.add_argument("--precisions", default="fp32,bf16", help="precisions of 'ours'")
+    p.add_argument("--members", default="1,10", help="comma-separated group sizes of 'ours' (1 = one run)")
     p.add_argument("--json", type=Path, help="also write every measurement here")
     p.add_argument("--worker", help=argparse.SUPPRESS)
     p.add_argument("--precision", default="fp32", help=argparse.SUPPRESS)
     a = p.parse_args()
     if a.worker:
-        print(json.dumps(WORKERS[a.worker](a.steps, int(a.threads), a.precision)))
+        extra = {"members": int(a.members)} if a.worker == "ours" else {}
+        print(json.dumps(WORKERS[a.worker](a.steps, int(a.threads), a.precision, **extra)))
         return 0
 
     impls = a.impls.split(",")
@@ -155,39 +162,42 @@ def main() -> int:
         except ImportError:
             print("stable-baselines3 is not installed (pip install -r benchmarks/requirements.txt); skipping sb3")
             impls.remove("sb3")
-    variants = [(i, pr) for i in impls for pr in (a.precisions.split(",") if i == "ours" else ["fp32"])]
+    # (implementation, precision, members); only 'ours' has precisions and groups.
+    variants = [(i, pr, k) for i in impls for pr in (a.precisions.split(",") if i == "ours" else ["fp32"])
+                for k in ([int(m) for m in a.members.split(",")] if i == "ours" else [1])]
     threads = [int(t) for t in a.threads.split(",")]
     results: dict[tuple, list[dict]] = {}
     for rep in range(a.reps):
         for t in threads:
-            for impl, pr in variants:
-                r = measure(impl, a.steps, t, pr)
-                results.setdefault((impl, pr, t), []).append(r)
-                print(f"rep {rep + 1}/{a.reps}  {impl:8s} {pr}  threads {t}: {r['steps_per_second']:.1f} steps/s",
-                      file=sys.stderr, flush=True)
+            for impl, pr, k in variants:
+                r = measure(impl, a.steps, t, pr, k)
+                results.setdefault((impl, pr, k, t), []).append(r)
+                print(f"rep {rep + 1}/{a.reps}  {impl:8s} {pr} K={k} threads {t}: {r['steps_per_second']:.1f} "
+                      "member-steps/s", file=sys.stderr, flush=True)
 
     def sps(key):
         return [r["steps_per_second"] for r in results[key]]
 
-    print(f"\nReacher-v5 learning phase, {a.steps} timed steps x {a.reps} reps, torch threads as shown\n")
-    print("| implementation | precision | threads | steps/s (median) | update share | vs authors | vs sb3 |")
-    print("|---|---|---|---|---|---|---|")
+    print(f"\nReacher-v5 learning phase, {a.steps} timed steps x {a.reps} reps, torch threads as shown;"
+          " K = runs trained together in one process\n")
+    print("| implementation | precision | K | threads | member-steps/s (median) | update share | vs authors | vs sb3 |")
+    print("|---|---|---|---|---|---|---|---|")
     for t in threads:
-        for impl, pr in variants:
-            key = (impl, pr, t)
+        for impl, pr, k in variants:
+            key = (impl, pr, k, t)
             share = [r["update_share"] for r in results[key] if r["update_share"] is not None]
             cols = []
             for base in ("authors", "sb3"):
-                bkey = (base, "fp32", t)
+                bkey = (base, "fp32", 1, t)
                 if bkey in results and impl != base:
                     ratios = [x / y for x, y in zip(sps(key), sps(bkey))]
                     cols.append(f"{statistics.median(ratios):.2f}x ({min(ratios):.2f}-{max(ratios):.2f})")
                 else:
                     cols.append("")
-            print(f"| {impl} | {pr} | {t} | {statistics.median(sps(key)):.1f} | "
+            print(f"| {impl} | {pr} | {k} | {t} | {statistics.median(sps(key)):.1f} | "
                   f"{f'{statistics.median(share):.0%}' if share else ''} | {cols[0]} | {cols[1]} |")
     if a.json:
-        a.json.write_text(json.dumps({f"{k[0]}/{k[1]}/{k[2]}": v for k, v in results.items()}, indent=1))
+        a.json.write_text(json.dumps({"/".join(map(str, k)): v for k, v in results.items()}, indent=1))
     return 0
 
 

@@ -4,11 +4,15 @@
     a~ = clip(pi'(s') + clip(N(0, sigma), -c, c), -max, max)     target policy smoothing (or pi'(s'))
     every d critic updates: actor step on -Q_1(s, pi(s)), then  policy delay d
     theta' <- tau theta + (1 - tau) theta'  for critic and actor targets
+
+One agent holds K members (runs that differ only in seed): every tensor has a leading member
+dimension and one batched product serves all members. Members never mix: every operation is
+either per member (the products) or elementwise (Adam, the soft updates, the losses), and each
+member draws its own target smoothing noise. A single run is the group of one.
 """
 
 from __future__ import annotations
 
-import copy
 from typing import NamedTuple
 
 import numpy as np
@@ -16,11 +20,13 @@ import torch
 
 from td3core import backprop
 from td3core.config import TD3Config
-from td3core.networks import Actor, Critic
+from td3core.networks import Actor, Critic, StackedActor, StackedCritic, load_stacked_state, stacked_state
 from td3core.optim import FusedAdam
 
 
 class Batch(NamedTuple):
+    """One minibatch per member: obs (K, B, obs_dim), action (K, B, act_dim), reward, not_done (K, B, 1)."""
+
     obs: torch.Tensor
     action: torch.Tensor
     reward: torch.Tensor
@@ -28,150 +34,199 @@ class Batch(NamedTuple):
     not_done: torch.Tensor
 
 
-def soft_update(target: torch.nn.Module, source: torch.nn.Module, tau: float) -> None:
+def soft_update(targets: list[torch.Tensor], sources: list[torch.Tensor], tau: float) -> None:
     """theta' <- tau * theta + (1 - tau) * theta'; tau = 1 copies exactly (no target network)."""
-    _soft_update([p.detach() for p in target.parameters()], [p.detach() for p in source.parameters()], tau)
-
-
-def _soft_update(targets: list[torch.Tensor], sources: list[torch.Tensor], tau: float) -> None:
     if tau == 1.0:
         torch._foreach_copy_(targets, sources)
     else:
         torch._foreach_lerp_(targets, sources, tau)
 
 
-class TD3Agent:
-    """Actor, critic, their targets and optimisers; `update` is one gradient step of the critic."""
+def member_networks(cfg: TD3Config, seed: int, obs_dim: int, act_dim: int, max_action: float):
+    """A member's initial actor and critic, drawn from its own seed alone (whatever group it is in)."""
+    with torch.random.fork_rng(devices=[]):
+        torch.manual_seed(seed)
+        actor = Actor(obs_dim, act_dim, cfg.hidden, max_action)
+        critic = Critic(obs_dim, act_dim, cfg.hidden, 2 if cfg.clipped_double_q else 1, cfg.critic_action_layer)
+    return actor, critic
 
-    def __init__(self, cfg: TD3Config, obs_dim: int, act_dim: int, max_action: float,
+
+class TD3Agent:
+    """Actors, critics, their targets and optimisers of K members; `update` is one critic step of each."""
+
+    def __init__(self, cfg: TD3Config, seeds: list[int], obs_dim: int, act_dim: int, max_action: float,
                  device: torch.device | str = "cpu", fixed_actor: bool = False):
         self.cfg = cfg
+        self.seeds = list(seeds)
+        self.members = len(self.seeds)
         self.device = torch.device(device)
-        self.max_action = max_action
+        self.obs_dim, self.act_dim, self.max_action = obs_dim, act_dim, max_action
         # Fixed-policy mode (the target-network experiment): the actor is never trained.
         self.fixed_actor = fixed_actor
-        n_heads = 2 if cfg.clipped_double_q else 1
-        self.actor = Actor(obs_dim, act_dim, cfg.hidden, max_action).to(self.device)
-        self.critic = Critic(obs_dim, act_dim, cfg.hidden, n_heads, cfg.critic_action_layer).to(self.device)
-        self.actor_target = copy.deepcopy(self.actor).requires_grad_(False)
-        self.critic_target = copy.deepcopy(self.critic).requires_grad_(False)
-        # Parameter order matches the gradients backprop returns: critic weights then biases
-        # (per layer), actor weight0, bias0, weight1, ...
-        self.critic_params = [*self.critic.weights, *self.critic.biases]
-        self.actor_params = list(self.actor.parameters())
-        self.actor_opt = FusedAdam(self.actor_params, cfg.actor_lr)
-        self.critic_opt = FusedAdam(self.critic_params, cfg.critic_lr, cfg.critic_weight_decay)
-        # Tensor views the hot path reuses every step (they alias the parameters, so they follow
-        # every in-place optimiser step and every load_state_dict).
-        precision = cfg.precision
-        self._critic = backprop.critic_tensors(self.critic, precision=precision)
-        self._critic_q1 = backprop.critic_tensors(self.critic, slice(0, 1), precision)
-        self._critic_target = backprop.critic_tensors(self.critic_target, precision=precision)
-        self._actor = backprop.actor_tensors(self.actor, precision)
-        self._actor_target = backprop.actor_tensors(self.actor_target, precision)
+        nets = [member_networks(cfg, s, obs_dim, act_dim, max_action) for s in self.seeds]
+        actors = [a.to(self.device) for a, _ in nets]
+        critics = [c.to(self.device) for _, c in nets]
+        self.actor, self.actor_target = StackedActor(actors), StackedActor(actors)
+        self.critic, self.critic_target = StackedCritic(critics), StackedCritic(critics)
+        self.heads = self.critic.heads
+        self.actor_opt = FusedAdam(self.actor.params(), cfg.actor_lr)
+        self.critic_opt = FusedAdam(self.critic.params(), cfg.critic_lr, cfg.critic_weight_decay)
+        # Batched views of the layers (and their bf16 shadows) that the update reuses every step.
+        p = cfg.precision
+        self._critic = backprop.critic_layers(self.critic, p)
+        self._critic_q1 = backprop.first_head(self._critic, self.members)
+        self._critic_target = backprop.critic_layers(self.critic_target, p)
+        self._actor = backprop.actor_layers(self.actor, p)
+        self._actor_target = backprop.actor_layers(self.actor_target, p)
+        # Fp32 views for measurement (value estimates), whatever the training precision.
+        self.critic_fp32 = backprop.critic_layers(self.critic)
+        self.actor_fp32 = backprop.actor_layers(self.actor)
         if self.device.type == "cpu":
-            self._actor_np = [(w.numpy(), b.numpy()) for w, b in zip(self._actor.weights, self._actor.biases)]
-        # (targets, sources) of every target network, and of the critic's alone (fixed-policy mode).
-        critic_pair = ([p.detach() for p in self.critic_target.parameters()], [p.detach() for p in self.critic_params])
-        actor_pair = ([p.detach() for p in self.actor_target.parameters()], [p.detach() for p in self.actor_params])
-        self._all_targets = (critic_pair[0] + actor_pair[0], critic_pair[1] + actor_pair[1])
-        self._critic_targets = critic_pair
-        self.noise_gen = torch.Generator(device=self.device).manual_seed(cfg.seed)
+            self._actor_np = [(w.numpy(), b.numpy()) for w, b in zip(self.actor.weights, self.actor.biases)]
+        self._critic_pair = (self.critic_target.params(), self.critic.params())
+        self._all_pairs = (self.critic_target.params() + self.actor_target.params(),
+                           self.critic.params() + self.actor.params())
+        self.noise_gens = [torch.Generator(device=self.device).manual_seed(s) for s in self.seeds]
         self.critic_updates = 0
         self.actor_updates = 0
-        self._last_q = torch.zeros(1, device=self.device)  # Q of the latest batch (divergence check)
+        self._last_q = torch.zeros(self.heads * self.members, 1, 1, device=self.device)  # divergence check
         self._minus_mean: dict[tuple, torch.Tensor] = {}  # d(-mean Q1)/dQ1, one constant per batch shape
 
-    @property
-    def last_q_abs_max(self) -> float:
-        """Largest |Q| of the latest batch; computed on demand, so the hot loop never syncs on it."""
-        return float(self._last_q.abs().max())
+    def last_q_abs_max(self) -> np.ndarray:
+        """Per member, the largest |Q| of the latest batch; computed on demand (no sync in the hot loop)."""
+        q = self._last_q.reshape(self.heads, self.members, -1)
+        return q.abs().amax(dim=(0, 2)).cpu().numpy()
 
     @torch.no_grad()
     def act(self, obs: np.ndarray) -> np.ndarray:
-        """Deterministic action pi(s) for one observation."""
+        """pi(s) of every member for one observation each: obs (K, obs_dim) -> actions (K, act_dim)."""
         if self.device.type != "cpu":
-            o = torch.as_tensor(obs, dtype=torch.float32, device=self.device).unsqueeze(0)
-            return self.actor(o)[0].cpu().numpy().astype(np.float64)
-        # One observation on the CPU: three numpy matrix-vector products on views of the actor's
-        # weights take a fifth of the time of a chain of torch calls (always in fp32).
-        x = np.asarray(obs, dtype=np.float32)
+            o = torch.as_tensor(obs, dtype=torch.float32, device=self.device)[:, None]
+            return backprop.forward(self.actor_fp32, o)[0][:, 0].cpu().numpy().astype(np.float64)
+        # On the CPU, numpy matrix-vector products on views of the actor's weights take a fraction of
+        # the time of a chain of torch calls (always fp32).
+        x = np.asarray(obs, dtype=np.float32)[:, None, :]
         last = len(self._actor_np) - 1
         for i, (w, b) in enumerate(self._actor_np):
-            x = w @ x + b
+            x = np.matmul(x, w) + b
             if i < last:
                 np.maximum(x, 0.0, out=x)
-        return np.tanh(x).astype(np.float64) * self.max_action
+        return np.tanh(x[:, 0]).astype(np.float64) * self.max_action
+
+    def _smoothing_noise(self, shape) -> torch.Tensor:
+        noise = torch.empty(shape, device=self.device)
+        for k, gen in enumerate(self.noise_gens):  # each member's own stream
+            torch.randn(shape[1:], generator=gen, device=self.device, out=noise[k])
+        return noise
 
     @torch.inference_mode()
     def target_action(self, next_obs: torch.Tensor) -> torch.Tensor:
-        a, _ = backprop.actor_forward(self._actor_target, next_obs)
+        a, _ = backprop.forward(self._actor_target, next_obs)
         if self.cfg.target_policy_smoothing:
             c, m = self.cfg.noise_clip * self.max_action, self.max_action
-            noise = torch.randn(a.shape, generator=self.noise_gen, device=self.device)
+            noise = self._smoothing_noise(a.shape)
             a = a.add_(noise.mul_(self.cfg.policy_noise * m).clamp_(-c, c)).clamp_(-m, m)
         return a
 
+    def _heads(self, q: torch.Tensor) -> torch.Tensor:
+        """(H * K, B, 1) -> (H, K, B, 1)."""
+        return q.view(self.heads, self.members, *q.shape[1:])
+
     @torch.inference_mode()
     def bellman_target(self, b: Batch) -> torch.Tensor:
-        q_next, _ = backprop.critic_forward(self._critic_target, b.next_obs, self.target_action(b.next_obs))
-        q_next = q_next.amin(dim=0) if self.cfg.clipped_double_q else q_next[0]  # heads (2 or 1), B, 1
+        q_next, _ = backprop.forward(self._critic_target, b.next_obs, self.target_action(b.next_obs))
+        q_next = self._heads(q_next)
+        q_next = q_next.amin(dim=0) if self.cfg.clipped_double_q else q_next[0]  # (K, B, 1)
         # not_done is 0 only at true terminations: a time-limit truncation still bootstraps.
         return torch.addcmul(b.reward, b.not_done, q_next, value=self.cfg.discount)
 
     @torch.inference_mode()
     def update(self, b: Batch) -> None:
-        """One critic step; every d-th call also an actor step and the target updates.
+        """One critic step of every member; every d-th call also an actor step and the target updates.
 
         Gradients come from the closed-form backward passes in `backprop` (same function as
         autograd on the modules, checked in the tests, without building a graph per step).
         """
         y = self.bellman_target(b)
-        q, inputs = backprop.critic_forward(self._critic, b.obs, b.action)
+        q, inputs = backprop.forward(self._critic, b.obs, b.action)
         # Loss = sum over heads of each head's mean squared error to y (every critic regresses to y).
-        grad_q = torch.sub(q, y).mul_(2.0 / q.shape[1])
+        grad_q = torch.sub(self._heads(q), y).mul_(2.0 / q.shape[1]).view(q.shape)
         w_grads, b_grads, _ = backprop.critic_backward(self._critic, inputs, grad_q)
-        self.critic_opt.step([*w_grads, *b_grads])
+        self.critic_opt.step([g.view(p.shape) for g, p in zip([*w_grads, *b_grads], self.critic.params())])
+        backprop.refresh(self._critic)
         self.critic_updates += 1
         self._last_q = q
 
         if self.critic_updates % self.cfg.policy_delay == 0:
             if not self.fixed_actor:
                 # Deterministic policy gradient through the first head: loss = -mean Q1(s, pi(s)).
-                a, cache = backprop.actor_forward(self._actor, b.obs)
-                q1, q1_inputs = backprop.critic_forward(self._critic_q1, b.obs, a)
+                a, cache = backprop.forward(self._actor, b.obs)
+                q1, q1_inputs = backprop.forward(self._critic_q1, b.obs, a)
                 grad_q1 = self._minus_mean.get(q1.shape)
                 if grad_q1 is None:
                     grad_q1 = self._minus_mean[q1.shape] = torch.full_like(q1, -1.0 / q1.shape[1])
                 _, _, grad_a = backprop.critic_backward(self._critic_q1, q1_inputs, grad_q1,
                                                         need_weights=False, need_action=True)
                 self.actor_opt.step(backprop.actor_backward(self._actor, cache, grad_a))
+                backprop.refresh(self._actor)
                 self.actor_updates += 1
-                _soft_update(*self._all_targets, self.cfg.tau)  # critic and actor targets
+                soft_update(*self._all_pairs, self.cfg.tau)  # critic and actor targets
+                backprop.refresh(self._actor_target)
             else:
-                _soft_update(*self._critic_targets, self.cfg.tau)
+                soft_update(*self._critic_pair, self.cfg.tau)
+            backprop.refresh(self._critic_target)
+
+    # --- members as single runs ------------------------------------------------------------------
+    def member_actor(self, k: int) -> Actor:
+        """Member k's actor as an ordinary module (what actor.pt holds)."""
+        return self._module(Actor, self.actor, k)
+
+    def member_critic(self, k: int) -> Critic:
+        return self._module(Critic, self.critic, k)
+
+    def member_actor_target(self, k: int) -> Actor:
+        return self._module(Actor, self.actor_target, k)
+
+    def member_critic_target(self, k: int) -> Critic:
+        return self._module(Critic, self.critic_target, k)
+
+    def _module(self, cls, stacked, k: int):
+        actor, critic = member_networks(self.cfg, self.seeds[k], self.obs_dim, self.act_dim, self.max_action)
+        net = actor if cls is Actor else critic
+        net.load_state_dict(stacked.member_state_dict(k))
+        return net.to(self.device)
+
+    def load_fixed_actor(self, k: int, state: dict) -> None:
+        """Fixed-policy mode: member k's actor (and its target) become `state` (an actor.pt)."""
+        self.actor.load_member_state_dict(k, state)
+        self.actor_target.load_member_state_dict(k, state)
+        self._refresh_all()
+
+    def _refresh_all(self) -> None:
+        for layers in (self._critic, self._critic_target, self._actor, self._actor_target):
+            backprop.refresh(layers)
 
     # --- checkpointing -------------------------------------------------------------------------
     def state_dict(self) -> dict:
         return {
-            "actor": self.actor.state_dict(),
-            "critic": self.critic.state_dict(),
-            "actor_target": self.actor_target.state_dict(),
-            "critic_target": self.critic_target.state_dict(),
+            "actor": stacked_state(self.actor),
+            "critic": stacked_state(self.critic),
+            "actor_target": stacked_state(self.actor_target),
+            "critic_target": stacked_state(self.critic_target),
             "actor_opt": self.actor_opt.state_dict(),
             "critic_opt": self.critic_opt.state_dict(),
-            "noise_gen": self.noise_gen.get_state(),
+            "noise_gens": [g.get_state() for g in self.noise_gens],
             "critic_updates": self.critic_updates,
             "actor_updates": self.actor_updates,
         }
 
     def load_state_dict(self, s: dict) -> None:
-        self.actor.load_state_dict(s["actor"])
-        self.critic.load_state_dict(s["critic"])
-        self.actor_target.load_state_dict(s["actor_target"])
-        self.critic_target.load_state_dict(s["critic_target"])
+        for name in ("actor", "critic", "actor_target", "critic_target"):
+            load_stacked_state(getattr(self, name), s[name])
         self.actor_opt.load_state_dict(s["actor_opt"])
         self.critic_opt.load_state_dict(s["critic_opt"])
-        self.noise_gen.set_state(s["noise_gen"])
+        for g, state in zip(self.noise_gens, s["noise_gens"]):
+            g.set_state(state)
         self.critic_updates = int(s["critic_updates"])
         self.actor_updates = int(s["actor_updates"])
+        self._refresh_all()

@@ -1,15 +1,17 @@
-"""Hand-written backward passes for the two MLPs of the update (a speed path, checked against autograd).
+"""Hand-written forward and backward passes of the update, batched over members (and critic heads).
 
-The update needs three gradients: the critic's weights under the squared TD error, the first
+The update needs three gradients: the critics' weights under the squared TD error, the first
 critic head with respect to its action input, and the actor's weights given dQ1/da. Autograd
 builds a graph and allocates a tensor per node on every step; these closed forms do the same
-matrix products directly. They compute the same function as autograd (tests/test_backprop.py),
-and the modules' ordinary `forward` stays the reference everywhere else.
+matrix products directly, each one `bmm` over every member (and head) of a group. They compute
+the same function as autograd on the per-member modules (tests/test_backprop.py).
 
-On one CPU thread the update is a few dozen 256-wide matrix products plus Python and dispatch
-overhead per torch call, so the passes below work on tensor lists gathered once (`CriticTensors`,
-`ActorTensors`: detached aliases of the parameters, which see every in-place optimiser step), keep
-the op count low and work in place where a buffer is dead.
+Shapes: a network's layer is a batch of G matrices, G = K members for the actor, H * K (heads
+major) for the critic. Activations are (G, B, width).
+
+Precision: with bf16, the wide hidden products (both sides >= WIDE) take bf16 operands, kept as
+bf16 shadows of the fp32 weights that `refresh()` copies after every weight change. The thin first
+and last layers, the Q values, the losses and every optimiser state stay fp32.
 """
 
 from __future__ import annotations
@@ -18,138 +20,160 @@ from typing import NamedTuple
 
 import torch
 
-from td3core.networks import Actor, Critic
+from td3core.networks import StackedActor, StackedCritic
 
-_MATMUL = torch.backends.mkldnn.matmul
 # Layers at least this wide on both sides are "hidden" layers: the bf16 option runs their products
-# in bf16. The thin first and last layers (12 -> 256, 256 -> 1) stay fp32: they are memory-bound,
-# and oneDNN's per-call cost makes them slower in bf16 than on MKL's fp32 path.
+# in bf16. The thin first and last layers (12 -> 256, 256 -> 1) are memory-bound and stay fp32.
 WIDE = 64
 
 
-def _mm(bf16: bool, op, *args):
-    """op(*args); with bf16, oneDNN computes its fp32 matrix products from bf16 inputs (fp32 accumulation)."""
-    if not bf16:
-        return op(*args)
-    _MATMUL.fp32_precision = "bf16"
-    try:
-        return op(*args)
-    finally:
-        _MATMUL.fp32_precision = "none"
+class Layers(NamedTuple):
+    """One network's layers as batched matrices (aliases: they follow in-place optimiser steps)."""
 
-
-def _bf16_layers(precision: str, shapes) -> list[bool]:
-    """Per layer: run its products in bf16 (bf16 requested and the layer is wide on both sides)."""
-    return [precision == "bf16" and min(shape) >= WIDE for shape in shapes]
-
-
-class CriticTensors(NamedTuple):
-    """Aliases of some of a Critic's heads: weights[l] (heads, in, out), biases[l] (heads, 1, out)."""
-
-    weights: list[torch.Tensor]
-    biases: list[torch.Tensor]
-    weights_t: list[torch.Tensor]  # weights[l].transpose(1, 2), for the input gradients
-    action_layer: int
+    weights: list[torch.Tensor]  # (G, in, out) fp32 views of the parameters
+    biases: list[torch.Tensor]  # (G, 1, out)
+    mm_weights: list[torch.Tensor]  # what the products take: the fp32 view, or its bf16 shadow
+    mm_biases: list[torch.Tensor]
+    shadows: list[tuple[torch.Tensor, torch.Tensor]]  # (bf16 shadow, fp32 source) pairs
+    groups: int  # G
+    heads: int  # critic heads (1 for the actor); G = heads * members
+    action_layer: int  # the layer whose input gets the action (critic), -1 for the actor
     act_dim: int
-    bf16: list[bool]  # per layer: run its products in bf16
-
-
-class ActorTensors(NamedTuple):
-    """Aliases of an Actor's Linear layers: weights_t[l] (in, out), weights[l] (out, in), biases[l] (out)."""
-
-    weights: list[torch.Tensor]
-    weights_t: list[torch.Tensor]
-    biases: list[torch.Tensor]
     max_action: float
-    bf16: list[bool]
 
 
-def critic_tensors(critic: Critic, heads: slice = slice(None), precision: str = "fp32") -> CriticTensors:
-    ws = [w.detach()[heads] for w in critic.weights]
-    return CriticTensors(ws, [b.detach()[heads] for b in critic.biases], [w.transpose(1, 2) for w in ws],
-                         critic.action_layer, critic.act_dim, _bf16_layers(precision, [w.shape[1:] for w in ws]))
+def _layers(ws, bs, heads, action_layer, act_dim, max_action, precision) -> Layers:
+    mm_w, mm_b, shadows = [], [], []
+    for w, b in zip(ws, bs):
+        if precision == "bf16" and min(w.shape[1:]) >= WIDE:
+            sw, sb = w.to(torch.bfloat16), b.to(torch.bfloat16)
+            shadows += [(sw, w), (sb, b)]
+            mm_w.append(sw)
+            mm_b.append(sb)
+        else:
+            mm_w.append(w)
+            mm_b.append(b)
+    return Layers(ws, bs, mm_w, mm_b, shadows, ws[0].shape[0], heads, action_layer, act_dim, max_action)
 
 
-def actor_tensors(actor: Actor, precision: str = "fp32") -> ActorTensors:
-    layers = [m for m in actor.net if isinstance(m, torch.nn.Linear)]
-    ws = [lin.weight.detach() for lin in layers]
-    return ActorTensors(ws, [w.t() for w in ws], [lin.bias.detach() for lin in layers], actor.max_action,
-                        _bf16_layers(precision, [w.shape for w in ws]))
+def critic_layers(c: StackedCritic, precision: str = "fp32") -> Layers:
+    """The critic's layers over every head of every member."""
+    ws = [w.view(c.heads * c.members, *w.shape[2:]) for w in c.weights]
+    bs = [b.view(c.heads * c.members, *b.shape[2:]) for b in c.biases]
+    return _layers(ws, bs, c.heads, c.action_layer, c.act_dim, 1.0, precision)
 
 
-def critic_forward(c: CriticTensors, obs: torch.Tensor, action: torch.Tensor):
-    """Q of the heads in `c` (heads, B, 1), with each layer's input kept for the backward pass."""
+def first_head(layers: Layers, members: int) -> Layers:
+    """The first head of every member (the actor's Q1): views of `layers` (heads major), shadows included."""
+    cut = lambda ts: [t[:members] for t in ts]  # noqa: E731
+    return Layers(cut(layers.weights), cut(layers.biases), cut(layers.mm_weights), cut(layers.mm_biases), [],
+                  members, 1, layers.action_layer, layers.act_dim, layers.max_action)
+
+
+def actor_layers(a: StackedActor, precision: str = "fp32") -> Layers:
+    return _layers(a.weights, a.biases, 1, -1, 0, a.max_action, precision)
+
+
+def refresh(layers: Layers) -> None:
+    """Copy the fp32 weights into their bf16 shadows (after every change of the weights)."""
+    for shadow, source in layers.shadows:
+        shadow.copy_(source)
+
+
+def _per_group(x: torch.Tensor, heads: int) -> torch.Tensor:
+    """(K, B, n) shared by the heads -> (H * K, B, n); a view when there is one head."""
+    if heads == 1:
+        return x
+    return x.expand(heads, *x.shape).reshape(heads * x.shape[0], *x.shape[1:])
+
+
+def _linear(layers: Layers, i: int, x: torch.Tensor) -> torch.Tensor:
+    """x @ W_i + b_i for every group, in layer i's precision."""
+    w, b = layers.mm_weights[i], layers.mm_biases[i]
+    if w.shape[-1] == 1:
+        # Q: a dot product per row, in fp32 whatever x's precision (~5x faster than a one-column bmm).
+        return torch.mul(x, w.transpose(1, 2)).sum(dim=-1, keepdim=True).add_(b)
+    if w.shape[-1] < WIDE:
+        # A thin output (Q, or the action): computed transposed, (G, out, in) @ (G, in, B), which
+        # runs ~4x faster than (G, B, in) @ (G, in, out) with out = 1 or 2.
+        return torch.baddbmm(b.transpose(1, 2), w.transpose(1, 2), x.transpose(1, 2)).transpose(1, 2)
+    return torch.baddbmm(b, x, w)
+
+
+def forward(layers: Layers, x: torch.Tensor, action: torch.Tensor | None = None):
+    """Output (G, B, out) of the network, with each layer's input kept for the backward pass.
+
+    Critic: x = obs (K, B, obs_dim), action (K, B, act_dim); output Q (H * K, B, 1).
+    Actor: x = obs (K, B, obs_dim); output max_action * tanh(...) (K, B, act_dim).
+    """
     inputs = []
-    x = obs
-    heads = c.weights[0].shape[0]
-    last = len(c.weights) - 1
-    for i, (w, b) in enumerate(zip(c.weights, c.biases)):
-        if i == c.action_layer:
-            x = torch.cat((x, action if x.dim() == 2 else action.expand(heads, *action.shape)), dim=-1)
+    last = len(layers.weights) - 1
+    for i in range(last + 1):
+        if i == layers.action_layer:
+            if x.shape[0] != action.shape[0]:
+                action = _per_group(action, layers.heads)
+            x = torch.cat((x, action), dim=-1)
+        if x.shape[0] != layers.groups:
+            x = _per_group(x, layers.heads)
+        if layers.mm_weights[i].shape[-1] > 1:  # the one-column layer takes x as it is
+            x = x.to(layers.mm_weights[i].dtype)
         inputs.append(x)
-        x = _mm(c.bf16[i], torch.baddbmm, b, x if x.dim() == 3 else x.expand(heads, *x.shape), w)
+        x = _linear(layers, i, x)
         if i < last:
             x.relu_()
-    return x, inputs
+    if layers.action_layer >= 0:
+        return x, inputs
+    t = x.tanh_()
+    return (t * layers.max_action if layers.max_action != 1.0 else t), (inputs, t)
 
 
-def critic_backward(c: CriticTensors, inputs: list[torch.Tensor], grad_q: torch.Tensor,
-                    need_weights: bool = True, need_action: bool = False):
-    """Gradients given dLoss/dQ (heads, B, 1): weight and bias grads per layer, and dLoss/da.
+def _backward(layers: Layers, inputs, g: torch.Tensor, need_weights: bool, need_action: bool):
+    """Walk back from dLoss/d(output) g: weight and bias grads per layer (fp32) and dLoss/da.
 
     ReLU's derivative is read off the stored layer inputs (a ReLU output is > 0 exactly where its
-    derivative is 1). dLoss/da is summed over the heads.
+    derivative is 1). Without weight grads the walk stops at the action's layer.
     """
-    g = grad_q
     w_grads, b_grads, grad_action = [], [], None
-    for i in range(len(c.weights) - 1, -1, -1):
-        x = inputs[i]
+    for i in range(len(layers.weights) - 1, -1, -1):
+        x, w = inputs[i], layers.mm_weights[i]
+        g = g.to(x.dtype)  # the precision of layer i's product
         if need_weights:
-            # (heads, in, out); layer 0's input is (B, in), shared by the heads.
-            w_grads.append(_mm(c.bf16[i], torch.bmm, x.transpose(1, 2), g) if x.dim() == 3
-                           else torch.matmul(x.t(), g))
-            b_grads.append(g.sum(dim=1, keepdim=True))
-        if i == 0 and not (need_action and c.action_layer == 0):
+            if w.shape[-1] < WIDE:  # thin output: (G, out, B) @ (G, B, in), transposed back
+                w_grads.append(torch.bmm(g.transpose(1, 2), x).transpose(1, 2).float().contiguous())
+            else:
+                w_grads.append(torch.bmm(x.transpose(1, 2), g).float())
+            b_grads.append(g.sum(dim=1, keepdim=True, dtype=torch.float32))
+        if i == 0 and not (need_action and layers.action_layer == 0):
             break
-        # dLoss/d(input of layer i); the last layer has one output, so this is an outer product.
-        gx = g * c.weights_t[i] if g.shape[-1] == 1 else _mm(c.bf16[i], torch.bmm, g, c.weights_t[i])
-        if i == c.action_layer:
+        # dLoss/d(input of layer i); a one-wide output makes it an outer product.
+        gx = (g * w.transpose(1, 2)).to(x.dtype) if w.shape[-1] == 1 else torch.bmm(g, w.transpose(1, 2))
+        if i == layers.action_layer:
             if need_action:
-                grad_action = gx[..., -c.act_dim:].sum(dim=0)
-            if i == 0:
+                grad_action = gx[..., -layers.act_dim:]
+            if i == 0 or not need_weights:
                 break
-            gx, x = gx[..., :-c.act_dim], x[..., :-c.act_dim]
+            gx, x = gx[..., :-layers.act_dim], x[..., :-layers.act_dim]
         # Through the ReLU that produced layer i's input (one fused kernel, ~8x a mask multiply).
         g = torch.ops.aten.threshold_backward(gx, x, 0)
     return w_grads[::-1], b_grads[::-1], grad_action
 
 
-def actor_forward(a: ActorTensors, obs: torch.Tensor):
-    """pi(s) with each Linear's input and the tanh output kept for the backward pass."""
-    inputs = []
-    x = obs
-    last = len(a.weights) - 1
-    for i, (wt, b) in enumerate(zip(a.weights_t, a.biases)):
-        inputs.append(x)
-        x = _mm(a.bf16[i], torch.addmm, b, x, wt)
-        if i < last:
-            x.relu_()
-    t = x.tanh_()
-    return (t * a.max_action if a.max_action != 1.0 else t), (inputs, t)
+def critic_backward(layers: Layers, inputs, grad_q: torch.Tensor, need_weights: bool = True,
+                    need_action: bool = False):
+    """Gradients given dLoss/dQ (H * K, B, 1): weight and bias grads per layer, and dLoss/da (K, B, act)
+    summed over the heads."""
+    w_grads, b_grads, ga = _backward(layers, inputs, grad_q, need_weights, need_action)
+    if ga is not None:
+        ga = ga.float()
+        ga = ga.view(layers.heads, -1, *ga.shape[1:]).sum(dim=0) if layers.heads > 1 else ga
+    return w_grads, b_grads, ga
 
 
-def actor_backward(a: ActorTensors, cache, grad_action: torch.Tensor):
-    """Weight and bias grads of the actor's Linear layers, in parameter order, given dLoss/da."""
+def actor_backward(layers: Layers, cache, grad_action: torch.Tensor) -> list[torch.Tensor]:
+    """Weight and bias grads of the actor's layers (weight0, bias0, weight1, ...), given dLoss/da."""
     inputs, t = cache
-    # d tanh = 1 - t^2
-    g = grad_action * (1 - t * t)
-    if a.max_action != 1.0:
-        g.mul_(a.max_action)
-    grads = []
-    for i in range(len(a.weights) - 1, -1, -1):
-        x = inputs[i]
-        grads.append(g.sum(dim=0))  # bias
-        grads.append(_mm(a.bf16[i], torch.mm, g.t(), x))  # weight (out, in)
-        if i:
-            g = torch.ops.aten.threshold_backward(_mm(a.bf16[i], torch.mm, g, a.weights[i]), x, 0)
-    return grads[::-1]  # weight0, bias0, weight1, bias1, ...
+    g = grad_action * (1 - t * t)  # d tanh = 1 - tanh^2
+    if layers.max_action != 1.0:
+        g.mul_(layers.max_action)
+    w_grads, b_grads, _ = _backward(layers, inputs, g, True, False)
+    return [p for wb in zip(w_grads, b_grads) for p in wb]

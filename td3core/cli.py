@@ -1,6 +1,7 @@
 """Command line: argument parsing only.
 
     python -m td3core train --method td3 --seed 0 --out DIR [--tau X] [--policy-delay D] ...
+    python -m td3core train --method td3 --seeds 0-9 --out DIR/seed{seed} ...   # a group: 10 runs, one process
     python -m td3core presets            # every method's resolved hyper-parameters, as JSON
     python -m td3core render ...          # scene image and policy filmstrip (td3core.render)
 """
@@ -19,10 +20,14 @@ HYPER_FLAGS = [f for f in FIELDS if f not in ("method", "seed", "env_id")]
 
 
 def _train_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="python -m td3core train", description="Train one run.")
+    p = argparse.ArgumentParser(prog="python -m td3core train",
+                                description="Train one run, or a group of runs that differ only in seed (--seeds).")
     p.add_argument("--method", default=None, help=f"one of {', '.join(METHODS)} (default td3)")
     p.add_argument("--seed", default=None, help="random seed (default 0)")
-    p.add_argument("--out", required=True, type=Path, help="folder for the run's outputs")
+    p.add_argument("--seeds", default=None, metavar="LIST",
+                   help="train these seeds together as one group, e.g. 0-9 or 0,3,5-7; --out must contain {seed}")
+    p.add_argument("--out", required=True, type=Path,
+                   help="folder for the run's outputs; with --seeds, a path containing {seed} (one folder per run)")
     docs = field_docs()
     p.add_argument("--config", type=Path, help="YAML/JSON file of hyper-parameters (flags override it)")
     for name in HYPER_FLAGS:
@@ -31,7 +36,8 @@ def _train_parser() -> argparse.ArgumentParser:
     p.add_argument("--checkpoint", type=Path, help="checkpoint file (default OUT/checkpoint.pt)")
     p.add_argument("--threads", type=int, default=1, help="torch threads (default 1)")
     p.add_argument("--device", default="auto", choices=["auto", "cpu", "cuda"])
-    p.add_argument("--fixed-actor", type=Path, help="fixed-policy mode: train critics only towards this actor.pt")
+    p.add_argument("--fixed-actor", type=Path,
+                   help="fixed-policy mode: train critics only towards this actor.pt ({seed}: one per run of a group)")
     p.add_argument("--log-every", type=int, default=2500, help="progress line period in steps")
     p.add_argument("--restart", action="store_true", help="discard an incompatible checkpoint and start over")
     return p
@@ -42,6 +48,23 @@ def _fail(message: str) -> int:
     return 2
 
 
+def parse_seeds(spec: str) -> list[int]:
+    """'0-9' / '0,3,5-7' -> sorted distinct seeds, or ConfigError naming --seeds."""
+    seeds = []
+    try:
+        for part in spec.replace(" ", "").split(","):
+            lo, _, hi = part.partition("-")
+            a, b = int(lo), int(hi) if hi else int(lo)
+            if a < 0 or b < a:
+                raise ValueError(part)
+            seeds += range(a, b + 1)
+    except ValueError:
+        raise ConfigError(f"seeds: cannot read {spec!r}; write e.g. 0-9 or 0,3,5-7") from None
+    if len(set(seeds)) != len(seeds):
+        raise ConfigError(f"seeds: {spec!r} names a seed twice")
+    return sorted(seeds)
+
+
 def train_main(argv: list[str]) -> int:
     args = _train_parser().parse_args(argv)
     try:
@@ -49,27 +72,41 @@ def train_main(argv: list[str]) -> int:
         for name in ["method", "seed", *HYPER_FLAGS]:
             if getattr(args, name) is not None:
                 overrides[name] = getattr(args, name)
+        if args.seeds is not None and args.seed is not None:
+            raise ConfigError("seeds: give --seed S (one run) or --seeds LIST (a group), not both")
+        seeds = parse_seeds(args.seeds) if args.seeds is not None else None
+        if seeds is not None:
+            overrides["seed"] = seeds[0]
         cfg = resolve(overrides.pop("method", "td3"), overrides)
+        seeds = seeds or [cfg.seed]
     except ConfigError as e:
         return _fail(str(e))
+    template = "{seed}" in str(args.out)
+    if len(seeds) > 1 and not template:
+        return _fail(f"out: a group of {len(seeds)} seeds needs {{seed}} in --out (one folder per run), "
+                     f"got {str(args.out)!r}")
+    if args.fixed_actor is not None and len(seeds) > 1 and "{seed}" not in str(args.fixed_actor):
+        return _fail("fixed-actor: a group needs {seed} in --fixed-actor (each run fixes its own actor)")
     if args.threads < 1:
         return _fail(f"threads: must be >= 1, got {args.threads}")
     if args.log_every < 1:
         return _fail(f"log-every: must be >= 1, got {args.log_every}")
-    if args.fixed_actor is not None and not args.fixed_actor.is_file():
-        return _fail(f"fixed-actor: no such file {str(args.fixed_actor)!r}")
-    if args.out.exists() and not args.out.is_dir():
-        return _fail(f"out: {str(args.out)!r} exists and is not a folder")
-    if (args.out / "run.json").exists():
-        return _fail(f"out: {str(args.out)!r} already holds a finished run (run.json); remove it to train again")
 
     from td3core.checkpoint import CheckpointError
+    from td3core.runtime import configure_process
     from td3core.train import RunOptions, train
 
     opts = RunOptions(out=args.out, checkpoint=args.checkpoint, threads=args.threads, device=args.device,
                       fixed_actor=args.fixed_actor, log_every=args.log_every, restart=args.restart)
+    for s in seeds:
+        actor, out = opts.member_fixed_actor(s), opts.member_out(s)
+        if actor is not None and not actor.is_file():
+            return _fail(f"fixed-actor: no such file {str(actor)!r}")
+        if out.exists() and not out.is_dir():
+            return _fail(f"out: {str(out)!r} exists and is not a folder")
+    configure_process(args.threads)
     try:
-        train(cfg, opts, log=lambda s: print(s, flush=True))
+        train(cfg, seeds, opts, log=lambda s: print(s, flush=True))
     except (CheckpointError, ValueError) as e:
         return _fail(str(e))
     return 0

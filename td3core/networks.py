@@ -74,3 +74,87 @@ class Critic(nn.Module):
     def q1(self, obs: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
         """The first head alone (the actor maximises Q1, as in the paper), shape (batch, 1)."""
         return self.forward(obs, action, heads=slice(0, 1))[0]
+
+
+# --- K members stacked: the form the update trains --------------------------------------------
+# A group of runs that differ only in seed trains every member's network as one tensor per layer
+# with a leading member dimension, so one batched product serves all members. The modules above
+# stay the per-member form: initialisation, the files a run writes (actor.pt, critic.pt) and the
+# reference the tests compare the batched passes against.
+
+
+class StackedActor:
+    """K actors. Layer l: weight `weights[l]` (K, in, out) (nn.Linear's weight transposed), bias `biases[l]` (K, 1, out)."""
+
+    def __init__(self, actors: list[Actor]):
+        layers = [[m for m in a.net if isinstance(m, nn.Linear)] for a in actors]
+        self.weights = [torch.stack([ls[i].weight.detach().t() for ls in layers]).contiguous()
+                        for i in range(len(layers[0]))]
+        self.biases = [torch.stack([ls[i].bias.detach()[None] for ls in layers]).contiguous()
+                       for i in range(len(layers[0]))]
+        self.max_action = actors[0].max_action
+        self.members = len(actors)
+
+    def params(self) -> list[torch.Tensor]:
+        """weight0, bias0, weight1, ...: the order of the gradients backprop returns."""
+        return [t for wb in zip(self.weights, self.biases) for t in wb]
+
+    def member_state_dict(self, k: int) -> dict[str, torch.Tensor]:
+        """Member k as an `Actor` state dict (the format of actor.pt)."""
+        out = {}
+        for i, (w, b) in enumerate(zip(self.weights, self.biases)):
+            out[f"net.{2 * i}.weight"] = w[k].t().contiguous()
+            out[f"net.{2 * i}.bias"] = b[k, 0].clone()
+        return out
+
+    def load_member_state_dict(self, k: int, state: dict[str, torch.Tensor]) -> None:
+        with torch.no_grad():
+            for i, (w, b) in enumerate(zip(self.weights, self.biases)):
+                w[k].copy_(state[f"net.{2 * i}.weight"].t())
+                b[k, 0].copy_(state[f"net.{2 * i}.bias"])
+
+
+class StackedCritic:
+    """K critics of H heads. Layer l: weight `weights[l]` (H, K, in, out), bias `biases[l]` (H, K, 1, out).
+
+    Head-major, so that the first head of every member (the actor's Q1) is one contiguous block and
+    `weights[l].view(H * K, in, out)` feeds one batched product for every head of every member.
+    """
+
+    def __init__(self, critics: list[Critic]):
+        c0 = critics[0]
+        self.heads, self.members = c0.n_heads, len(critics)
+        self.action_layer, self.act_dim = c0.action_layer, c0.act_dim
+        self.weights = [torch.stack([c.weights[i].detach() for c in critics], dim=1).contiguous()
+                        for i in range(len(c0.weights))]
+        self.biases = [torch.stack([c.biases[i].detach() for c in critics], dim=1).contiguous()
+                       for i in range(len(c0.biases))]
+
+    def params(self) -> list[torch.Tensor]:
+        """weight0, weight1, ..., bias0, bias1, ...: the order of the gradients backprop returns."""
+        return [*self.weights, *self.biases]
+
+    def member_state_dict(self, k: int) -> dict[str, torch.Tensor]:
+        """Member k as a `Critic` state dict (the format of critic.pt)."""
+        out = {f"weights.{i}": w[:, k].clone() for i, w in enumerate(self.weights)}
+        out.update({f"biases.{i}": b[:, k].clone() for i, b in enumerate(self.biases)})
+        return out
+
+    def load_member_state_dict(self, k: int, state: dict[str, torch.Tensor]) -> None:
+        with torch.no_grad():
+            for i, (w, b) in enumerate(zip(self.weights, self.biases)):
+                w[:, k].copy_(state[f"weights.{i}"])
+                b[:, k].copy_(state[f"biases.{i}"])
+
+
+def stacked_state(net: StackedActor | StackedCritic) -> dict[str, list[torch.Tensor]]:
+    """Every member's tensors (for group checkpoints)."""
+    return {"weights": net.weights, "biases": net.biases}
+
+
+def load_stacked_state(net: StackedActor | StackedCritic, state: dict[str, list[torch.Tensor]]) -> None:
+    """In place, so that every alias of the tensors (optimiser, bf16 shadows) sees the loaded values."""
+    with torch.no_grad():
+        for mine, theirs in ((net.weights, state["weights"]), (net.biases, state["biases"])):
+            for m, t in zip(mine, theirs):
+                m.copy_(t)

@@ -1,4 +1,9 @@
-"""The training loop: act, store, update, evaluate, measure, checkpoint, write outputs.
+"""The training loop of a group of runs: act, store, update, evaluate, measure, checkpoint, write outputs.
+
+A group is K runs of one configuration that differ only in seed, trained in one process (a single
+run is the group of one). `Group` holds their state: one agent with K members, one replay buffer
+with a member axis, K environments and every random stream per member. `train` drives it and
+writes each member's run folder exactly as a single run writes it (docs/run-contract.md).
 
 The authors' protocol for Reacher: `start_steps` uniform random actions, then pi(s) + N(0, 0.1)
 clipped to the action bounds; one critic update per environment step once acting starts;
@@ -9,6 +14,7 @@ evaluation sees the same 10 episodes, as in the authors' `eval_policy`).
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import platform
@@ -21,17 +27,18 @@ from typing import Callable
 import numpy as np
 import torch
 
-from td3core import allocator
 from td3core import checkpoint as ckpt
 from td3core.agent import TD3Agent
 from td3core.buffer import ReplayBuffer
 from td3core.config import TD3Config
 from td3core.envs import Env
+from td3core.runtime import resolve_device
 
-CHECKPOINT_FORMAT = 1
+CHECKPOINT_FORMAT = 2
 # Hyper-parameters that may differ between a checkpoint and the command that resumes it: they
 # change when the run ends or how often it saves, not what it computed so far.
 RESUMABLE_CHANGES = {"total_steps", "checkpoint_every"}
+SEED = "{seed}"  # the placeholder of a group's --out (and --fixed-actor) path
 
 
 @dataclass
@@ -39,47 +46,47 @@ class RunOptions:
     """How to run, as opposed to what to compute (never part of a run's identity)."""
 
     out: Path
-    """Folder of the final outputs."""
+    """Folder of the final outputs; for a group, a path with {seed} (one folder per member)."""
     checkpoint: Path | None = None
-    """Checkpoint file; default out/checkpoint.pt."""
+    """Checkpoint file; default out/checkpoint.pt, for a group checkpoint-seeds<seeds>.pt beside the member folders."""
     threads: int = 1
     """torch intra-op threads (1 lets two jobs share two cores)."""
     device: str = "auto"
     """auto (CUDA when present), cpu or cuda."""
     fixed_actor: Path | None = None
-    """Fixed-policy mode: this actor.pt is loaded and never trained; only critics learn."""
+    """Fixed-policy mode: this actor.pt ({seed} per member) is loaded and never trained; only critics learn."""
     log_every: int = 2500
     """Progress line period in steps."""
     restart: bool = False
     """Discard an incompatible checkpoint instead of refusing to run."""
 
-    def __post_init__(self):
-        self.out = Path(self.out)
-        self.checkpoint = Path(self.checkpoint) if self.checkpoint else self.out / "checkpoint.pt"
+    def member_out(self, seed: int) -> Path:
+        return Path(str(self.out).replace(SEED, str(seed)))
+
+    def member_fixed_actor(self, seed: int) -> Path | None:
+        return Path(str(self.fixed_actor).replace(SEED, str(seed))) if self.fixed_actor else None
+
+    def checkpoint_path(self, seeds: list[int]) -> Path:
+        if self.checkpoint:
+            return Path(self.checkpoint)
+        if SEED not in str(self.out):
+            return Path(self.out) / "checkpoint.pt"
+        # The deepest folder above every member folder: where the group's one checkpoint lives.
+        parts = Path(self.out).parts
+        base = Path(*parts[:next(i for i, p in enumerate(parts) if SEED in p)] or ["."])
+        return base / f"checkpoint-seeds{seed_spec(seeds)}.pt"
 
 
-def resolve_device(name: str) -> torch.device:
-    if name == "auto":
-        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
-    if name == "cuda" and not torch.cuda.is_available():
-        raise ValueError("device: cuda was asked for but torch sees no CUDA device")
-    return torch.device(name)
-
-
-def evaluate(agent: TD3Agent, env: Env, seed: int, episodes: int) -> list[float]:
-    """Undiscounted returns of `episodes` deterministic-policy episodes, the same ones every call."""
-    returns = []
-    obs = env.reset(seed=seed)
-    for ep in range(episodes):
-        if ep:
-            obs = env.reset()
-        total, done = 0.0, False
-        while not done:
-            obs, reward, terminated, truncated = env.step(agent.act(obs))
-            total += reward
-            done = terminated or truncated
-        returns.append(total)
-    return returns
+def seed_spec(seeds: list[int]) -> str:
+    """[0, 1, 2, 5] -> '0-2,5' (a group's name in file names and logs)."""
+    out, start = [], None
+    for i, s in enumerate(seeds):
+        if start is None:
+            start = s
+        if i + 1 == len(seeds) or seeds[i + 1] != s + 1:
+            out.append(str(start) if s == start else f"{start}-{s}")
+            start = None
+    return ",".join(out)
 
 
 def versions() -> dict[str, str]:
@@ -92,177 +99,327 @@ def versions() -> dict[str, str]:
 
 @dataclass
 class History:
-    """What the run has produced so far; saved in checkpoints so a resumed run writes it all."""
+    """What one member has produced so far; saved in checkpoints so a resumed run writes it all."""
 
     evaluations: list[list] = field(default_factory=list)  # step, mean, std, returns
     values: list[list] = field(default_factory=list)  # step, kind, value
     timings: list[list] = field(default_factory=list)  # step, elapsed_s
     diverged_step: int | None = None
+    finished: bool = False  # outputs written (diverged, or the group reached total_steps)
+
+
+class Group:
+    """The state of K runs trained together: agent, replay buffer, environments, random streams, history."""
+
+    def __init__(self, cfg: TD3Config, seeds: list[int], device: torch.device, fixed_actors: list[Path] | None):
+        self.cfg, self.seeds, self.device = cfg, list(seeds), device
+        self.fixed = fixed_actors is not None
+        self.envs = [Env(cfg.env_id) for _ in seeds]
+        self.eval_envs = [Env(cfg.env_id) for _ in seeds]
+        env = self.envs[0]
+        self.agent = TD3Agent(cfg, seeds, env.obs_dim, env.act_dim, env.max_action, device, fixed_actor=self.fixed)
+        for k, path in enumerate(fixed_actors or []):
+            self.agent.load_fixed_actor(k, torch.load(path, map_location=device, weights_only=True))
+        self.buffer = ReplayBuffer(len(seeds), env.obs_dim, env.act_dim, env.model.nq, env.model.nv,
+                                   min(cfg.buffer_size, max(cfg.total_steps, 1)))
+        # Per member: exploration noise and minibatch indices (the agent holds the smoothing noise).
+        self.rngs = [np.random.default_rng(s) for s in seeds]
+        self.obs = np.stack([e.reset(seed=s) for e, s in zip(self.envs, seeds)])
+        self.histories = [History() for _ in seeds]
+        self.step = 0
+
+    @property
+    def members(self) -> int:
+        return len(self.seeds)
+
+    def active(self) -> list[int]:
+        return [k for k, h in enumerate(self.histories) if not h.finished]
+
+    def state_dict(self) -> dict:
+        return {"seeds": self.seeds, "step": self.step, "agent": self.agent.state_dict(),
+                "buffer": self.buffer.state_dict(), "rngs": [r.bit_generator.state for r in self.rngs],
+                "envs": [e.get_state() for e in self.envs], "histories": [h.__dict__ for h in self.histories]}
+
+    def load_state_dict(self, s: dict) -> None:
+        self.agent.load_state_dict(s["agent"])
+        self.buffer.load_state_dict(s["buffer"])
+        for r, state in zip(self.rngs, s["rngs"]):
+            r.bit_generator.state = state
+        self.obs = np.stack([e.set_state(state) for e, state in zip(self.envs, s["envs"])])
+        self.histories = [History(**h) for h in s["histories"]]
+        self.step = int(s["step"])
+
+    # --- one environment step of every member, and its update ------------------------------------
+    def explore_actions(self) -> np.ndarray:
+        env, cfg = self.envs[0], self.cfg
+        if self.step < cfg.start_steps and not self.fixed:
+            return np.stack([r.uniform(-env.max_action, env.max_action, env.act_dim) for r in self.rngs])
+        noise = np.stack([r.normal(0.0, env.max_action * cfg.expl_noise, env.act_dim) for r in self.rngs])
+        actions = (self.agent.act(self.obs) + noise).clip(-env.max_action, env.max_action)
+        for k, h in enumerate(self.histories):
+            if h.finished:  # a finished (diverged) member idles: its weights may be non-finite
+                actions[k] = 0.0
+        return actions
+
+    def env_step(self, actions: np.ndarray) -> None:
+        physics = [e.physics_state() for e in self.envs]
+        episode_t = [e.t for e in self.envs]
+        results = [e.step(a) for e, a in zip(self.envs, actions)]
+        next_obs = np.stack([r[0] for r in results])
+        self.buffer.add(self.obs, actions, [r[1] for r in results], next_obs, [r[2] for r in results],
+                        [p[0] for p in physics], [p[1] for p in physics], episode_t)
+        for k, (e, (_, _, terminated, truncated)) in enumerate(zip(self.envs, results)):
+            if terminated or truncated:
+                next_obs[k] = e.reset()
+        self.obs = next_obs
+        self.step += 1
+
+    def update(self) -> None:
+        self.agent.update(self.buffer.sample(self.rngs, self.cfg.batch_size, self.device))
+
+    # --- measurements ---------------------------------------------------------------------------
+    def evaluate(self) -> list[list[float]]:
+        """Per member: undiscounted returns of eval_episodes deterministic episodes, the same every call.
+
+        The members' episodes run in lock-step (one batched policy call per step); a member whose
+        episode has ended waits for the others.
+        """
+        returns = [[] for _ in self.seeds]
+        obs = np.stack([e.reset(seed=s + 100) for e, s in zip(self.eval_envs, self.seeds)])
+        for ep in range(self.cfg.eval_episodes):
+            if ep:
+                obs = np.stack([e.reset() for e in self.eval_envs])
+            totals, done = np.zeros(self.members), np.zeros(self.members, bool)
+            while not done.all():
+                actions = self.agent.act(obs)
+                for k, e in enumerate(self.eval_envs):
+                    if not done[k]:
+                        obs[k], reward, terminated, truncated = e.step(actions[k])
+                        totals[k] += reward
+                        done[k] = terminated or truncated
+            for k in range(self.members):
+                returns[k].append(float(totals[k]))
+        return returns
 
 
 def _csv(header: str, rows: list[str]) -> str:
     return header + "\n" + "".join(r + "\n" for r in rows)
 
 
-def write_outputs(opts: RunOptions, cfg: TD3Config, agent: TD3Agent, hist: History, info: dict) -> None:
-    out = opts.out
+def write_outputs(out: Path, agent: TD3Agent, k: int, hist: History, info: dict) -> None:
+    """Member k's run folder (docs/run-contract.md), each file atomically, run.json last."""
     ckpt.atomic_write_text(out / "evaluations.csv", _csv(
         "step,mean_return,std_return,episode_returns",
         [f"{s},{m!r},{sd!r},{';'.join(repr(r) for r in rs)}" for s, m, sd, rs in hist.evaluations]))
-    ckpt.atomic_write_text(out / "values.csv", _csv("step,kind,value", [f"{s},{k},{v!r}" for s, k, v in hist.values]))
+    ckpt.atomic_write_text(out / "values.csv", _csv("step,kind,value", [f"{s},{kd},{v!r}" for s, kd, v in hist.values]))
     # Wall-clock times live apart from the results so that evaluations.csv is byte-for-byte reproducible.
     ckpt.atomic_write_text(out / "timings.csv", _csv("step,elapsed_s", [f"{s},{e:.3f}" for s, e in hist.timings]))
-    ckpt.save_torch(out / "actor.pt", agent.actor.state_dict())
-    ckpt.save_torch(out / "critic.pt", agent.critic.state_dict())
+    ckpt.save_torch(out / "actor.pt", agent.actor.member_state_dict(k))
+    ckpt.save_torch(out / "critic.pt", agent.critic.member_state_dict(k))
     # run.json last: its presence means the run finished.
     ckpt.atomic_write_text(out / "run.json", json.dumps(info, indent=2) + "\n")
 
 
-def _config_differences(saved: dict, cfg: TD3Config) -> list[str]:
+def config_differences(saved: dict, cfg: TD3Config, ignore=RESUMABLE_CHANGES) -> list[str]:
     now = cfg.to_dict()
-    return [f"{k} (checkpoint {saved.get(k)!r}, now {now[k]!r})" for k in now
-            if k not in RESUMABLE_CHANGES and saved.get(k) != now[k]]
+    return [f"{k} (saved {saved.get(k)!r}, now {now[k]!r})" for k in now
+            if k not in ignore and saved.get(k) != now[k]]
 
 
-def train(cfg: TD3Config, opts: RunOptions, log: Callable[[str], None] = print) -> dict:
-    """Run (or resume) one training run and write its outputs; returns the run.json content."""
-    # Flush denormals to zero: Adam's moments of dead ReLU units decay geometrically into the
-    # denormal range, where every CPU operation on them is ~100x slower (measured: 10% of a step).
-    # Set before torch starts its worker threads, which inherit it.
-    torch.set_flush_denormal(True)
-    torch.set_num_threads(opts.threads)
-    allocator.keep_freed_memory()
-    # bf16 (opt-in) is applied by the agent to the hidden layers' products of the update alone
-    # (td3core/backprop.py); everything else runs fp32.
-    torch.backends.mkldnn.matmul.fp32_precision = "none"
+def _load_checkpoint(path: Path, cfg: TD3Config, seeds: list[int], opts: RunOptions, log) -> dict | None:
+    """The checkpoint's state when it can resume this command; None when there is none (or --restart)."""
+    if not path.exists():
+        return None
+    try:
+        state = ckpt.load_checkpoint(path)
+        if state.get("format") != CHECKPOINT_FORMAT:
+            raise ckpt.CheckpointError(f"checkpoint {str(path)!r} has format {state.get('format')!r}, "
+                                       f"this td3core writes {CHECKPOINT_FORMAT}")
+        diffs = config_differences(state["config"], cfg, RESUMABLE_CHANGES | {"seed"})
+        if state["fixed_actor"] != (str(opts.fixed_actor) if opts.fixed_actor else None):
+            diffs.append(f"fixed_actor (checkpoint {state['fixed_actor']!r}, now {str(opts.fixed_actor)!r})")
+        extra = sorted(set(state["group"]["seeds"]) - set(seeds))
+        if extra:
+            diffs.append(f"seeds (checkpoint holds {seed_spec(extra)}, not asked for now)")
+        if diffs:
+            raise ckpt.CheckpointError(f"checkpoint {str(path)!r} was made with other hyper-parameters: "
+                                       + "; ".join(diffs))
+    except ckpt.CheckpointError as e:
+        if not opts.restart:
+            raise ckpt.CheckpointError(f"{e}. Nothing was changed; delete it or pass --restart to start over.") from None
+        log(f"WARNING: {e}; starting over (--restart)")
+        path.rename(path.with_name(path.name + ".discarded"))
+        return None
+    return state
+
+
+def finished_members(cfg: TD3Config, seeds: list[int], opts: RunOptions) -> list[int]:
+    """The seeds whose run folder already holds a finished run of this configuration (run.json).
+
+    A finished run made with other hyper-parameters is an error naming them: it is never overwritten.
+    """
+    done = []
+    for s in seeds:
+        run_json = opts.member_out(s) / "run.json"
+        if not run_json.exists():
+            continue
+        try:
+            info = json.loads(run_json.read_text())
+            saved, fixed = info["config"], info.get("fixed_actor")
+        except (OSError, ValueError, KeyError, TypeError) as e:
+            raise ValueError(f"out: {str(run_json)!r} cannot be read ({e}); remove it to train again") from None
+        diffs = config_differences(saved, dataclasses.replace(cfg, seed=s), {"checkpoint_every"})
+        member_fixed = str(opts.member_fixed_actor(s)) if opts.fixed_actor else None
+        if fixed != member_fixed:
+            diffs.append(f"fixed_actor (saved {fixed!r}, now {member_fixed!r})")
+        if diffs:
+            raise ValueError(f"out: {str(run_json.parent)!r} already holds a finished run made with other "
+                             f"hyper-parameters: {'; '.join(diffs)}; remove it to train again")
+        done.append(s)
+    return done
+
+
+def train(cfg: TD3Config, seeds: list[int], opts: RunOptions, log: Callable[[str], None] = print) -> list[dict]:
+    """Train (or resume) the runs of `seeds` as one group and write each one's outputs; returns their run.json.
+
+    Members whose run folder already holds this configuration's finished run are not retrained (so
+    a group rerun after one run's files were deleted trains that run alone); a checkpoint of the
+    group, when there is one, decides the members instead.
+    """
+    group_seeds = list(seeds)
     device = resolve_device(opts.device)
-    torch.manual_seed(cfg.seed)
-    env, eval_env = Env(cfg.env_id), Env(cfg.env_id)
-    agent = TD3Agent(cfg, env.obs_dim, env.act_dim, env.max_action, device, fixed_actor=opts.fixed_actor is not None)
-    if opts.fixed_actor is not None:
-        weights = torch.load(opts.fixed_actor, map_location=device, weights_only=True)
-        agent.actor.load_state_dict(weights)
-        agent.actor_target.load_state_dict(weights)
-    buffer = ReplayBuffer(env.obs_dim, env.act_dim, env.model.nq, env.model.nv, min(cfg.buffer_size, max(cfg.total_steps, 1)))
-    rng = np.random.default_rng(cfg.seed)
+    path = opts.checkpoint_path(group_seeds)
+    state = _load_checkpoint(path, cfg, group_seeds, opts, log)
+    if state is not None:
+        seeds = list(state["group"]["seeds"])
+    else:
+        done = finished_members(cfg, group_seeds, opts)
+        if done:
+            log(f"seeds {seed_spec(done)}: finished runs of this configuration found; not retrained")
+        seeds = [s for s in group_seeds if s not in done]
+    if not seeds:
+        log("every run of the group has finished: nothing to do")
+        return []
+    fixed = [opts.member_fixed_actor(s) for s in seeds] if opts.fixed_actor else None
+    group = Group(cfg, seeds, device, fixed)
+    elapsed_before, resumed_from = 0.0, None
+    if state is not None:
+        group.load_state_dict(state["group"])
+        elapsed_before, resumed_from = float(state["elapsed_s"]), group.step
+        log(f"resumed from {path} at step {group.step}")
     meter = None
     if cfg.measure_every:
         from td3core.values import ValueMeter
 
-        meter = ValueMeter(env, cfg.true_value_rollouts)
-
-    hist = History()
-    start_step, elapsed_before, resumed_from = 0, 0.0, None
-    obs = env.reset(seed=cfg.seed)
-    if opts.checkpoint.exists():
-        try:
-            state = ckpt.load_checkpoint(opts.checkpoint)
-            diffs = _config_differences(state["config"], cfg)
-            fixed = state.get("fixed_actor")
-            if fixed != (str(opts.fixed_actor) if opts.fixed_actor else None):
-                diffs.append(f"fixed_actor (checkpoint {fixed!r}, now {str(opts.fixed_actor) if opts.fixed_actor else None!r})")
-            if diffs:
-                raise ckpt.CheckpointError(f"checkpoint {str(opts.checkpoint)!r} was made with other hyper-parameters: "
-                                           + "; ".join(diffs))
-        except ckpt.CheckpointError as e:
-            if not opts.restart:
-                raise ckpt.CheckpointError(f"{e}. Nothing was changed; delete it or pass --restart to start over.") from None
-            log(f"WARNING: {e}; starting over (--restart)")
-            opts.checkpoint.rename(opts.checkpoint.with_name(opts.checkpoint.name + ".discarded"))
-        else:
-            agent.load_state_dict(state["agent"])
-            buffer.load_state_dict(state["buffer"])
-            rng.bit_generator.state = state["rng"]
-            torch.set_rng_state(state["torch_rng"])
-            obs = env.set_state(state["env"])
-            hist = History(**state["history"])
-            start_step = resumed_from = int(state["step"])
-            elapsed_before = float(state["elapsed_s"])
-            log(f"resumed from {opts.checkpoint} at step {start_step}")
-
-    def save_checkpoint(step: int) -> None:
-        ckpt.save_torch(opts.checkpoint, {
-            "format": CHECKPOINT_FORMAT, "config": cfg.to_dict(), "step": step,
-            "fixed_actor": str(opts.fixed_actor) if opts.fixed_actor else None,
-            "agent": agent.state_dict(), "buffer": buffer.state_dict(), "rng": rng.bit_generator.state,
-            "torch_rng": torch.get_rng_state(), "env": env.get_state(), "history": hist.__dict__,
-            "elapsed_s": elapsed(),
-        })
-
+        meter = ValueMeter(group.envs[0], group.members, cfg.true_value_rollouts)
     t0 = time.perf_counter()
-    elapsed = lambda: elapsed_before + time.perf_counter() - t0  # noqa: E731
+    start_step = group.step
 
-    def do_evaluation(step: int) -> None:
-        rs = evaluate(agent, eval_env, cfg.seed + 100, cfg.eval_episodes)
-        hist.evaluations.append([step, float(np.mean(rs)), float(np.std(rs)), rs])
-        hist.timings.append([step, elapsed()])
+    def elapsed() -> float:
+        return elapsed_before + time.perf_counter() - t0
 
-    def do_measurement(step: int) -> None:
-        # Its own random stream, so measuring never changes what training does.
-        m_rng = np.random.default_rng([cfg.seed, step, 0x7D3])
-        for kind, value in meter.measure(agent, buffer, cfg, m_rng).items():
-            hist.values.append([step, kind, value])
+    def evaluate(members: list[int]) -> None:
+        returns = group.evaluate()
+        for k in members:
+            rs = returns[k]
+            group.histories[k].evaluations.append([group.step, float(np.mean(rs)), float(np.std(rs)), rs])
+            group.histories[k].timings.append([group.step, elapsed()])
 
-    if start_step == 0:
-        do_evaluation(0)
-    learn_t, update_t, learn_steps = 0.0, 0.0, 0
-    last_log_t, last_log_step = time.perf_counter(), start_step
-    act_low, act_high = -env.max_action, env.max_action
-    step = start_step
-    while step < cfg.total_steps and hist.diverged_step is None:
+    def measure(members: list[int]) -> None:
+        # Their own random streams, so measuring never changes what training does.
+        rngs = [np.random.default_rng([s, group.step, 0x7D3]) for s in group.seeds]
+        for k, kinds in enumerate(meter.measure(group.agent, group.buffer, cfg, rngs)):
+            if k in members:
+                group.histories[k].values += [[group.step, kind, v] for kind, v in kinds.items()]
+
+    learn = {"t": 0.0, "update_t": 0.0, "steps": 0}
+
+    def finish(k: int) -> dict:
+        """Write member k's run folder."""
+        seed, hist = group.seeds[k], group.histories[k]
+        info = {
+            "method": cfg.method, "seed": seed, "config": dataclasses.replace(cfg, seed=seed).to_dict(),
+            "versions": versions(), "completed_steps": group.step, "total_seconds": round(elapsed(), 3),
+            "steps_per_second": round((group.step - start_step) / max(time.perf_counter() - t0, 1e-9), 2),
+            "learning_steps_per_second": round(learn["steps"] / learn["t"], 2) if learn["t"] else None,
+            # Share of a learning step spent sampling the minibatch and updating the networks.
+            "update_share": round(learn["update_t"] / learn["t"], 4) if learn["t"] else None,
+            "diverged": hist.diverged_step is not None, "diverged_step": hist.diverged_step,
+            "resumed_from": resumed_from, "device": str(device), "threads": torch.get_num_threads(),
+            "precision": cfg.precision,
+            "fixed_actor": str(opts.member_fixed_actor(seed)) if opts.fixed_actor else None,
+            # The process this run was trained in: its members (the seeds trained together), and the
+            # group the command asked for (members already finished are not retrained).
+            "group": {"seeds": group.seeds, "members": group.members, "requested_seeds": group_seeds},
+            "command": " ".join(sys.argv),
+        }
+        write_outputs(opts.member_out(seed), group.agent, k, hist, info)
+        hist.finished = True
+        return info
+
+    if group.step == 0:
+        evaluate(group.active())
+    infos: dict[int, dict] = {}
+    last_log_t, last_log_step = time.perf_counter(), group.step
+    while group.step < cfg.total_steps and group.active():
         tick = time.perf_counter()
-        if step < cfg.start_steps and opts.fixed_actor is None:
-            action = rng.uniform(act_low, act_high, env.act_dim)
-        else:
-            action = agent.act(obs) + rng.normal(0.0, env.max_action * cfg.expl_noise, env.act_dim)
-            action = action.clip(act_low, act_high)
-        qpos, qvel = env.physics_state()
-        episode_t = env.t
-        next_obs, reward, terminated, truncated = env.step(action)
-        buffer.add(obs, action, reward, next_obs, terminated, qpos, qvel, episode_t)
-        obs = env.reset() if (terminated or truncated) else next_obs
-        if step >= cfg.start_steps:
+        group.env_step(group.explore_actions())
+        if group.step > cfg.start_steps:  # the step just taken was a learning step
             tock = time.perf_counter()
-            agent.update(buffer.sample(rng, cfg.batch_size, device))
+            group.update()
             done = time.perf_counter()
-            update_t += done - tock
-            learn_t += done - tick
-            learn_steps += 1
-        step += 1
+            learn["update_t"] += done - tock
+            learn["t"] += done - tick
+            learn["steps"] += 1
+        step = group.step
 
+        diverged = []
         if step % 1000 == 0 or step == cfg.total_steps:
-            q = agent.last_q_abs_max
-            if not math.isfinite(q) or q > cfg.divergence_bound:
-                hist.diverged_step = step
-                log(f"step {step}: diverged (max |Q| of the latest batch = {q:.3g} > {cfg.divergence_bound:g})")
-        if meter is not None and step % cfg.measure_every == 0 and hist.diverged_step is None:
-            do_measurement(step)
-        if step % cfg.eval_every == 0 or step == cfg.total_steps or hist.diverged_step is not None:
-            do_evaluation(step)
+            q = group.agent.last_q_abs_max()
+            for k in group.active():
+                if not math.isfinite(q[k]) or q[k] > cfg.divergence_bound:
+                    group.histories[k].diverged_step = step
+                    diverged.append(k)
+                    log(f"seed {group.seeds[k]}: step {step}: diverged (max |Q| of the latest batch = "
+                        f"{q[k]:.3g} > {cfg.divergence_bound:g})")
+        if meter is not None and step % cfg.measure_every == 0:
+            measure_members = [k for k in group.active() if k not in diverged]
+            if measure_members:
+                measure(measure_members)
+        if step % cfg.eval_every == 0 or step == cfg.total_steps:
+            evaluate(group.active())
+        elif diverged:  # a diverged run ends with an evaluation, as every run does
+            evaluate(diverged)
+        for k in diverged:
+            infos[k] = finish(k)
         if step % opts.log_every == 0 or step == cfg.total_steps:
             now = time.perf_counter()
             sps = (step - last_log_step) / max(now - last_log_t, 1e-9)
             last_log_t, last_log_step = now, step
-            e = hist.evaluations[-1]
-            log(f"step {step}/{cfg.total_steps}  {sps:.0f} steps/s  eta {(cfg.total_steps - step) / max(sps, 1e-9) / 60:.1f} min"
-                f"  last eval (step {e[0]}) {e[1]:.2f}")
-        if cfg.checkpoint_every and step % cfg.checkpoint_every == 0 and step < cfg.total_steps:
-            save_checkpoint(step)
+            log(_progress(group, step, sps))
+        if cfg.checkpoint_every and step % cfg.checkpoint_every == 0 and step < cfg.total_steps and group.active():
+            ckpt.save_torch(path, {
+                "format": CHECKPOINT_FORMAT, "config": cfg.to_dict(), "group": group.state_dict(),
+                "fixed_actor": str(opts.fixed_actor) if opts.fixed_actor else None, "elapsed_s": elapsed()})
 
-    total = elapsed()
-    info = {
-        "method": cfg.method, "seed": cfg.seed, "config": cfg.to_dict(), "versions": versions(),
-        "completed_steps": step, "total_seconds": round(total, 3),
-        "steps_per_second": round((step - start_step) / max(time.perf_counter() - t0, 1e-9), 2),
-        "learning_steps_per_second": round(learn_steps / learn_t, 2) if learn_t else None,
-        # Share of a learning step spent sampling the minibatch and updating the networks.
-        "update_share": round(update_t / learn_t, 4) if learn_t else None,
-        "diverged": hist.diverged_step is not None, "diverged_step": hist.diverged_step,
-        "resumed_from": resumed_from, "device": str(device), "threads": opts.threads,
-        "fixed_actor": str(opts.fixed_actor) if opts.fixed_actor else None,
-        "command": " ".join(sys.argv),
-    }
-    write_outputs(opts, cfg, agent, hist, info)
-    opts.checkpoint.unlink(missing_ok=True)
-    log(f"done: {step} steps in {total / 60:.1f} min, final eval {hist.evaluations[-1][1]:.2f}")
-    return info
+    for k in group.active():
+        infos[k] = finish(k)
+    path.unlink(missing_ok=True)
+    finals = [group.histories[k].evaluations[-1][1] for k in range(group.members)]
+    log(f"done: {group.step} steps of {group.members} member(s) in {elapsed() / 60:.1f} min, "
+        f"final eval mean {np.mean(finals):.2f} (per seed: {', '.join(f'{f:.2f}' for f in finals)})")
+    return [infos[k] for k in range(group.members)]
+
+
+def _progress(group: Group, step: int, sps: float) -> str:
+    cfg = group.cfg
+    last = [h.evaluations[-1] for h in group.histories]
+    evals = np.array([e[1] for e in last])
+    line = (f"step {step}/{cfg.total_steps}  {sps:.0f} steps/s"
+            + (f" x {group.members} members = {sps * group.members:.0f} member-steps/s" if group.members > 1 else "")
+            + f"  eta {(cfg.total_steps - step) / max(sps, 1e-9) / 60:.1f} min  last eval (step {last[0][0]})")
+    if group.members == 1:
+        return line + f" {evals[0]:.2f}"
+    n_div = sum(h.diverged_step is not None for h in group.histories)
+    return (line + f" mean {evals.mean():.2f} [{evals.min():.2f}, {evals.max():.2f}]"
+            + (f"  {n_div} diverged" if n_div else ""))

@@ -15,6 +15,7 @@ from __future__ import annotations
 import numpy as np
 import torch
 
+from td3core import backprop
 from td3core.buffer import ReplayBuffer
 from td3core.envs import Env, LockstepReacher
 
@@ -23,10 +24,24 @@ KINDS = ("estimate_q1", "estimate_min", "estimate_q1_paired", "estimate_min_pair
 
 
 @torch.no_grad()
-def critic_estimates(critic, obs: np.ndarray, action: np.ndarray, device) -> tuple[float, float]:
-    """Mean Q1 and mean min over heads on the given pairs."""
-    q = critic(torch.as_tensor(obs, device=device), torch.as_tensor(action, device=device)).float()
-    return float(q[0].mean()), float(q.min(dim=0).values.mean())
+def critic_estimates(agent, obs: np.ndarray, action: np.ndarray, chunk: int = 2500) -> tuple[np.ndarray, np.ndarray]:
+    """Per member, mean Q1 and mean min over heads on its pairs: obs (K, N, obs_dim), action (K, N, act_dim)."""
+    q1, qmin = np.zeros(obs.shape[0]), np.zeros(obs.shape[0])
+    for i in range(0, obs.shape[1], chunk):  # bounded activations: (H * K, chunk, 256)
+        o = torch.as_tensor(obs[:, i:i + chunk], device=agent.device)
+        a = torch.as_tensor(action[:, i:i + chunk], device=agent.device)
+        q = backprop.forward(agent.critic_fp32, o, a)[0].view(agent.heads, agent.members, -1).double()
+        q1 += q[0].sum(dim=1).cpu().numpy()
+        qmin += q.amin(dim=0).sum(dim=1).cpu().numpy()
+    return q1 / obs.shape[1], qmin / obs.shape[1]
+
+
+def stacked_policy(agent):
+    """The members' deterministic policies as one callable on (K * n, obs_dim), member-major rows."""
+    def policy(obs: torch.Tensor) -> torch.Tensor:
+        x = obs.view(agent.members, -1, obs.shape[-1])
+        return backprop.forward(agent.actor_fp32, x)[0].reshape(obs.shape[0], -1)
+    return policy
 
 
 @torch.no_grad()
@@ -50,25 +65,34 @@ def discounted_returns(sim: LockstepReacher, actor, qpos, qvel, first_action, t0
         weight *= discount
         if k + 1 < horizon:
             action = actor(torch.as_tensor(obs, dtype=torch.float32, device=device)).double().cpu().numpy()
+            np.nan_to_num(action, copy=False)  # a diverged member's rollouts must not break the simulator
     return full, episode
 
 
 class ValueMeter:
-    """Measures estimate and true value; the lock-step simulators are made once and reused."""
+    """Measures estimate and true value of every member; the lock-step simulators are made once and reused.
 
-    def __init__(self, env: Env, n_rollouts: int):
+    All members' rollouts run as one lock-step batch (K * n simulator copies, one batched policy
+    forward per time step), so a group pays the Python and dispatch cost of one measurement.
+    """
+
+    def __init__(self, env: Env, members: int, n_rollouts: int):
         self.env = env
-        self.sim = LockstepReacher(env, n_rollouts)
+        self.members, self.n = members, n_rollouts
+        self.sim = LockstepReacher(env, members * n_rollouts)
 
-    def measure(self, agent, buffer: ReplayBuffer, cfg, rng: np.random.Generator) -> dict[str, float]:
-        dev = agent.device
-        idx = buffer.sample_indices(rng, cfg.value_states)
-        q1, qmin = critic_estimates(agent.critic, buffer.obs[idx], buffer.action[idx], dev)
-        idx = buffer.sample_indices(rng, cfg.true_value_rollouts)
-        q1_p, qmin_p = critic_estimates(agent.critic, buffer.obs[idx], buffer.action[idx], dev)
+    def measure(self, agent, buffer: ReplayBuffer, cfg, rngs: list[np.random.Generator]) -> list[dict[str, float]]:
+        """One dict of KINDS per member; member k's replay pairs are drawn with rngs[k]."""
+        est = np.stack([buffer.sample_indices(r, cfg.value_states) for r in rngs])
+        pairs = np.stack([buffer.sample_indices(r, cfg.true_value_rollouts) for r in rngs])
+        rows = np.arange(self.members)[:, None]
+        q1, qmin = critic_estimates(agent, buffer.obs[rows, est], buffer.action[rows, est])
+        q1_p, qmin_p = critic_estimates(agent, buffer.obs[rows, pairs], buffer.action[rows, pairs])
+        flat = lambda x: x[rows, pairs].reshape(self.members * self.n, *x.shape[2:])  # noqa: E731
         full, episode = discounted_returns(
-            self.sim, agent.actor, buffer.qpos[idx], buffer.qvel[idx], buffer.action[idx], buffer.t[idx],
-            cfg.discount, cfg.true_value_horizon, self.env.max_episode_steps, dev)
-        return {"estimate_q1": q1, "estimate_min": qmin, "estimate_q1_paired": q1_p,
-                "estimate_min_paired": qmin_p, "true_value": float(full.mean()),
-                "true_value_episode": float(episode.mean())}
+            self.sim, stacked_policy(agent), flat(buffer.qpos), flat(buffer.qvel), flat(buffer.action),
+            flat(buffer.t), cfg.discount, cfg.true_value_horizon, self.env.max_episode_steps, agent.device)
+        full, episode = full.reshape(self.members, -1).mean(axis=1), episode.reshape(self.members, -1).mean(axis=1)
+        return [{"estimate_q1": float(q1[k]), "estimate_min": float(qmin[k]), "estimate_q1_paired": float(q1_p[k]),
+                 "estimate_min_paired": float(qmin_p[k]), "true_value": float(full[k]),
+                 "true_value_episode": float(episode[k])} for k in range(self.members)]

@@ -2,8 +2,6 @@
 plain Adam, per-parameter soft-update loop. Kept here to check that the fast agent computes the
 same function."""
 
-import copy
-
 import torch
 import torch.nn.functional as F
 from torch import nn
@@ -32,16 +30,17 @@ class QNet(nn.Module):
 
 
 class ReferenceTD3:
-    def __init__(self, fast_agent):
-        """Copy the fast agent's weights into separate modules."""
-        cfg, c = fast_agent.cfg, fast_agent.critic
+    def __init__(self, fast_agent, k=0):
+        """Copy member k of the fast agent's weights into separate modules."""
+        cfg = fast_agent.cfg
+        c, c_target = fast_agent.member_critic(k), fast_agent.member_critic_target(k)
         self.cfg, self.max_action = cfg, fast_agent.max_action
-        self.actor = copy.deepcopy(fast_agent.actor)
-        self.actor_target = copy.deepcopy(fast_agent.actor_target)
+        self.actor = fast_agent.member_actor(k)
+        self.actor_target = fast_agent.member_actor_target(k)
         self.critics = [QNet(c.obs_dim, c.act_dim, cfg.hidden, c.action_layer) for _ in range(c.n_heads)]
         self.critic_targets = [QNet(c.obs_dim, c.act_dim, cfg.hidden, c.action_layer) for _ in range(c.n_heads)]
         with torch.no_grad():
-            for src, nets in ((c, self.critics), (fast_agent.critic_target, self.critic_targets)):
+            for src, nets in ((c, self.critics), (c_target, self.critic_targets)):
                 for h, net in enumerate(nets):
                     for l, lin in enumerate(net.layers):
                         lin.weight.copy_(src.weights[l][h].t())

@@ -1,5 +1,6 @@
-"""The TD3 update: clipped double Q, target smoothing, policy delay, soft updates."""
+"""The TD3 update: clipped double Q, target smoothing, policy delay, soft updates (on a group of members)."""
 
+import numpy as np
 import pytest
 import torch
 
@@ -8,37 +9,46 @@ from td3core.config import resolve
 from td3core.networks import Critic
 
 OBS, ACT = 10, 2
+SEEDS = [0, 1]
 
 
-def make_agent(method="td3", **over):
-    torch.manual_seed(0)
-    return TD3Agent(resolve(method, {"hidden": "32,32", **over}), OBS, ACT, max_action=1.0)
+def make_agent(method="td3", seeds=SEEDS, **over):
+    return TD3Agent(resolve(method, {"hidden": "32,32", **over}), seeds, OBS, ACT, max_action=1.0)
 
 
-def batch(n=64, seed=1):
+def batch(n=64, seed=1, members=len(SEEDS)):
     g = torch.Generator().manual_seed(seed)
-    return Batch(torch.randn(n, OBS, generator=g), torch.rand(n, ACT, generator=g) * 2 - 1,
-                 torch.randn(n, 1, generator=g), torch.randn(n, OBS, generator=g),
-                 (torch.rand(n, 1, generator=g) > 0.2).float())
+    k = members
+    return Batch(torch.randn(k, n, OBS, generator=g), torch.rand(k, n, ACT, generator=g) * 2 - 1,
+                 torch.randn(k, n, 1, generator=g), torch.randn(k, n, OBS, generator=g),
+                 (torch.rand(k, n, 1, generator=g) > 0.2).float())
+
+
+def params(agent, what):
+    """Every tensor of one stacked network (actor, critic, actor_target, critic_target)."""
+    return [t.clone() for t in getattr(agent, what).params()]
 
 
 def test_clipped_double_q_target_is_min_of_both_target_critics():
     agent = make_agent("td3", target_policy_smoothing=False)
     b = batch()
     y = agent.bellman_target(b)
-    a_next = agent.actor_target(b.next_obs)
-    q = agent.critic_target(b.next_obs, a_next)
-    assert q.shape[0] == 2 and not torch.allclose(q[0], q[1])
-    expected = b.reward + b.not_done * 0.99 * torch.minimum(q[0], q[1])
-    torch.testing.assert_close(y, expected)
+    for k in range(len(SEEDS)):
+        a_next = agent.member_actor_target(k)(b.next_obs[k])
+        q = agent.member_critic_target(k)(b.next_obs[k], a_next)
+        assert q.shape[0] == 2 and not torch.allclose(q[0], q[1])
+        expected = b.reward[k] + b.not_done[k] * 0.99 * torch.minimum(q[0], q[1])
+        torch.testing.assert_close(y[k], expected.detach())
 
 
 def test_without_clipped_double_q_there_is_one_critic_and_its_target():
     agent = make_agent("td3-cdq", target_policy_smoothing=False)
-    assert agent.critic.n_heads == 1
+    assert agent.heads == 1 and agent.member_critic(0).n_heads == 1
     b = batch()
-    q1 = agent.critic_target(b.next_obs, agent.actor_target(b.next_obs))[0]
-    torch.testing.assert_close(agent.bellman_target(b), b.reward + b.not_done * 0.99 * q1)
+    y = agent.bellman_target(b)
+    for k in range(len(SEEDS)):
+        q1 = agent.member_critic_target(k)(b.next_obs[k], agent.member_actor_target(k)(b.next_obs[k]))[0]
+        torch.testing.assert_close(y[k], (b.reward[k] + b.not_done[k] * 0.99 * q1).detach())
 
 
 def test_terminal_transitions_do_not_bootstrap():
@@ -50,8 +60,8 @@ def test_terminal_transitions_do_not_bootstrap():
 
 def test_target_smoothing_noise_is_clipped_and_action_stays_in_bounds():
     agent = make_agent(policy_noise=10.0, noise_clip=0.5)
-    obs = torch.randn(4096, OBS)
-    clean = agent.actor_target(obs)
+    obs = torch.randn(len(SEEDS), 4096, OBS)
+    clean = torch.stack([agent.member_actor_target(k)(obs[k]) for k in range(len(SEEDS))]).detach()
     noisy = agent.target_action(obs)
     diff = noisy - clean
     assert noisy.abs().max() <= 1.0
@@ -60,7 +70,15 @@ def test_target_smoothing_noise_is_clipped_and_action_stays_in_bounds():
     assert diff[inside].abs().max() <= 0.5 + 1e-6
     assert diff[inside].abs().max() > 0.45  # the huge std really hits the clip
     off = make_agent(target_policy_smoothing=False)
-    torch.testing.assert_close(off.target_action(obs), off.actor_target(obs))
+    torch.testing.assert_close(off.target_action(obs),
+                               torch.stack([off.member_actor_target(k)(obs[k]) for k in range(2)]).detach())
+
+
+def test_each_member_draws_its_own_smoothing_noise():
+    """Member 3's noise is the same in the groups {3, 4} and {3, 5}, and differs from member 4's."""
+    a, b = make_agent(seeds=[3, 4], policy_noise=0.3), make_agent(seeds=[3, 5], policy_noise=0.3)
+    na, nb = a._smoothing_noise((2, 64, ACT)), b._smoothing_noise((2, 64, ACT))
+    assert torch.equal(na[0], nb[0]) and not torch.equal(na[0], na[1]) and not torch.equal(na[1], nb[1])
 
 
 def test_actor_and_targets_update_exactly_every_d_critic_updates():
@@ -68,10 +86,9 @@ def test_actor_and_targets_update_exactly_every_d_critic_updates():
         agent = make_agent(policy_delay=d)
         changes = []
         for i in range(1, 7):
-            before = [p.clone() for p in (*agent.actor.parameters(), *agent.actor_target.parameters(),
-                                          *agent.critic_target.parameters())]
+            before = params(agent, "actor") + params(agent, "actor_target") + params(agent, "critic_target")
             agent.update(batch(seed=i))
-            after = [*agent.actor.parameters(), *agent.actor_target.parameters(), *agent.critic_target.parameters()]
+            after = params(agent, "actor") + params(agent, "actor_target") + params(agent, "critic_target")
             changed = [not torch.equal(a, b) for a, b in zip(before, after)]
             assert all(changed) or not any(changed)
             changes.append(all(changed))
@@ -81,31 +98,56 @@ def test_actor_and_targets_update_exactly_every_d_critic_updates():
 
 def test_critic_updates_every_step():
     agent = make_agent(policy_delay=4)
-    before = [p.clone() for p in agent.critic.parameters()]
+    before = params(agent, "critic")
     agent.update(batch())
-    assert all(not torch.equal(a, b) for a, b in zip(before, agent.critic.parameters()))
+    assert all(not torch.equal(a, b) for a, b in zip(before, params(agent, "critic")))
 
 
 def test_soft_update_arithmetic_and_tau_one_copies():
-    src, dst = Critic(OBS, ACT, (8, 8)), Critic(OBS, ACT, (8, 8))
-    old = [p.clone() for p in dst.parameters()]
+    src, dst = [torch.randn(3, 4), torch.randn(5)], [torch.randn(3, 4), torch.randn(5)]
+    old = [t.clone() for t in dst]
     soft_update(dst, src, 0.1)
-    for o, s, d in zip(old, src.parameters(), dst.parameters()):
+    for o, s, d in zip(old, src, dst):
         torch.testing.assert_close(d, 0.1 * s + 0.9 * o)
     soft_update(dst, src, 1.0)
-    assert all(torch.equal(s, d) for s, d in zip(src.parameters(), dst.parameters()))
+    assert all(torch.equal(s, d) for s, d in zip(src, dst))
 
 
 def test_fixed_actor_mode_never_changes_the_actor():
-    torch.manual_seed(0)
-    agent = TD3Agent(resolve("td3", {"hidden": "32,32", "policy_delay": 1}), OBS, ACT, 1.0, fixed_actor=True)
-    actor = [p.clone() for p in agent.actor.parameters()]
-    critic_t = [p.clone() for p in agent.critic_target.parameters()]
+    agent = TD3Agent(resolve("td3", {"hidden": "32,32", "policy_delay": 1}), SEEDS, OBS, ACT, 1.0, fixed_actor=True)
+    actor = params(agent, "actor")
+    critic_t = params(agent, "critic_target")
     for i in range(5):
         agent.update(batch(seed=i))
-    assert all(torch.equal(a, b) for a, b in zip(actor, agent.actor.parameters()))
-    assert all(torch.equal(a, b) for a, b in zip(actor, agent.actor_target.parameters()))
-    assert not all(torch.equal(a, b) for a, b in zip(critic_t, agent.critic_target.parameters()))
+    assert all(torch.equal(a, b) for a, b in zip(actor, params(agent, "actor")))
+    assert all(torch.equal(a, b) for a, b in zip(actor, params(agent, "actor_target")))
+    assert not all(torch.equal(a, b) for a, b in zip(critic_t, params(agent, "critic_target")))
+
+
+def test_act_equals_each_members_actor_forward():
+    """act's numpy matrix-vector products on the stacked weights are every member's Actor.forward."""
+    agent = make_agent(seeds=[2, 7, 9])
+    for i in range(3):
+        agent.update(batch(seed=i, members=3))  # trained weights, not the initial ones
+    obs = np.random.default_rng(0).normal(size=(3, OBS))
+    got = agent.act(obs)
+    assert got.shape == (3, ACT) and got.dtype == np.float64
+    for k in range(3):
+        want = agent.member_actor(k)(torch.as_tensor(obs[k], dtype=torch.float32)).detach().double().numpy()
+        np.testing.assert_allclose(got[k], want, rtol=1e-5, atol=1e-6)
+
+
+def test_members_start_from_their_own_seed_alone():
+    """A member's initial networks depend on its seed, not on the group or the global RNG."""
+    torch.manual_seed(123)
+    a = make_agent(seeds=[3, 4])
+    torch.manual_seed(456)
+    b = make_agent(seeds=[5, 3])
+    for name in ("actor", "critic"):
+        sa, sb = getattr(a, name).member_state_dict(0), getattr(b, name).member_state_dict(1)
+        assert all(torch.equal(sa[key], sb[key]) for key in sa)
+        s4 = getattr(a, name).member_state_dict(1)
+        assert not all(torch.equal(sa[key], s4[key]) for key in sa)
 
 
 def test_critic_heads_match_independent_linear_layers():

@@ -1,4 +1,4 @@
-"""The hand-written backward passes and the fast update compute what autograd computes."""
+"""The hand-written, member-batched backward passes and the fast update compute what autograd computes."""
 
 import pytest
 import torch
@@ -6,113 +6,139 @@ import torch
 from td3core import backprop
 from td3core.agent import Batch, TD3Agent
 from td3core.config import resolve
-from td3core.networks import Actor, Critic
 from reference_td3 import ReferenceTD3
 
-OBS, ACT = 10, 2
+OBS, ACT, B = 10, 2, 32
+SEEDS = [0, 5]
 
 
-@pytest.mark.parametrize("heads, action_layer", [(2, 0), (1, 0), (1, 1), (2, 1)])
-def test_critic_backward_matches_autograd(heads, action_layer):
-    torch.manual_seed(0)
-    c = Critic(OBS, ACT, (24, 16), heads, action_layer)
-    obs, act, y = torch.randn(32, OBS), torch.randn(32, ACT, requires_grad=True), torch.randn(32, 1)
-    loss = (c(obs, act) - y).pow(2).mean(dim=(1, 2)).sum()
-    loss.backward()
+def agent_with(method="td3", hidden="24,16", precision="fp32", **over):
+    return TD3Agent(resolve(method, {"hidden": hidden, "precision": precision, **over}), SEEDS, OBS, ACT, 1.0)
+
+
+def inputs(seed=0):
+    g = torch.Generator().manual_seed(seed)
+    k = len(SEEDS)
+    return torch.randn(k, B, OBS, generator=g), torch.rand(k, B, ACT, generator=g) * 2 - 1, torch.randn(k, B, 1, generator=g)
+
+
+@pytest.mark.parametrize("method", ["td3", "td3-cdq", "ddpg", "ourddpg"])
+def test_critic_backward_matches_autograd(method):
+    """Every head of every member: weight, bias and action gradients of the summed squared TD error."""
+    agent = agent_with(method, "24,16")
+    obs, act, y = inputs()
     with torch.no_grad():
-        ct = backprop.critic_tensors(c)
-        q, inputs = backprop.critic_forward(ct, obs, act)
-        w, b, ga = backprop.critic_backward(ct, inputs, (q - y) * 2 / 32, need_action=True)
-    for p, g in zip([*c.weights, *c.biases], [*w, *b]):
-        torch.testing.assert_close(g, p.grad, rtol=1e-5, atol=1e-6)
-    torch.testing.assert_close(ga, act.grad, rtol=1e-5, atol=1e-6)
+        q, ins = backprop.forward(agent._critic, obs, act)
+        grad_q = (agent._heads(q) - y).mul(2 / B).view(q.shape)
+        w, b, ga = backprop.critic_backward(agent._critic, ins, grad_q, need_action=True)
+    h = agent.heads
+    for k in range(len(SEEDS)):
+        c = agent.member_critic(k)
+        a = act[k].clone().requires_grad_(True)
+        (c(obs[k], a) - y[k]).pow(2).mean(dim=(1, 2)).sum().backward()
+        for p, g in zip([*c.weights, *c.biases], [*w, *b]):
+            torch.testing.assert_close(g.view(h, len(SEEDS), *g.shape[1:])[:, k], p.grad, rtol=1e-5, atol=1e-6)
+        torch.testing.assert_close(ga[k], a.grad, rtol=1e-5, atol=1e-6)
 
 
 def test_actor_backward_matches_autograd():
-    torch.manual_seed(0)
-    a = Actor(OBS, ACT, (24, 16), max_action=2.0)
-    obs, ga = torch.randn(32, OBS), torch.randn(32, ACT)
-    (a(obs) * ga).sum().backward()
+    agent = TD3Agent(resolve("td3", {"hidden": "24,16"}), SEEDS, OBS, ACT, max_action=2.0)
+    obs, _, _ = inputs()
+    ga = torch.randn(len(SEEDS), B, ACT)
     with torch.no_grad():
-        out, cache = backprop.actor_forward(backprop.actor_tensors(a), obs)
-        grads = backprop.actor_backward(backprop.actor_tensors(a), cache, ga)
-    torch.testing.assert_close(out, a(obs).detach())
-    for p, g in zip(a.parameters(), grads):
-        torch.testing.assert_close(g, p.grad, rtol=1e-5, atol=1e-6)
+        out, cache = backprop.forward(agent._actor, obs)
+        grads = backprop.actor_backward(agent._actor, cache, ga)
+    for k in range(len(SEEDS)):
+        actor = agent.member_actor(k)
+        (actor(obs[k]) * ga[k]).sum().backward()
+        torch.testing.assert_close(out[k], actor(obs[k]).detach())
+        for p, g in zip(actor.parameters(), grads):
+            torch.testing.assert_close(g[k].t() if p.dim() == 2 else g[k, 0], p.grad, rtol=1e-5, atol=1e-6)
 
 
-@pytest.mark.parametrize("action_layer", [0, 1])
-def test_first_head_action_gradient_matches_autograd(action_layer):
-    """The actor step's path: head 1 alone, dQ1/da only, through the tensors aliasing head 0."""
-    torch.manual_seed(1)
-    c = Critic(OBS, ACT, (24, 16), 2, action_layer)
-    obs, act = torch.randn(32, OBS), torch.randn(32, ACT, requires_grad=True)
-    c.q1(obs, act).mean().backward()
+@pytest.mark.parametrize("method", ["td3", "ddpg"])
+def test_first_head_action_gradient_matches_autograd(method):
+    """The actor step's path: head 1 alone, dQ1/da only, through the views of the first head."""
+    agent = agent_with(method)
+    obs, act, _ = inputs(1)
     with torch.no_grad():
-        q1 = backprop.critic_tensors(c, slice(0, 1))
-        q, inputs = backprop.critic_forward(q1, obs, act)
-        _, _, ga = backprop.critic_backward(q1, inputs, torch.full_like(q, 1 / 32), need_weights=False,
+        q, ins = backprop.forward(agent._critic_q1, obs, act)
+        _, _, ga = backprop.critic_backward(agent._critic_q1, ins, torch.full_like(q, 1 / B), need_weights=False,
                                             need_action=True)
-    torch.testing.assert_close(q[0], c.q1(obs, act).detach())
-    torch.testing.assert_close(ga, act.grad, rtol=1e-5, atol=1e-7)
+    for k in range(len(SEEDS)):
+        c = agent.member_critic(k)
+        a = act[k].clone().requires_grad_(True)
+        c.q1(obs[k], a).mean().backward()
+        torch.testing.assert_close(q[k], c.q1(obs[k], act[k]).detach())
+        torch.testing.assert_close(ga[k], a.grad, rtol=1e-5, atol=1e-7)
 
 
-def test_cached_tensors_follow_in_place_updates_and_loads():
-    """The aliases gathered once see optimiser steps and load_state_dict (both write in place)."""
-    c, other = Critic(OBS, ACT, (8, 8)), Critic(OBS, ACT, (8, 8))
-    ct = backprop.critic_tensors(c)
+def test_layer_views_and_bf16_shadows_follow_the_weights():
+    """The views gathered once see in-place steps and loads; refresh() brings the bf16 shadows along."""
+    agent = agent_with(hidden="64,64", precision="bf16")
+    layers = agent._critic
     with torch.no_grad():
-        c.weights[1].add_(1.0)
-    torch.testing.assert_close(ct.weights[1], c.weights[1].detach())
-    c.load_state_dict(other.state_dict())
-    torch.testing.assert_close(ct.weights[1], other.weights[1].detach())
-    torch.testing.assert_close(ct.weights_t[1], other.weights[1].detach().transpose(1, 2))
+        agent.critic.weights[1].add_(1.0)
+    torch.testing.assert_close(layers.weights[1], agent.critic.weights[1].view(layers.weights[1].shape))
+    assert layers.mm_weights[1].dtype == torch.bfloat16
+    assert not torch.equal(layers.mm_weights[1].float(), layers.weights[1].to(torch.bfloat16).float())
+    backprop.refresh(layers)
+    torch.testing.assert_close(layers.mm_weights[1], layers.weights[1].to(torch.bfloat16))
+    other = agent_with(hidden="64,64", precision="bf16")
+    agent.load_state_dict(other.state_dict())  # loading refreshes every shadow
+    torch.testing.assert_close(agent._critic_target.mm_weights[1], other._critic_target.mm_weights[1])
+    torch.testing.assert_close(agent._critic_q1.mm_weights[1], other._critic.mm_weights[1][:len(SEEDS)])
 
 
 @pytest.mark.parametrize("method", ["td3", "td3-cdq", "td3-tps", "ourddpg", "ddpg"])
 def test_fast_update_equals_straightforward_update(method):
-    """Same weights, same batches, same smoothing noise: same new weights after several updates."""
-    torch.manual_seed(0)
-    cfg = resolve(method, {"hidden": "64,48"})
-    fast = TD3Agent(cfg, OBS, ACT, 1.0)
-    ref = ReferenceTD3(fast)
+    """Same weights, same batches, same smoothing noise: every member's new weights after several updates
+    equal the straightforward (autograd, two critic modules) update of that member alone."""
+    fast = agent_with(method, "64,48")
+    refs = [ReferenceTD3(fast, k) for k in range(len(SEEDS))]
     g = torch.Generator().manual_seed(5)
     for step in range(4):
-        n = 64
-        b = Batch(torch.randn(n, OBS, generator=g), torch.rand(n, ACT, generator=g) * 2 - 1,
-                  torch.randn(n, 1, generator=g), torch.randn(n, OBS, generator=g), torch.ones(n, 1))
-        # The reference draws the same smoothing noise the fast agent is about to draw.
-        noise = torch.randn((n, ACT), generator=fast.noise_gen.clone_state())
+        n, k = 64, len(SEEDS)
+        b = Batch(torch.randn(k, n, OBS, generator=g), torch.rand(k, n, ACT, generator=g) * 2 - 1,
+                  torch.randn(k, n, 1, generator=g), torch.randn(k, n, OBS, generator=g), torch.ones(k, n, 1))
+        # The references draw the smoothing noise each member is about to draw.
+        noise = [torch.randn((n, ACT), generator=gen.clone_state()) for gen in fast.noise_gens]
         fast.update(b)
-        ref.train(b, noise)
-    for h, net in enumerate(ref.critics):
-        for l, lin in enumerate(net.layers):
-            torch.testing.assert_close(fast.critic.weights[l][h].t(), lin.weight, rtol=1e-4, atol=1e-6)
-            torch.testing.assert_close(fast.critic.biases[l][h, 0], lin.bias, rtol=1e-4, atol=1e-6)
-    for p, rp in zip(fast.actor.parameters(), ref.actor.parameters()):
-        torch.testing.assert_close(p, rp, rtol=1e-4, atol=1e-6)
-    for h, net in enumerate(ref.critic_targets):
-        for l, lin in enumerate(net.layers):
-            torch.testing.assert_close(fast.critic_target.weights[l][h].t(), lin.weight, rtol=1e-4, atol=1e-6)
+        for i, ref in enumerate(refs):
+            ref.train(Batch(*(t[i] for t in b)), noise[i])
+    tol = {"rtol": 1e-4, "atol": 1e-6}
+    for k, ref in enumerate(refs):
+        critic, critic_t, actor = fast.member_critic(k), fast.member_critic_target(k), fast.member_actor(k)
+        for mine, theirs in ((critic, ref.critics), (critic_t, ref.critic_targets)):
+            for h, net in enumerate(theirs):
+                for l, lin in enumerate(net.layers):
+                    torch.testing.assert_close(mine.weights[l][h].t(), lin.weight, **tol)
+                    torch.testing.assert_close(mine.biases[l][h, 0], lin.bias, **tol)
+        for p, rp in zip(actor.parameters(), ref.actor.parameters()):
+            torch.testing.assert_close(p, rp, **tol)
 
 
 def test_bf16_applies_to_hidden_layers_only_and_stays_close_to_fp32():
-    """bf16 runs the 256x256 products with bf16 inputs: same gradients to bf16 accuracy, and the
-    thin first and last layers stay exact fp32 (their products are not switched)."""
-    torch.manual_seed(0)
-    c = Critic(OBS, ACT, (256, 256), 2, 0)
-    fp32, bf16 = backprop.critic_tensors(c), backprop.critic_tensors(c, precision="bf16")
-    assert bf16.bf16 == [False, True, False] and not any(fp32.bf16)
-    assert backprop.actor_tensors(Actor(OBS, ACT), "bf16").bf16 == [False, True, False]
-    obs, act = torch.randn(256, OBS), torch.rand(256, ACT) * 2 - 1
+    """bf16 runs the 256x256 products on bf16 operands: the same gradients to bf16 accuracy, while the
+    thin first and last layers and Q itself stay fp32."""
+    fp32, bf16 = agent_with(hidden="256,256"), agent_with(hidden="256,256", precision="bf16")
+    bf16.load_state_dict(fp32.state_dict())
+    dtypes = [w.dtype for w in bf16._critic.mm_weights]
+    assert dtypes == [torch.float32, torch.bfloat16, torch.float32]
+    assert [w.dtype for w in bf16._actor.mm_weights] == dtypes
+    assert all(w.dtype == torch.float32 for w in fp32._critic.mm_weights + bf16.critic_fp32.mm_weights)
+    obs, act, _ = inputs()
+    grads, qs = [], []
     with torch.no_grad():
-        grads = []
-        for ct in (fp32, bf16):
-            q, inputs = backprop.critic_forward(ct, obs, act)
-            grads.append(backprop.critic_backward(ct, inputs, q / 256)[0])
+        for agent in (fp32, bf16):
+            q, ins = backprop.forward(agent._critic, obs, act)
+            qs.append(q)
+            grads.append(backprop.critic_backward(agent._critic, ins, q / B)[0])
+    assert qs[1].dtype == torch.float32
+    assert 0 < (qs[1] - qs[0]).abs().max() < 2e-2 * qs[0].abs().max()
     for g32, g16 in zip(*grads):
+        assert g16.dtype == torch.float32
         rel = (g16 - g32).norm() / g32.norm()
-        assert rel < 2e-2, rel  # bf16 keeps 8 bits of mantissa: ~0.4% per product
-        if torch.ops.mkldnn._is_mkldnn_bf16_supported():
-            assert rel > 0  # the hidden products really ran in bf16
-    assert torch.backends.mkldnn.matmul.fp32_precision == "none"  # the switch is restored
+        # bf16 keeps 8 bits of mantissa (~0.4% per value); the first layer's gradient comes back
+        # through a bf16 layer and sums rounded terms over the batch, so it carries the most (~3%).
+        assert 0 < rel < 5e-2, rel

@@ -8,6 +8,7 @@ from td3core.envs import Env, LockstepReacher
 
 
 def fill(env, buffer, steps, seed=0):
+    """A one-member buffer filled with uniform random steps."""
     rng = np.random.default_rng(seed)
     obs = env.reset(seed=seed)
     for _ in range(steps):
@@ -15,8 +16,12 @@ def fill(env, buffer, steps, seed=0):
         qpos, qvel = env.physics_state()
         t = env.t
         nxt, r, term, trunc = env.step(a)
-        buffer.add(obs, a, r, nxt, term, qpos, qvel, t)
+        buffer.add(obs[None], a[None], [r], nxt[None], [term], qpos[None], qvel[None], [t])
         obs = env.reset() if term or trunc else nxt
+
+
+def one_member_buffer(env, capacity):
+    return ReplayBuffer(1, env.obs_dim, env.act_dim, env.model.nq, env.model.nv, capacity)
 
 
 def test_reacher_step_equals_gymnasium_bit_for_bit():
@@ -49,24 +54,39 @@ def test_time_limit_is_a_truncation_not_a_termination():
 
 
 def test_truncated_transitions_are_stored_as_not_done():
-    env = Env()
-    buffer = ReplayBuffer(env.obs_dim, env.act_dim, env.model.nq, env.model.nv, 200)
-    fill(env, buffer, 120)
-    assert buffer.not_done[:120].min() == 1.0
-    assert list(buffer.t[:120]) == [i % 50 for i in range(120)]
+    """Through the training loop's own step (Group.env_step): the time limit ends the episode (the next
+    observation comes from a reset) but the transition is stored as not done, so the target bootstraps."""
+    from td3core.config import resolve
+    from td3core.train import Group
+
+    cfg = resolve("td3", {"hidden": "16,16", "total_steps": 200, "start_steps": 200})
+    group = Group(cfg, [0, 1], torch.device("cpu"), None)
+    starts = []
+    for _ in range(120):
+        before = [e.t for e in group.envs]
+        group.env_step(group.explore_actions())
+        starts.append([e.t == 0 for e in group.envs])
+        assert all(b + 1 == 50 or e.t == b + 1 for b, e in zip(before, group.envs))
+    buf = group.buffer
+    assert buf.size == 120 and buf.not_done[:, :120].min() == 1.0
+    assert (buf.t[:, :120] == np.arange(120) % 50).all()
+    # Steps 49 and 99 hit the time limit: the environment was reset after them, for every member.
+    assert [i for i, s in enumerate(starts) if all(s)] == [49, 99] and not any(any(s) for s in starts[:49])
+    # The stored next observation of a truncated step is the state the limit cut, not the reset one.
+    assert not np.allclose(buf.next_obs[:, 49], buf.obs[:, 50])
 
 
 def test_restoring_a_buffered_state_and_its_action_reproduces_next_obs_and_reward():
     env = Env()
-    buffer = ReplayBuffer(env.obs_dim, env.act_dim, env.model.nq, env.model.nv, 500)
+    buffer = one_member_buffer(env, 500)
     fill(env, buffer, 400, seed=3)
     probe = Env()
     probe.reset(seed=99)
     for i in np.random.default_rng(0).integers(0, 400, 25):
-        probe.env.set_state(buffer.qpos[i], buffer.qvel[i])
-        obs, r, _, _ = probe.step(buffer.action[i].astype(np.float64))
-        np.testing.assert_allclose(obs, buffer.next_obs[i], atol=1e-5)
-        np.testing.assert_allclose(r, buffer.reward[i, 0], atol=1e-5)
+        probe.env.set_state(buffer.qpos[0, i], buffer.qvel[0, i])
+        obs, r, _, _ = probe.step(buffer.action[0, i].astype(np.float64))
+        np.testing.assert_allclose(obs, buffer.next_obs[0, i], atol=1e-5)
+        np.testing.assert_allclose(r, buffer.reward[0, i, 0], atol=1e-5)
 
 
 def test_lockstep_rollout_matches_a_fresh_environment_stepped_from_that_state():
@@ -107,12 +127,26 @@ def test_env_state_round_trip_continues_an_episode_exactly():
 
 def test_buffer_checkpoint_round_trip():
     env = Env()
-    a = ReplayBuffer(env.obs_dim, env.act_dim, env.model.nq, env.model.nv, 100)
+    a = one_member_buffer(env, 100)
     fill(env, a, 70)
-    b = ReplayBuffer(env.obs_dim, env.act_dim, env.model.nq, env.model.nv, 100)
+    b = one_member_buffer(env, 100)
     b.load_state_dict(a.state_dict())
     for f in ReplayBuffer.FIELDS:
         np.testing.assert_array_equal(getattr(a, f), getattr(b, f))
     r1, r2 = np.random.default_rng(0), np.random.default_rng(0)
-    for x, y in zip(a.sample(r1, 16, torch.device("cpu")), b.sample(r2, 16, torch.device("cpu"))):
+    for x, y in zip(a.sample([r1], 16, torch.device("cpu")), b.sample([r2], 16, torch.device("cpu"))):
         assert torch.equal(x, y)
+
+
+def test_each_member_samples_its_own_rows_with_its_own_stream():
+    """Member k's minibatch is rows idx_k of member k's buffer, idx_k drawn from rngs[k] alone."""
+    buf = ReplayBuffer(3, 2, 1, 1, 1, 50)
+    for i in range(40):
+        m = np.arange(3)[:, None] * 1000.0 + i  # row i of member m holds m * 1000 + i
+        buf.add(m.repeat(2, 1), m, m[:, 0], m.repeat(2, 1), [False] * 3, m, m, [i] * 3)
+    rngs = [np.random.default_rng(s) for s in (7, 8, 9)]
+    b = buf.sample(rngs, 16, torch.device("cpu"))
+    assert b.obs.shape == (3, 16, 2) and b.reward.shape == (3, 16, 1)
+    for k, s in enumerate((7, 8, 9)):
+        idx = np.random.default_rng(s).integers(0, 40, 16)
+        np.testing.assert_array_equal(b.reward[k, :, 0].numpy(), k * 1000.0 + idx)

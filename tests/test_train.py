@@ -142,10 +142,13 @@ def test_unparsable_config_file_is_named(tmp_path):
 
 
 def test_finished_run_is_not_overwritten(tmp_path):
+    """The same command again has nothing to do; another configuration is refused, naming what differs."""
     run(tmp_path / "r", "--total-steps", "300")
     before = (tmp_path / "r" / "evaluations.csv").read_bytes()
+    p = run(tmp_path / "r", "--total-steps", "300")
+    assert "nothing to do" in p.stdout
     p = run(tmp_path / "r", "--total-steps", "300", "--seed", "9", check=False)
-    assert p.returncode != 0 and "run.json" in p.stderr
+    assert p.returncode != 0 and "finished run" in p.stderr and "seed (saved 0, now 9)" in p.stderr
     assert (tmp_path / "r" / "evaluations.csv").read_bytes() == before
 
 

@@ -30,10 +30,22 @@ TABLES = ["table3_returns", "table3_extended", "reference_comparison", "table1_h
 FIG1 = ["fig1_scene.png", "fig1_filmstrip.png", "fig1_reach.gif"]
 
 
+def wrong_python_first(workdir: Path) -> dict:
+    """An environment whose PATH starts with a `python`/`python3` that fails loudly: every job
+    of the workflow must use the interpreter running snakemake, never the first one on PATH."""
+    fake = workdir.parent / f"{workdir.name}-wrong-python"
+    fake.mkdir(parents=True, exist_ok=True)
+    for name in ("python", "python3"):
+        (fake / name).write_text("#!/bin/sh\necho 'a job ran the python3 first on PATH' >&2\nexit 97\n")
+        (fake / name).chmod(0o755)
+    return {**os.environ, "PATH": f"{fake}{os.pathsep}{os.environ.get('PATH', '')}"}
+
+
 def snakemake(*args, workdir: Path, check=True, timeout=3600):
     cmd = [sys.executable, "-m", "snakemake", "-s", str(REPO / "Snakefile"), "--directory", str(workdir),
            *args]
-    proc = subprocess.run(cmd, cwd=REPO, capture_output=True, text=True, timeout=timeout)
+    proc = subprocess.run(cmd, cwd=REPO, capture_output=True, text=True, timeout=timeout,
+                          env=wrong_python_first(workdir))
     out = proc.stdout + proc.stderr
     if check and proc.returncode != 0:
         raise AssertionError(f"{' '.join(cmd)} failed ({proc.returncode}):\n{out[-6000:]}")

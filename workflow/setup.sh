@@ -1,24 +1,73 @@
 #!/usr/bin/env bash
 # Set up a fresh Debian/Ubuntu machine for td3-reacher: the offscreen OpenGL libraries MuJoCo's
-# renderer needs (Figure 1) and the exact Python environment of environment.lock.
-# Idempotent; safe to run again. Usage: bash workflow/setup.sh
+# renderer needs (Figure 1) and the project's own virtual environment .venv/ with the exact
+# Python environment of environment.lock plus td3core (editable). Nothing is installed into the
+# system Python (Debian 12 / Ubuntu 23.04+ refuse that: PEP 668), and nothing needs activating:
+#
+#   bash workflow/setup.sh && .venv/bin/snakemake --cores 2 --config scale=quick
+#
+# Idempotent: a second run checks and returns in seconds (the pip step is skipped while the
+# stamp .venv/.lock.sha256 matches environment.lock). Usage: bash workflow/setup.sh
+#   TD3_PYTHON  the interpreter that creates .venv (default: python3 on PATH; Python >= 3.11)
 set -euo pipefail
 cd "$(dirname "$0")/.."
+
+SUDO=""
+[ "$(id -u)" -ne 0 ] && SUDO="sudo"
+apt_install() { # apt_install PACKAGE...: Debian packages, quietly
+  $SUDO apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends "$@" >/dev/null
+}
 
 GL_PACKAGES="libegl1 libegl-mesa0 libgl1 libosmesa6"
 if command -v apt-get >/dev/null 2>&1; then
   missing=$(for p in $GL_PACKAGES; do dpkg -s "$p" >/dev/null 2>&1 || echo "$p"; done)
   if [ -n "$missing" ]; then
-    SUDO=""; [ "$(id -u)" -ne 0 ] && SUDO="sudo"
     echo "setup: installing offscreen OpenGL for MuJoCo rendering: $missing"
-    $SUDO apt-get update -qq
-    DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends $missing >/dev/null
+    # shellcheck disable=SC2086 # one word per package
+    apt_install $missing
   fi
 else
   echo "setup: no apt-get here; install EGL or OSMesa yourself for the Figure 1 rendering" >&2
 fi
 
-echo "setup: installing the Python environment from environment.lock"
-python3 -m pip install -q --disable-pip-version-check -r environment.lock
-python3 -m pip install -q --disable-pip-version-check --no-deps -e .
-echo "setup: done"
+PY=${TD3_PYTHON:-python3}
+VENV=.venv
+if [ ! -x "$VENV/bin/python" ]; then
+  command -v "$PY" >/dev/null 2>&1 || {
+    echo "setup: no $PY on PATH; install Python 3.11 (Debian: apt-get install python3)" >&2
+    exit 1
+  }
+  "$PY" -c 'import sys; sys.exit(sys.version_info < (3, 11))' || {
+    echo "setup: $PY is Python $("$PY" -c 'import platform; print(platform.python_version())'); need >= 3.11" >&2
+    exit 1
+  }
+  # Debian ships venv's pip bootstrap (ensurepip) in a package of its own.
+  if ! "$PY" -c 'import ensurepip, venv' >/dev/null 2>&1; then
+    command -v apt-get >/dev/null 2>&1 || {
+      echo "setup: $PY lacks the venv/ensurepip modules; install them (Debian: python3-venv)" >&2
+      exit 1
+    }
+    echo "setup: installing Debian's python3-venv (venv/ensurepip for $PY)"
+    apt_install python3-venv
+  fi
+  echo "setup: creating $VENV with $("$PY" -c 'import sys; print(sys.executable)')"
+  "$PY" -m venv "$VENV"
+fi
+
+STAMP=$VENV/.lock.sha256
+HASH=$(sha256sum environment.lock pyproject.toml | sha256sum | cut -d' ' -f1)
+if [ "$(cat "$STAMP" 2>/dev/null)" != "$HASH" ]; then
+  echo "setup: installing environment.lock into $VENV (torch is the CPU build, pinned)"
+  rm -f "$STAMP"
+  "$VENV/bin/python" -m pip install -q --disable-pip-version-check -r environment.lock
+  "$VENV/bin/python" -m pip install -q --disable-pip-version-check --no-deps -e .
+  echo "$HASH" >"$STAMP"
+else
+  echo "setup: $VENV matches environment.lock (stamp $STAMP); nothing to install"
+fi
+"$VENV/bin/python" -c 'import td3core, snakemake' || {
+  echo "setup: $VENV is broken (td3core or snakemake not importable); rm -rf $VENV and run again" >&2
+  exit 1
+}
+echo "setup: done; use $VENV/bin/snakemake and $VENV/bin/python (no activation needed)"

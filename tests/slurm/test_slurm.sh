@@ -75,12 +75,11 @@ trap 'exit 130' INT TERM
 
 [ "$(id -u)" = 0 ] || fail "must run as root (it installs packages and starts the SLURM daemons)"
 
-# --- the executor plugin, as pinned in environment.lock
-if ! python3 -c "import snakemake_executor_plugin_slurm" 2>/dev/null; then
-  log "installing the SLURM executor plugin from environment.lock"
-  python3 -m pip install -q --disable-pip-version-check $(grep -E '^snakemake-executor-plugin-slurm' "$REPO/environment.lock") ||
-    fail "pip install of the executor plugin failed"
-fi
+# --- the project's environment (workflow/setup.sh), which has the executor plugin of environment.lock
+VENV_BIN=$REPO/.venv/bin
+[ -x "$VENV_BIN/python" ] || fail "no $VENV_BIN/python: run bash workflow/setup.sh first"
+"$VENV_BIN/python" -c "import snakemake_executor_plugin_slurm" ||
+  fail "$VENV_BIN/python lacks snakemake-executor-plugin-slurm (environment.lock): run bash workflow/setup.sh"
 
 # --- the cluster
 "$CLUSTER" install
@@ -142,7 +141,7 @@ REPO=$WORK/repo
 # workflow's default profile applies too), for SLURM the profile and a fast first status poll.
 # None may hang the CI: SIGINT (orderly stop, it scancels its jobs) after $TD3_SLURM_TEST_TIMEOUT s
 # (default 600; an idle 2-core machine needs about a minute per call).
-SMK=(timeout -s INT -k 30 "${TD3_SLURM_TEST_TIMEOUT:-600}" snakemake -s "$REPO/Snakefile")
+SMK=(timeout -s INT -k 30 "${TD3_SLURM_TEST_TIMEOUT:-600}" "$VENV_BIN/snakemake" -s "$REPO/Snakefile")
 SMK_SLURM=("${SMK[@]}" --profile "$REPO/workflow/profiles/slurm"
   --slurm-init-seconds-before-status-checks 2 --slurm-keep-successful-logs)
 SMK_LOCAL=("${SMK[@]}" --cores 2)
@@ -242,7 +241,7 @@ log "  job $KILLED_ID $STATE in sacct; checkpoint kept, no run.json"
 
 in_dir "$WORK/resume" "$WORK/3-rerun.log" "${SMK_SLURM[@]}" --configfile "$LONG" \
   --config scale=smoke -- "$TARGET" || fail "the rerun on SLURM failed (log $WORK/3-rerun.log)"
-RESUMED=$(python3 -c 'import json,sys; print(json.load(open(sys.argv[1]))["resumed_from"])' \
+RESUMED=$("$VENV_BIN/python" -c 'import json,sys; print(json.load(open(sys.argv[1]))["resumed_from"])' \
   "$WORK/resume/$KILLED_DIR/run.json")
 case $RESUMED in '' | None | null | *[!0-9]*) fail "run.json resumed_from is '$RESUMED', not a step" ;; esac
 [ "$RESUMED" -gt 0 ] && [ "$RESUMED" -lt 3000 ] || fail "resumed_from $RESUMED not inside the run"

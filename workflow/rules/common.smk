@@ -22,9 +22,15 @@ except study_grid.ConfigError as e:
     raise WorkflowError(f"config.yaml (or --config/--configfile): {e}") from None
 validate(config, "../schemas/config.schema.yaml")
 
-# Jobs run `python -m td3core` from wherever --directory points. A shell prefix, not a param, so
-# that moving the repository does not count as a parameter change that retrains every run.
-shell.prefix(f"export PYTHONPATH={shlex.quote(REPO)}${{{{PYTHONPATH:+:$PYTHONPATH}}}}; ")
+# Jobs run `python -m td3core` from wherever --directory points, with the interpreter that runs
+# snakemake (.venv/bin after workflow/setup.sh), never whichever python3 is first on PATH: its
+# directory goes first on PATH. A shell prefix, not a param, so that moving the repository or the
+# environment does not count as a parameter change that retrains every run.
+PYTHON_BIN = os.path.dirname(sys.executable)
+shell.prefix(
+    f"export PATH={shlex.quote(PYTHON_BIN)}:$PATH"
+    f" PYTHONPATH={shlex.quote(REPO)}${{{{PYTHONPATH:+:$PYTHONPATH}}}}; "
+)
 
 SCALE = config["scale"]
 SETTINGS = config["scales"][SCALE]

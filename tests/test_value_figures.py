@@ -23,7 +23,9 @@ import fig3_overestimation
 import fig4_target_fixed_policy
 import fig5_target_learned_policy
 import fig_delay_tau_grid
+import plotting
 import table_value_findings
+import td3core.config
 import valuestats
 
 REPO = Path(__file__).resolve().parents[1]
@@ -51,10 +53,12 @@ def cell_rows(experiment, method, tau, d, seed, steps=4000, true=-10.0, bias=2.0
 
 
 def run_row(experiment, method, tau, d, seed, steps=4000, diverge_at=None):
-    return dict(experiment=experiment, method=method, run_method=method, tau=tau, d=d, steps=steps,
-                seed=seed, run_dir=f"results/runs/{method}/tau{tau}_d{d}/steps{steps}/seed{seed}",
-                diverged=diverge_at is not None, diverged_step=diverge_at,
-                completed_steps=diverge_at or steps)
+    return {"experiment": experiment, "method": method, "run_method": method, "tau": tau, "d": d, "steps": steps,
+            "seed": seed, "run_dir": f"results/runs/{method}/tau{tau}_d{d}/steps{steps}/seed{seed}",
+            "diverged": diverge_at is not None, "diverged_step": diverge_at,
+            "completed_steps": diverge_at or steps,
+            # as aggregate_runs.py flattens run.json's config
+            "config.clipped_double_q": td3core.config.resolve(method).clipped_double_q}
 
 
 def tables(experiment, cells):
@@ -71,9 +75,11 @@ def roundtrip(df, path):
     return pd.read_csv(path)
 
 
-def assert_figure(tmp_path, name):
+def assert_figure(tmp_path, name) -> list[dict]:
+    """Both files written; returns what the figure draws, per axes (plotting.drawn)."""
     for ext in ("png", "pdf"):
         assert (tmp_path / f"{name}.{ext}").stat().st_size > 1000
+    return plotting.read_drawn(str(tmp_path / f"{name}.png"))
 
 
 # ----------------------------------------------------------------------------- figures
@@ -85,7 +91,25 @@ def test_fig3_with_a_diverged_single_critic_run(tmp_path):
     values, runs = tables("overestimation", cells)
     values, runs = roundtrip(values, tmp_path / "v.csv"), roundtrip(runs, tmp_path / "r.csv")
     fig3_overestimation.make_figure(values, runs, str(tmp_path / "f3.png"), str(tmp_path / "f3.pdf"))
-    assert_figure(tmp_path, "f3")
+    td3, ddpg, bias = assert_figure(tmp_path, "f3")
+    assert (td3["title"], ddpg["title"]) == ("TD3", "OurDDPG")
+    # Twin critics (TD3) show min(Q1, Q2) and Q1; the single critic Q; both the true value.
+    assert td3["legend"][:3] == ["estimate: min(Q1, Q2) (CDQ target) (n=3)", "estimate: Q1 alone (n=3)",
+                                 "true value (discounted MC return) (n=3)"]
+    assert ddpg["legend"][:2] == ["estimate: Q (single critic) (n=3)", "true value (discounted MC return) (n=3)"]
+    assert ddpg["legend"][-1].startswith("diverged run") and ddpg["legend"][-1].endswith("(1)")
+    assert bias["legend"] == ["TD3: min(Q1, Q2) (n=3)", "TD3: Q1 alone (n=3)", "OurDDPG: Q (n=3)"]
+
+
+def test_fig3_reads_twin_critics_from_the_runs_config_not_the_name(tmp_path):
+    values, runs = tables("overestimation", [("td3", 0.005, 2, 0, {}), ("ourddpg", 0.005, 1, 0, {})])
+    runs["config.clipped_double_q"] = [False, True]   # as if the presets were the other way round
+    fig3_overestimation.make_figure(values, roundtrip(runs, tmp_path / "r.csv"), str(tmp_path / "f3.png"))
+    td3, ddpg, _ = plotting.read_drawn(str(tmp_path / "f3.png"))
+    assert td3["legend"][0] == "estimate: Q (single critic) (n=1)"
+    assert ddpg["legend"][0] == "estimate: min(Q1, Q2) (CDQ target) (n=1)"
+    with pytest.raises(ValueError, match=re.escape("'config.clipped_double_q'")):
+        fig3_overestimation.make_figure(values, runs.drop(columns="config.clipped_double_q"), str(tmp_path / "x.png"))
 
 
 def test_fig4_fixed_policy_per_tau(tmp_path):
@@ -94,7 +118,10 @@ def test_fig4_fixed_policy_per_tau(tmp_path):
     values, runs = tables("target_fixed_policy", cells)
     fig4_target_fixed_policy.make_figure(roundtrip(values, tmp_path / "v.csv"), roundtrip(runs, tmp_path / "r.csv"),
                                          str(tmp_path / "f4.png"), str(tmp_path / "f4.pdf"))
-    assert_figure(tmp_path, "f4")
+    est, bias = assert_figure(tmp_path, "f4")
+    taus = ["1", "0.1", "0.01", "0.005"]
+    assert est["legend"] == [f"estimate, τ = {t} (n=2)" for t in taus] + ["true value of the fixed policy (n=2)"]
+    assert bias["legend"] == [f"τ = {t} (n=2)" for t in taus]
 
 
 def test_fig5_marks_diverged_runs(tmp_path):
@@ -105,7 +132,12 @@ def test_fig5_marks_diverged_runs(tmp_path):
     values, runs = roundtrip(values, tmp_path / "v.csv"), roundtrip(runs, tmp_path / "r.csv")
     assert not np.isfinite(values["value"]).all() and values["value"].abs().max() >= 1e9
     fig5_target_learned_policy.make_figure(values, runs, str(tmp_path / "f5.png"), str(tmp_path / "f5.pdf"))
-    assert_figure(tmp_path, "f5")
+    est, bias = assert_figure(tmp_path, "f5")
+    assert est["legend"][0] == "estimate, τ = 1, 2/2 diverged (n=1)"
+    assert [t for t in est["legend"] if t.startswith("estimate")][1:] == ["estimate, τ = 0.1 (n=1)",
+                                                                          "estimate, τ = 0.01 (n=1)"]
+    for ax in (est, bias):   # both runs of tau = 1 marked
+        assert ax["legend"][-1].startswith("diverged run") and ax["legend"][-1].endswith("(2)")
 
 
 # ----------------------------------------------------------------------------- grid
@@ -150,7 +182,9 @@ def test_grid_picks_the_right_cells(tmp_path):
     assert c["final_estimate"] - c["final_true_value"] == pytest.approx(c["final_error"])
     out = {k: str(tmp_path / f"grid.{k}") for k in ("png", "pdf", "csv", "md")}
     fig_delay_tau_grid.make_outputs(ev, values, runs, out["png"], out["pdf"], out["csv"], out["md"])
-    assert_figure(tmp_path, "grid")
+    heat_maps = [ax for ax in assert_figure(tmp_path, "grid") if ax["images"]]
+    assert [ax["title"].split(" (")[0].split(":")[0] for ax in heat_maps] == ["final return",
+                                                                              "final estimation error"]
     assert len(pd.read_csv(out["csv"])) == 4 and "n_diverged" in Path(out["md"]).read_text()
 
 
@@ -193,7 +227,7 @@ def test_measurement_off_gives_empty_but_valid_exhibits(tmp_path):
     values, runs = tables("overestimation", [("td3", 0.005, 2, 0, {}), ("ourddpg", 0.005, 1, 0, {})])
     empty = values.iloc[0:0]
     fig3_overestimation.make_figure(empty, runs, str(tmp_path / "f3.png"), str(tmp_path / "f3.pdf"))
-    assert_figure(tmp_path, "f3")
+    assert [ax["lines"] for ax in assert_figure(tmp_path, "f3")] == [0, 0, 1]   # only the zero line
     t = table_value_findings.table([empty], [runs])
     assert list(t["n_measured"]) == [0, 0] and t["bias"].isna().all()
     table_value_findings.write(t, str(tmp_path / "f.csv"), str(tmp_path / "f.md"))
@@ -228,7 +262,8 @@ def test_a_diverged_run_is_recorded_and_goes_through_figure_and_table(tmp_path, 
     ev, va, runs = aggregate_runs.aggregate(members)
     va, runs = roundtrip(va, tmp_path / "v.csv"), roundtrip(runs, tmp_path / "r.csv")
     fig5_target_learned_policy.make_figure(va, runs, str(tmp_path / "f5.png"), str(tmp_path / "f5.pdf"))
-    assert_figure(tmp_path, "f5")
+    est, _ = assert_figure(tmp_path, "f5")
+    assert est["legend"][0] == "estimate, τ = 1, 1/1 diverged (n=1)" and est["legend"][-1].endswith("(1)")
     t = table_value_findings.table([va], [runs]).set_index("tau")
     assert (t.loc[1.0, "n_diverged"], t.loc[0.01, "n_diverged"]) == (1, 0)
     assert t.loc[1.0, "step"] == 500 and t.loc[0.01, "step"] == 2000

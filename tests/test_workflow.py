@@ -92,6 +92,13 @@ def test_runs_are_named_by_parameters_and_deduplicated(presets):
     assert len(set(resolved)) == len(runs)
 
 
+def test_every_method_of_the_registry_has_a_colour_and_labels():
+    import plotting
+
+    for table in (plotting.METHOD_COLORS, plotting.METHOD_LABELS, plotting.METHOD_SHORT):
+        assert list(table) == list(study_grid.METHOD_ORDER)
+
+
 def test_fmt_float_is_stable():
     assert [study_grid.fmt_float(x) for x in (0.005, 1, 1.0, 0.1, 0.001, 1e-5)] == \
         ["0.005", "1", "1", "0.1", "0.001", "0.00001"]
@@ -101,7 +108,8 @@ def test_fmt_float_is_stable():
     (lambda c: c.update(colour="red"), "colour"),
     (lambda c: c["experiments"]["ablations"].update(seed=3), "experiments.ablations.seed"),
     (lambda c: c["experiments"]["ablations"]["seeds"].update(paper="ten"), "experiments.ablations.seeds.paper"),
-    (lambda c: c["experiments"]["ablations"]["methods"].append("td4"), "'td4'"),
+    (lambda c: c["experiments"]["ablations"]["methods"].append("td4"),
+     "experiments.ablations.methods[4]: unknown method 'td4' (methods: td3, td3-cdq,"),
     (lambda c: c["scales"]["quick"].update(eval_every=1.5), "scales.quick.eval_every"),
     (lambda c: c["experiments"]["policy_delay"].update(tau=[2]), "experiments.policy_delay.tau[0]"),
     (lambda c: c.update(scale="huge"), "scale"),
@@ -227,7 +235,42 @@ def test_smoke_produces_every_figure_and_table(smoke):
         for ext in ("csv", "md"):
             assert (smoke / "results/tables" / f"{name}.{ext}").stat().st_size > 0
     t1 = pd.read_csv(smoke / "results/tables/table1_hyperparameters.csv")
-    assert set(t1.columns) >= {"td3", "td3-cdq", "td3-dp", "td3-tps", "ourddpg", "ddpg"}
+    assert set(t1.columns) >= set(study_grid.METHOD_ORDER)
+
+
+@pytest.mark.slow
+def test_smoke_figures_draw_each_experiments_series(smoke):
+    """What the figures draw (plotting.drawn, stored in each PNG): one band per method, with its seeds."""
+    import plotting
+
+    cfg = smoke_study(smoke)
+
+    def drawn(name):
+        return plotting.read_drawn(str(smoke / "results/figures" / f"{name}.png"))
+
+    def methods(experiment):
+        return cfg["experiments"][experiment]["methods"]
+
+    def seeds(experiment):
+        return cfg["experiments"][experiment]["seeds"]["smoke"]
+
+    for name, exp in [("fig7_learning_curve", "learning_curve"), ("fig8_ablations", "ablations"),
+                      ("fig9_ddpg", "ddpg_baseline")]:
+        (ax,) = drawn(name)
+        ours = [f"{plotting.METHOD_LABELS[m]} (n={seeds(exp)})" for m in methods(exp)]
+        assert ax["legend"][:len(ours)] == ours, name
+        assert all("(published)" in label for label in ax["legend"][len(ours):]), name
+    (ax,) = drawn("fig6_policy_delay")
+    n = seeds("policy_delay")
+    assert ax["legend"][:3] == [f"d = 1 (no delay) (n={n})", f"d = 2 (TD3 default) (n={n})", f"d = 4 (n={n})"]
+    (ax,) = drawn("poi_pairwise")
+    assert sorted(ax["yticklabels"]) == sorted(f"TD3 > {plotting.METHOD_SHORT[m]}"
+                                               for m in methods("returns_table") if m != "td3")
+    titles = [ax["title"] for ax in drawn("fig3_overestimation")]
+    assert titles[:-1] == [plotting.METHOD_SHORT[m] for m in methods("overestimation")]
+    for name in ("fig3_overestimation", "fig4_target_fixed_policy", "fig5_target_learned_policy"):
+        assert all(ax["lines"] > 0 and ax["legend"] for ax in drawn(name)), name
+    assert sum(ax["images"] for ax in drawn("fig_delay_tau_grid")) == 2   # return and error heat maps
 
 
 @pytest.mark.slow

@@ -1,6 +1,6 @@
 # Software of every rule (used with --software-deployment-method conda). The exact pins of the
-# whole environment are in environment.lock; these are the direct needs of td3core and the
-# workflow scripts. Rendering (Figure 1) also needs an offscreen OpenGL from the OS:
+# whole environment are in environment.lock, the source of versions; these are the direct needs
+# of td3core and the workflow scripts, at the lock's versions (tests/test_pins.py checks them). Rendering (Figure 1) also needs an offscreen OpenGL from the OS:
 # Debian's libegl1 + libegl-mesa0 (MUJOCO_GL=egl, the default) or libosmesa6 (MUJOCO_GL=osmesa).
 channels:
   - conda-forge

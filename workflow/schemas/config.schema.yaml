@@ -8,8 +8,9 @@ required: [experiments]
 
 $defs:
   method:
+    # No enum here: the methods are td3core.config.METHODS, and study_grid.check_config rejects
+    # any other name (naming the key), so the list is written once.
     type: string
-    enum: [td3, td3-cdq, td3-dp, td3-tps, ourddpg, ddpg]
   per_scale_int:
     description: an integer for each scale
     type: object

@@ -9,9 +9,8 @@ import numpy as np
 import pandas as pd
 
 import studystats
+from study_grid import METHOD_ORDER  # display order: the registry, td3core.config.METHODS
 
-# Display order of the study's methods; unknown methods follow in order of appearance.
-METHOD_ORDER = ("td3", "td3-cdq", "td3-dp", "td3-tps", "ourddpg", "ddpg")
 # Which published algorithm each of our methods is compared with.
 REFERENCE_ALGORITHM = {"td3": "td3", "ddpg": "ddpg", "ourddpg": "ddpg"}
 

@@ -13,22 +13,37 @@ import plotting
 import valueplots as vp
 import valuestats
 
-# Which estimates each method shows: (kind, label, line style); single critics have Q1 only.
+# Which estimates a method shows: (kind, label, line style); single critics have Q1 only.
 TWIN = [("estimate_min", "estimate: min(Q1, Q2) (CDQ target)", "-"),
         ("estimate_q1", "estimate: Q1 alone", "--")]
-ESTIMATES = {"td3": TWIN, "td3-dp": TWIN, "td3-tps": TWIN}   # the methods with clipped double Q
 SINGLE = [("estimate_q1", "estimate: Q (single critic)", "-")]
+CDQ_COLUMN = "config.clipped_double_q"   # run.json's config, flattened by aggregate_runs.py
+
+
+def twin_critics(runs: pd.DataFrame) -> dict:
+    """{method: whether its runs trained twin critics}, from each run's recorded config."""
+    if CDQ_COLUMN not in runs.columns:
+        raise ValueError(f"runs table lacks column {CDQ_COLUMN!r} (run.json config.clipped_double_q)")
+    flags = runs[CDQ_COLUMN].astype(str).str.lower().map({"true": True, "false": False})
+    out = {}
+    for method, f in flags.groupby(runs["method"], sort=False):
+        if f.isna().any() or f.nunique() != 1:
+            raise ValueError(f"method {method!r}: {CDQ_COLUMN} is {sorted(set(runs.loc[f.index, CDQ_COLUMN].astype(str)))}"
+                             ", not one true/false value for all its runs")
+        out[method] = bool(f.iloc[0])
+    return out
 
 
 def make_figure(values: pd.DataFrame, runs: pd.DataFrame, png: str, pdf: str | None = None):
     methods = list(dict.fromkeys(values["method"])) or list(dict.fromkeys(runs["method"]))
+    twin = twin_critics(runs)
     names = [plotting.METHOD_SHORT.get(m, m) for m in methods]
     fig, axes = vp.axes_row(len(methods) + 1, names + ["bias on identical pairs: estimate − true value"])
     n_div, per_panel = 0, []
     for ax, method in zip(axes, methods):
         v, r = values[values["method"] == method], runs[runs["method"] == method]
         seen = []
-        for kind, label, ls in ESTIMATES.get(method, SINGLE):
+        for kind, label, ls in TWIN if twin[method] else SINGLE:
             b = vp.kind_band(ax, v, kind, label, vp.ESTIMATE_COLOR, ls=ls, fill=(ls == "-"))
             seen.append(b["mean"] if b is not None else [])
         b = vp.kind_band(ax, v, "true_value", "true value (discounted MC return)", vp.TRUE_COLOR)
@@ -43,7 +58,7 @@ def make_figure(values: pd.DataFrame, runs: pd.DataFrame, png: str, pdf: str | N
         v = values[values["method"] == method]
         color = plotting.METHOD_COLORS.get(method)
         short = plotting.METHOD_SHORT.get(method, method)
-        if method in ESTIMATES:
+        if twin[method]:
             vp.bias_band(ax, v, f"{short}: min(Q1, Q2)", color)
             vp.bias_band(ax, v, f"{short}: Q1 alone", color, estimate="estimate_q1_paired",
                          ls="--", fill=False)

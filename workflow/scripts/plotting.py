@@ -5,6 +5,8 @@ that mean (studystats.mean_ci_band) and the published curves as labelled dashed 
 """
 from __future__ import annotations
 
+import json
+
 import matplotlib
 
 matplotlib.use("Agg")  # files only; no display on compute nodes
@@ -103,8 +105,32 @@ def method_groups(evaluations: pd.DataFrame, methods):
             for m in methods]
 
 
+# PNG text chunk with what a figure draws (drawn()), so tests check the series, not a file size.
+DRAWN_KEY = "td3:drawn"
+
+
+def drawn(fig) -> list[dict]:
+    """Per axes: title, legend entries, number of lines and of images (heat maps), y tick labels."""
+    out = []
+    for ax in fig.axes:
+        legend = ax.get_legend()
+        out.append({"title": ax.get_title(),
+                    "legend": [t.get_text() for t in legend.get_texts()] if legend else [],
+                    "lines": len(ax.get_lines()), "images": len(ax.images),
+                    "yticklabels": [t.get_text() for t in ax.get_yticklabels()]})
+    return out
+
+
+def read_drawn(png: str) -> list[dict]:
+    """drawn() of the figure saved as `png` by save()."""
+    from PIL import Image
+
+    with Image.open(png) as im:
+        return json.loads(im.text[DRAWN_KEY])
+
+
 def save(fig, png: str, pdf: str | None = None):
-    fig.savefig(png, dpi=150)
+    fig.savefig(png, dpi=150, metadata={DRAWN_KEY: json.dumps(drawn(fig))})  # ASCII: latin-1 safe
     if pdf:
         fig.savefig(pdf)
     plt.close(fig)

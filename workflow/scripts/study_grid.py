@@ -1,29 +1,32 @@
 """Experiments -> runs: the grid expansion shared by the Snakefile, study_cost.py and the tests.
 
 A run is identified by its parameters, not by the figure that asks for it. Each experiment cell
-(method, tau, d, steps, seed) is resolved against the method presets printed by
-`python -m td3core presets`; cells whose fully resolved hyper-parameters are equal are one run,
-named by the first method in METHOD_ORDER whose preset (with the cell's tau and d) resolves to
-the same configuration. So td3-dp is trained as td3 with d = 1, and the td3 default run is
+(method, tau, d, steps, seed) is resolved against the method presets of td3core.config (the one
+registry of methods, order included); cells whose fully resolved hyper-parameters are equal are
+one run, named by the first method in METHOD_ORDER whose preset (with the cell's tau and d)
+resolves to the same configuration. So td3-dp is trained as td3 with d = 1, and the td3 default run is
 shared by every figure that uses it.
 
-Plain Python (no Snakemake import at module level) so that scripts and tests can use it.
+Plain Python (no Snakemake import at module level) so that scripts and tests can use it; it
+imports td3core.config, which imports no torch.
 """
 from __future__ import annotations
 
 import functools
-import json
-import os
-import subprocess
 import sys
 from dataclasses import dataclass
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[2]
+if str(REPO) not in sys.path:  # td3core from this checkout, also when it is not installed
+    sys.path.insert(0, str(REPO))
+import td3core.config  # noqa: E402
+
 SCHEMA = REPO / "workflow" / "schemas" / "config.schema.yaml"
 CONFIG = REPO / "config.yaml"
 
-METHOD_ORDER = ("td3", "td3-cdq", "td3-dp", "td3-tps", "ourddpg", "ddpg")
+# The study's methods, in display and naming order: td3core.config.METHODS is the one registry.
+METHOD_ORDER = tuple(td3core.config.METHODS)
 SCALES = ("paper", "quick", "smoke")
 # Preset keys that label a run rather than change what it computes.
 LABEL_KEYS = {"method", "seed"}
@@ -41,20 +44,9 @@ class ConfigError(ValueError):
 # ----------------------------------------------------------------------------- presets
 
 @functools.lru_cache(maxsize=None)
-def load_presets(python: str = sys.executable) -> dict:
-    """{method: resolved hyper-parameters} from `python -m td3core presets` (called once, cached)."""
-    env = dict(os.environ)
-    env["PYTHONPATH"] = os.pathsep.join(filter(None, [str(REPO), env.get("PYTHONPATH")]))
-    proc = subprocess.run([python, "-m", "td3core", "presets"], cwd=REPO, env=env,
-                          capture_output=True, text=True)
-    if proc.returncode != 0:
-        raise RuntimeError("`python -m td3core presets` failed (is td3core importable?):\n"
-                           + proc.stderr.strip())
-    presets = json.loads(proc.stdout)
-    missing = [m for m in METHOD_ORDER if m not in presets]
-    if missing:
-        raise RuntimeError(f"`python -m td3core presets` lacks method(s) {missing}")
-    return presets
+def load_presets() -> dict:
+    """{method: resolved hyper-parameters}, as `python -m td3core presets` prints them (cached)."""
+    return td3core.config.presets()
 
 
 def fmt_float(x: float) -> str:
@@ -200,17 +192,21 @@ def check_config(config: dict, schema_path: Path = SCHEMA) -> None:
             continue
         if err.validator == "enum":
             msg = f"{err.instance!r} is not one of {', '.join(map(str, err.validator_value))}"
-            if err.validator_value and set(err.validator_value) == set(METHOD_ORDER):
-                msg = f"unknown method {err.instance!r} (methods: {', '.join(METHOD_ORDER)})"
         elif err.validator == "oneOf":
             msg = (f"{err.instance!r} is not valid; expected "
                    + " or ".join(_describe(o) for o in err.validator_value))
         else:
             msg = err.message
         problems.append(f"{where}: {msg}")
-    # Cross-references the schema cannot express.
+    # What the schema cannot express: method names (the registry is td3core.config.METHODS, not a
+    # copy in the schema) and cross-references.
     exps = config.get("experiments", {}) if isinstance(config, dict) else {}
     for name, exp in exps.items():
+        methods = exp.get("methods") if isinstance(exp, dict) else None
+        for i, method in enumerate(methods if isinstance(methods, list) else []):
+            if isinstance(method, str) and method not in METHOD_ORDER:
+                problems.append(f"experiments.{name}.methods[{i}]: unknown method {method!r} "
+                                f"(methods: {', '.join(METHOD_ORDER)})")
         if isinstance(exp, dict) and exp.get("kind") == "fixed_policy":
             src = exp.get("actor_from")
             if src not in exps:

@@ -15,16 +15,15 @@ include: "workflow/rules/aggregate.smk"
 include: "workflow/rules/figures.smk"
 include: "workflow/rules/exhibits.smk"
 include: "workflow/rules/report.smk"
+include: "workflow/rules/values.smk"
 
 
-# Value-estimation figures (issue 4) live in their own rule file once it exists; it may append
-# its targets to ALL_TARGETS.
-if os.path.exists(os.path.join(workflow.basedir, "workflow", "rules", "values.smk")):
-
-    include: "workflow/rules/values.smk"
+localrules:
+    all,
 
 
 rule all:
     default_target: True
     input:
-        lambda wildcards: ALL_TARGETS,
+        # every enabled experiment's runs, tables and exhibits (common.smk)
+        lambda wildcards: final_targets(),

@@ -64,6 +64,10 @@ def test_good_file_loads_and_directory_without_csvs_fails(tmp_path):
     (tmp_path / "ok.csv").write_text(GOOD)
     df = references.load_references(tmp_path)
     assert df["mean_return"].tolist() == [-10.5, -5.25]
+    # A list of files (a rule's input) loads those files only.
+    (tmp_path / "other.csv").write_text(GOOD.replace("-10.5", "-1.5"))
+    assert references.load_references([tmp_path / "ok.csv"]).equals(df)
+    (tmp_path / "other.csv").unlink()
     with pytest.raises(ValueError, match="no reference CSVs"):
         references.load_references(tmp_path / "nothing")
     (tmp_path / "bad.csv").write_text(GOOD.replace("td3", ""))

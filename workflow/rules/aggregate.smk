@@ -6,6 +6,11 @@ wildcard_constraints:
     experiment="|".join(MEMBERS),
 
 
+# Seconds per experiment: on a cluster it runs on the submitting host, not as a job of its own.
+localrules:
+    aggregate,
+
+
 rule aggregate:
     input:
         lambda wildcards: member_files(wildcards.experiment),

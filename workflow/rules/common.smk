@@ -52,7 +52,8 @@ REFERENCE_CSVS = sorted(glob.glob(os.path.join(REFERENCE_DIR, "*.csv")))
 
 
 def enabled(experiment):
-    return experiment in TRAIN_EXPERIMENTS
+    """Whether `rule all` builds this experiment (of any kind) and its exhibits."""
+    return experiment in study_grid.experiment_names(config)
 
 
 def member_files(experiment, files=("evaluations.csv", "values.csv", "run.json")):
@@ -73,11 +74,47 @@ def train_runtime_min(steps):
     return int(1.5 * steps / study_grid.DEFAULT_STEPS_PER_SECOND / 60) + 10
 
 
-# Final targets; figures.smk/exhibits.smk (and values.smk) append theirs. The run files are
-# targets too: snakemake does not rebuild a deleted intermediate file while everything
-# downstream is up to date, so a deleted run would otherwise never be retrained.
-ALL_TARGETS = [f for run in RUNS for f in run.files()]
-ALL_TARGETS += [tables(e)[k] for e in TRAIN_EXPERIMENTS for k in ("evaluations", "values", "runs")]
+def figure_files(name):
+    return [f"results/figures/{name}.{ext}" for ext in ("png", "pdf")]
+
+
+def table_files(name):
+    return [f"results/tables/{name}.{ext}" for ext in ("csv", "md")]
+
+
+# Every exhibit: its files, and the experiments it shows (built when any of them is enabled).
+EXHIBITS = [
+    (figure_files("fig7_learning_curve"), ["learning_curve"]),
+    (figure_files("fig8_ablations"), ["ablations"]),
+    (figure_files("fig9_ddpg"), ["ddpg_baseline"]),
+    (figure_files("fig6_policy_delay"), ["policy_delay"]),
+    (figure_files("poi_pairwise") + ["results/tables/poi_pairwise.csv"], ["returns_table"]),
+    (table_files("table3_returns") + table_files("table3_extended"), ["returns_table"]),
+    (table_files("reference_comparison"), ["returns_table"]),
+    (table_files("table1_hyperparameters") + table_files("table2_architecture"), ["returns_table"]),
+    (
+        [f"results/figures/{f}" for f in ("fig1_scene.png", "fig1_filmstrip.png", "fig1_reach.gif")],
+        ["learning_curve"],
+    ),
+    (figure_files("fig3_overestimation"), ["overestimation"]),
+    (figure_files("fig4_target_fixed_policy"), ["target_fixed_policy"]),
+    (figure_files("fig5_target_learned_policy"), ["target_learned_policy"]),
+    (figure_files("fig_delay_tau_grid") + table_files("table_delay_tau_grid"), ["delay_tau_grid"]),
+    (table_files("value_findings"), ["overestimation", "target_fixed_policy", "target_learned_policy"]),
+]
+
+
+def final_targets():
+    """The final targets (of `all`), every enabled experiment's runs, tidy tables and exhibits.
+
+    The run files are targets too: snakemake does not rebuild a deleted intermediate file while
+    everything downstream is up to date, so a deleted run would otherwise never be retrained.
+    """
+    runs = RUNS + study_grid.study_runs(config, PRESETS, kind="fixed_policy")
+    targets = [f for run in runs for f in run.files()]
+    targets += [f for e in study_grid.experiment_names(config) for f in tables(e).values()]
+    targets += [f for files, exps in EXHIBITS if any(map(enabled, exps)) for f in files]
+    return targets
 
 
 def train_extra_args(wildcards):

@@ -1,6 +1,13 @@
 # The study's other exhibits: Figure 1 (the Reacher-v5 scene and a trained TD3 policy reaching
 # its target) and Tables 1-2 (hyper-parameters and architectures, read from the runs' run.json).
 
+# Seconds each (8 rendered frames; two small tables): on a cluster they run on the submitting
+# host, which workflow/setup.sh gave the offscreen OpenGL libraries.
+localrules:
+    fig1_render,
+    tables_hyperparameters,
+
+
 
 rule fig1_render:
     input:
@@ -60,23 +67,3 @@ rule tables_hyperparameters:
         "results/logs/tables/tables_hyperparameters.log",
     script:
         "../scripts/table_hyperparameters.py"
-
-
-ALL_TARGETS += (
-    [
-        "results/figures/fig1_scene.png",
-        "results/figures/fig1_filmstrip.png",
-        "results/figures/fig1_reach.gif",
-    ]
-    if enabled("learning_curve")
-    else []
-)
-ALL_TARGETS += (
-    [
-        f"results/tables/{t}.{ext}"
-        for t in ("table1_hyperparameters", "table2_architecture")
-        for ext in ("csv", "md")
-    ]
-    if enabled("returns_table")
-    else []
-)

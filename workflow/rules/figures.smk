@@ -1,6 +1,18 @@
 # Figures and Table 3: one rule and one script per exhibit, each reading only the tidy tables of
 # its own experiment. Shared code (plotting.py, studystats.py, ...) is an input, so changing it
-# reruns these rules and nothing upstream.
+# reruns these rules and nothing upstream. `rule all`'s list of them: EXHIBITS in common.smk.
+
+# Seconds each: on a cluster they run on the submitting host, not as jobs of their own.
+localrules:
+    fig7_learning_curve,
+    fig8_ablations,
+    fig9_ddpg,
+    fig6_policy_delay,
+    table3_returns,
+    table3_extended,
+    poi_pairwise,
+    reference_comparison,
+
 
 
 rule fig7_learning_curve:
@@ -8,8 +20,6 @@ rule fig7_learning_curve:
         **curve_figure_rule_input("learning_curve"),
     output:
         **figure("fig7_learning_curve", "Learning curves"),
-    params:
-        reference_dir=lambda wildcards, input: os.path.dirname(input.references[0]),
     conda:
         "../envs/td3.yaml"
     log:
@@ -23,8 +33,6 @@ rule fig8_ablations:
         **curve_figure_rule_input("ablations"),
     output:
         **figure("fig8_ablations", "Learning curves"),
-    params:
-        reference_dir=lambda wildcards, input: os.path.dirname(input.references[0]),
     conda:
         "../envs/td3.yaml"
     log:
@@ -38,8 +46,6 @@ rule fig9_ddpg:
         **curve_figure_rule_input("ddpg_baseline"),
     output:
         **figure("fig9_ddpg", "Learning curves"),
-    params:
-        reference_dir=lambda wildcards, input: os.path.dirname(input.references[0]),
     conda:
         "../envs/td3.yaml"
     log:
@@ -53,8 +59,6 @@ rule fig6_policy_delay:
         **curve_figure_rule_input("policy_delay"),
     output:
         **figure("fig6_policy_delay", "Learning curves"),
-    params:
-        reference_dir=lambda wildcards, input: os.path.dirname(input.references[0]),
     conda:
         "../envs/td3.yaml"
     log:
@@ -137,7 +141,6 @@ rule reference_comparison:
         ),
         md="results/tables/reference_comparison.md",
     params:
-        reference_dir=lambda wildcards, input: os.path.dirname(input.references[0]),
         steps=SETTINGS["reference_steps"],
     conda:
         "../envs/td3.yaml"
@@ -145,31 +148,3 @@ rule reference_comparison:
         "results/logs/tables/reference_comparison.log",
     script:
         "../scripts/table_reference_comparison.py"
-
-
-# Figure -> experiment it shows; only enabled experiments are built by `rule all`.
-FIGURES = {
-    "fig7_learning_curve": "learning_curve",
-    "fig8_ablations": "ablations",
-    "fig9_ddpg": "ddpg_baseline",
-    "fig6_policy_delay": "policy_delay",
-    "poi_pairwise": "returns_table",
-}
-TABLES = {
-    "table3_returns": "returns_table",
-    "table3_extended": "returns_table",
-    "reference_comparison": "returns_table",
-}
-ALL_TARGETS += [
-    f"results/figures/{name}.{ext}"
-    for name, exp in FIGURES.items()
-    if enabled(exp)
-    for ext in ("png", "pdf")
-]
-ALL_TARGETS += [
-    f"results/tables/{name}.{ext}"
-    for name, exp in TABLES.items()
-    if enabled(exp)
-    for ext in ("csv", "md")
-]
-ALL_TARGETS += ["results/tables/poi_pairwise.csv"] if enabled("returns_table") else []

@@ -12,9 +12,18 @@
 include: "values_common.smk"
 
 
-rule train_fixed_policy:
-    # As rule train (same scale settings and measurement), with --fixed-actor: the actor (and its
-    # target) is the source run's final actor and never updates; only the critics learn.
+# Seconds each: on a cluster they run on the submitting host, not as jobs of their own.
+localrules:
+    fig3_overestimation,
+    fig4_target_fixed_policy,
+    fig5_target_learned_policy,
+    fig_delay_tau_grid,
+    value_findings,
+
+
+use rule train as train_fixed_policy with:
+    # As rule train (same scale settings, measurement and shell), plus --fixed-actor: the actor
+    # (and its target) is the source run's final actor and never updates; only the critics learn.
     input:
         actor=lambda wildcards: f"{fixed_actor_run(wildcards)}/actor.pt",
         source_run_json=lambda wildcards: f"{fixed_actor_run(wildcards)}/run.json",
@@ -29,23 +38,7 @@ rule train_fixed_policy:
     benchmark:
         f"results/benchmarks/train/{FIXED_RUN}.tsv"
     params:
-        out=lambda wildcards, output: os.path.dirname(output.run_json),
-        eval_every=SETTINGS["eval_every"],
-        measure_every=SETTINGS["measurement"]["measure_every"],
-        extra=train_extra_args,
-        device=config["device"],
-    threads: 1
-    conda:
-        "../envs/td3.yaml"
-    resources:
-        runtime=lambda wildcards: train_runtime_min(int(wildcards.steps)),
-        mem_mb=lambda wildcards: 1500 + int(wildcards.steps) // 500,
-    shell:
-        "python -m td3core train --method {wildcards.method} --seed {wildcards.seed}"
-        " --out {params.out} --total-steps {wildcards.steps}"
-        " --tau {wildcards.tau} --policy-delay {wildcards.d} --fixed-actor {input.actor}"
-        " --eval-every {params.eval_every} --measure-every {params.measure_every}"
-        " {params.extra} --threads {threads} --device {params.device} >> {log} 2>&1"
+        extra=fixed_policy_extra_args,
 
 
 rule fig3_overestimation:
@@ -114,7 +107,7 @@ rule fig_delay_tau_grid:
 FINDINGS_EXPERIMENTS = [
     e
     for e in ("overestimation", "target_fixed_policy", "target_learned_policy")
-    if value_enabled(e)
+    if enabled(e)
 ]
 
 
@@ -136,33 +129,3 @@ rule value_findings:
         "results/logs/tables/value_findings.log",
     script:
         "../scripts/table_value_findings.py"
-
-
-VALUE_FIGURES = {
-    "fig3_overestimation": "overestimation",
-    "fig4_target_fixed_policy": "target_fixed_policy",
-    "fig5_target_learned_policy": "target_learned_policy",
-    "fig_delay_tau_grid": "delay_tau_grid",
-}
-ALL_TARGETS += [
-    f"results/figures/{name}.{ext}"
-    for name, exp in VALUE_FIGURES.items()
-    if value_enabled(exp)
-    for ext in ("png", "pdf")
-]
-ALL_TARGETS += (
-    [f"results/tables/table_delay_tau_grid.{ext}" for ext in ("csv", "md")]
-    if value_enabled("delay_tau_grid")
-    else []
-)
-ALL_TARGETS += (
-    [f"results/tables/value_findings.{ext}" for ext in ("csv", "md")]
-    if FINDINGS_EXPERIMENTS
-    else []
-)
-# The fixed-policy experiment's own tidy tables (common.smk lists kind: train only).
-ALL_TARGETS += [
-    tables(e)[k]
-    for e in study_grid.experiment_names(config, kind="fixed_policy")
-    for k in ("evaluations", "values", "runs")
-]

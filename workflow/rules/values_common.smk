@@ -4,11 +4,6 @@ VALUE_CODE = PLOT_CODE + [os.path.join(SCRIPTS, f) for f in ("valuestats.py", "v
 VALUE_TABLE_CODE = TABLE_CODE + [os.path.join(SCRIPTS, "valuestats.py")]
 
 
-def value_enabled(experiment):
-    """Enabled experiments of any kind (common.enabled() knows only kind: train)."""
-    return experiment in study_grid.experiment_names(config)
-
-
 # Critic-only run folder -> folder of the run whose final actor it is trained towards.
 FIXED_ACTORS = {
     m.run.dir: m.actor_from.dir
@@ -23,6 +18,11 @@ def fixed_actor_run(wildcards):
     if run_dir not in FIXED_ACTORS:
         raise WorkflowError(f"{run_dir} is not a run of a fixed_policy experiment at this scale")
     return FIXED_ACTORS[run_dir]
+
+
+def fixed_policy_extra_args(wildcards, input):
+    """train_extra_args, plus the fixed actor (train_fixed_policy's input)."""
+    return f"{train_extra_args(wildcards)} --fixed-actor {input.actor}"
 
 
 def value_tables(experiment, kinds=("values", "runs")):

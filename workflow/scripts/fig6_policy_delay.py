@@ -8,7 +8,7 @@ import references
 
 sys.stderr = open(snakemake.log[0], "w")  # noqa: F821 (snakemake script)
 ev = pd.read_csv(snakemake.input.evaluations)  # noqa: F821
-refs = references.load_references(snakemake.params.reference_dir)  # noqa: F821
+refs = references.load_references(snakemake.input.references)  # noqa: F821
 groups = []
 for d in sorted(ev["d"].unique()):
     note = " (no delay)" if d == 1 else " (TD3 default)" if d == 2 else ""

@@ -8,7 +8,7 @@ import references
 
 sys.stderr = open(snakemake.log[0], "w")  # noqa: F821 (snakemake script)
 ev = pd.read_csv(snakemake.input.evaluations)  # noqa: F821
-refs = references.load_references(snakemake.params.reference_dir)  # noqa: F821
+refs = references.load_references(snakemake.input.references)  # noqa: F821
 methods = list(dict.fromkeys(ev["method"]))
 fig, ax = plotting.curve_figure(ev, plotting.method_groups(ev, methods),
                                 "TD3 against DDPG on Reacher-v5", refs, ("td3", "ddpg"))

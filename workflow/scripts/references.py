@@ -63,10 +63,13 @@ def load_reference(path) -> pd.DataFrame:
     return df[REFERENCE_COLUMNS].reset_index(drop=True)
 
 
-def load_references(directory=DEFAULT_DIR) -> pd.DataFrame:
-    """Load and concatenate every *.csv in ``directory`` (sorted by name, for determinism)."""
-    directory = Path(directory)
-    files = sorted(directory.glob("*.csv"))
+def load_references(source=DEFAULT_DIR) -> pd.DataFrame:
+    """Load and concatenate reference CSVs, sorted by name (for determinism): every *.csv in a
+    directory, or a list of files (a rule's declared input: the workflow passes those)."""
+    if isinstance(source, (str, Path)):
+        files = sorted(Path(source).glob("*.csv"))
+    else:
+        files = sorted(map(Path, source))
     if not files:
-        raise ValueError(f"no reference CSVs in {directory}")
+        raise ValueError(f"no reference CSVs in {source}")
     return pd.concat([load_reference(f) for f in files], ignore_index=True)

@@ -12,7 +12,7 @@ import references
 
 sys.stderr = open(snakemake.log[0], "w")  # noqa: F821 (snakemake script)
 ev = pd.read_csv(snakemake.input.evaluations)  # noqa: F821
-refs = references.load_references(snakemake.params.reference_dir)  # noqa: F821
+refs = references.load_references(snakemake.input.references)  # noqa: F821
 table = comparison_tables.reference_comparison(ev[["method", "seed", "step", "mean_return"]], refs,
                                                steps=tuple(snakemake.params.steps))  # noqa: F821
 table.to_csv(snakemake.output.csv, index=False)  # noqa: F821

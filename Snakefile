@@ -18,6 +18,12 @@ include: "workflow/rules/report.smk"
 include: "workflow/rules/values.smk"
 
 
+# Before the first job, never for dry runs, --lint or "Nothing to be done": what this invocation
+# costs, so that a bare `snakemake --cores 2` (the paper scale: days) can be stopped at once.
+onstart:
+    announce_cost()
+
+
 localrules:
     all,
 

@@ -178,6 +178,7 @@ def test_paper_dry_run_schedules_each_run_once(tmp_path, presets):
     if not (REPO / "workflow" / "rules" / "values.smk").exists():
         fixed = set()
     _, out = snakemake("-n", "--config", "scale=paper", workdir=tmp_path)
+    assert "td3-reacher: the study" not in out   # the cost is said before real runs only
     dirs = planned_train_dirs(out)
     assert len(dirs) == len(set(dirs)), "a run is scheduled twice"
     assert set(dirs) == train | fixed
@@ -215,8 +216,9 @@ def smoke(tmp_path_factory):
     workdir = tmp_path_factory.mktemp("smoke")
     (workdir / "config.snapshot.yaml").write_text((REPO / "config.yaml").read_text())
     t0 = time.time()
-    snakemake("--cores", "2", *smoke_config(workdir), workdir=workdir)
+    _, out = snakemake("--cores", "2", *smoke_config(workdir), workdir=workdir)
     print(f"smoke scale end to end: {time.time() - t0:.0f} s")
+    (workdir / "snakemake.out").write_text(out)
     return workdir
 
 
@@ -292,6 +294,16 @@ def test_smoke_table3_matches_the_run_outputs(smoke, presets):
         assert row["last10_mean"] == pytest.approx(last.mean())
         assert row["last10_std"] == pytest.approx(last.std())
         assert row["n_seeds"] == len(curves)
+
+
+@pytest.mark.slow
+def test_the_cost_is_said_before_the_first_job(smoke, presets):
+    out = (smoke / "snakemake.out").read_text()
+    cfg = smoke_study(smoke)
+    n = len(study_grid.study_runs(cfg, presets)) + len(study_grid.study_runs(cfg, presets, kind="fixed_policy"))
+    said = out.index(f"td3-reacher: the study at scale smoke: {n} training runs")
+    assert f"0 finished, {n} to train" in out and "wall on 2 parallel job(s)" in out
+    assert said < out.index("rule train:"), "the cost comes after the first job"
 
 
 @pytest.mark.slow

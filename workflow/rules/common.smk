@@ -12,6 +12,7 @@ min_version("9.0")
 REPO = workflow.basedir
 # study_grid and the figure scripts' helpers live in workflow/scripts/.
 sys.path.insert(0, os.path.join(REPO, "workflow", "scripts"))
+import study_cost
 import study_grid
 
 
@@ -115,6 +116,14 @@ def final_targets():
     targets += [f for e in study_grid.experiment_names(config) for f in tables(e).values()]
     targets += [f for files, exps in EXHIBITS if any(map(enabled, exps)) for f in files]
     return targets
+
+
+def announce_cost():
+    """Print the scale, the runs and their estimated wall time (study_cost.announcement)."""
+    if workflow.remote_exec or workflow.subprocess_exec:
+        return  # a job of a cluster run, not the invocation the user started
+    parallel = workflow.cores if workflow.local_exec else workflow.nodes
+    print(study_cost.announcement(config, PRESETS, parallel), file=sys.stderr, flush=True)
 
 
 def train_extra_args(wildcards):

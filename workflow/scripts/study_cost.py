@@ -53,6 +53,38 @@ def cost(config: dict, presets: dict, scale: str) -> dict:
     }
 
 
+def throughput(results: Path, steps_per_second: float | None = None) -> tuple[float, str]:
+    """(steps per second per core, where that number comes from)."""
+    if steps_per_second:
+        return steps_per_second, "given with --steps-per-second"
+    sps, n = measured_throughput(results)
+    if sps is None:
+        return study_grid.DEFAULT_STEPS_PER_SECOND, f"the planning default (no finished runs under {results}/runs)"
+    return sps, f"measured in {n} finished run(s) under {results}/runs"
+
+
+def announcement(config: dict, presets: dict, parallel: int, results: Path = Path("results")) -> str:
+    """What the workflow prints before its first job: scale, runs, estimated wall time.
+
+    Runs whose run.json exists are finished; the others are costed at their full step count, on
+    `parallel` jobs of one core each (the wall time is at least the longest single run).
+    """
+    scale = config["scale"]
+    runs = (study_grid.study_runs(config, presets, scale, kind="train")
+            + study_grid.study_runs(config, presets, scale, kind="fixed_policy"))
+    todo = [r.steps for r in runs if not Path(r.dir, "run.json").exists()]
+    sps, source = throughput(results)
+    parallel = max(1, int(parallel))
+    wall_h = max(sum(todo) / parallel, max(todo, default=0)) / sps / 3600
+    wall = f"{wall_h:,.1f} h" if wall_h >= 1 else f"{wall_h * 60:.0f} min"
+    return (f"td3-reacher: the study at scale {scale}: {len(runs)} training runs, {sum(r.steps for r in runs):,} "
+            f"environment steps; {len(runs) - len(todo)} finished, {len(todo)} to train: about "
+            f"{wall} wall on {parallel} parallel job(s) ({sum(todo) / sps / 3600:,.1f} core-hours at "
+            f"{sps:.0f} steps/s per core, {source}).\n"
+            "td3-reacher: not the scale you meant? Stop now (Ctrl-C) and choose one with "
+            "--config scale=paper|quick|smoke.")
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--scale", choices=study_grid.SCALES, help="default: config.yaml's scale")
@@ -71,15 +103,7 @@ def main(argv=None) -> int:
         return 2
     scale = config["scale"]
     c = cost(config, study_grid.load_presets(), scale)
-    if args.steps_per_second:
-        sps, source = args.steps_per_second, "given with --steps-per-second"
-    else:
-        sps, n = measured_throughput(args.results)
-        if sps is None:
-            sps = study_grid.DEFAULT_STEPS_PER_SECOND
-            source = "default (no finished runs under results/runs)"
-        else:
-            source = f"measured in {n} finished run(s) under {args.results}/runs"
+    sps, source = throughput(args.results, args.steps_per_second)
     core_hours = c["steps"] / sps / 3600
     print(f"scale {scale}: {c['runs']} runs after de-duplication "
           f"({c['cells']} experiment cells; {c['train_runs']} training runs"

@@ -113,6 +113,11 @@ def test_fmt_float_is_stable():
     (lambda c: c["scales"]["quick"].update(eval_every=1.5), "scales.quick.eval_every"),
     (lambda c: c["experiments"]["policy_delay"].update(tau=[2]), "experiments.policy_delay.tau[0]"),
     (lambda c: c.update(scale="huge"), "scale"),
+    # options that would be accepted and then ignored, or fail late
+    (lambda c: c["experiments"]["ablations"].update(actor_from="learning_curve"),
+     "experiments.ablations.actor_from: only for kind: fixed_policy"),
+    (lambda c: c["experiments"]["target_fixed_policy"]["seeds"].update(smoke=5),
+     "experiments.target_fixed_policy.seeds.smoke: 5 seeds, but actor_from 'learning_curve' has only 2"),
 ])
 def test_check_config_names_the_key(mutate, needle):
     cfg = yaml.safe_load((REPO / "config.yaml").read_text())

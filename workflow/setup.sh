@@ -53,6 +53,8 @@ if [ ! -x "$VENV/bin/python" ]; then
   fi
   echo "setup: creating $VENV with $("$PY" -c 'import sys; print(sys.executable)')"
   "$PY" -m venv "$VENV"
+elif [ -n "${TD3_PYTHON:-}" ]; then
+  echo "setup: $VENV exists (Python $("$VENV/bin/python" -c 'import platform; print(platform.python_version())')); TD3_PYTHON=$TD3_PYTHON is not used: rm -rf $VENV to rebuild with it" >&2
 fi
 
 STAMP=$VENV/.lock.sha256

@@ -65,7 +65,9 @@ $defs:
         type: boolean
         default: true
       actor_from:
-        description: fixed_policy only; experiment whose td3 run with the same seed provides the actor
+        description: >
+          fixed_policy only (an error elsewhere); experiment whose first method's run with the same
+          seed provides the actor (td3 in config.yaml); it needs at least as many seeds
         type: string
       methods:
         type: array

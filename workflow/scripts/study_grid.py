@@ -207,10 +207,24 @@ def check_config(config: dict, schema_path: Path = SCHEMA) -> None:
             if isinstance(method, str) and method not in METHOD_ORDER:
                 problems.append(f"experiments.{name}.methods[{i}]: unknown method {method!r} "
                                 f"(methods: {', '.join(METHOD_ORDER)})")
-        if isinstance(exp, dict) and exp.get("kind") == "fixed_policy":
-            src = exp.get("actor_from")
-            if src not in exps:
-                problems.append(f"experiments.{name}.actor_from: {src!r} is not an experiment")
+        if not isinstance(exp, dict):
+            continue
+        if exp.get("kind") != "fixed_policy":
+            if "actor_from" in exp:  # would be ignored
+                problems.append(f"experiments.{name}.actor_from: only for kind: fixed_policy")
+            continue
+        src = exp.get("actor_from")
+        if src not in exps:
+            problems.append(f"experiments.{name}.actor_from: {src!r} is not an experiment")
+            continue
+        # Each seed's actor comes from the same seed of the source (its first method).
+        seeds, src_seeds = exp.get("seeds"), exps[src].get("seeds") if isinstance(exps[src], dict) else None
+        if isinstance(seeds, dict) and isinstance(src_seeds, dict):
+            for scale, n in seeds.items():
+                have = src_seeds.get(scale)
+                if isinstance(n, int) and isinstance(have, int) and n > have:
+                    problems.append(f"experiments.{name}.seeds.{scale}: {n} seeds, but actor_from "
+                                    f"{src!r} has only {have} at that scale")
     if problems:
         raise ConfigError("invalid config:\n  " + "\n  ".join(problems))
 

@@ -6,6 +6,7 @@
 #
 # config.yaml -> common.smk (experiments -> de-duplicated runs) -> train -> aggregate -> figures.
 
+
 configfile: os.path.join(workflow.basedir, "config.yaml")
 
 

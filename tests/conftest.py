@@ -1,4 +1,5 @@
 """Shared pytest setup."""
+
 import sys
 from pathlib import Path
 

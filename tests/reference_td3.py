@@ -47,8 +47,9 @@ class ReferenceTD3:
                         lin.weight.copy_(src.weights[l][h].t())
                         lin.bias.copy_(src.biases[l][h, 0])
         self.actor_opt = torch.optim.Adam(self.actor.parameters(), lr=cfg.actor_lr)
-        self.critic_opt = torch.optim.Adam([p for n in self.critics for p in n.parameters()], lr=cfg.critic_lr,
-                                           weight_decay=cfg.critic_weight_decay)
+        self.critic_opt = torch.optim.Adam(
+            [p for n in self.critics for p in n.parameters()], lr=cfg.critic_lr, weight_decay=cfg.critic_weight_decay
+        )
         self.it = 0
 
     def train(self, b, noise):

@@ -1,5 +1,6 @@
 """environment.lock is the one source of versions: the conda env of the rules and pyproject.toml
 must not pin anything else (issue 12)."""
+
 from __future__ import annotations
 
 import re
@@ -36,8 +37,9 @@ def test_conda_env_pins_equal_the_lock():
         name, sep, version = pin.partition("==")
         assert sep, f"workflow/envs/td3.yaml: {pin!r} is not pinned with =="
         assert norm(name) in lock, f"workflow/envs/td3.yaml: {name} is not in environment.lock"
-        assert version == lock[norm(name)], \
+        assert version == lock[norm(name)], (
             f"workflow/envs/td3.yaml pins {name}=={version}, environment.lock {lock[norm(name)]}"
+        )
 
 
 def test_pyproject_names_its_dependencies_without_versions():

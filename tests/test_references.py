@@ -1,4 +1,5 @@
 """The shipped reference CSVs load, validate, and reproduce the published summary numbers."""
+
 import numpy as np
 import pytest
 
@@ -11,8 +12,7 @@ SHIPPED = references.DEFAULT_DIR
 def test_shipped_references_load_with_types():
     df = references.load_references(SHIPPED)
     assert list(df.columns) == references.REFERENCE_COLUMNS
-    assert set(zip(df.source, df.algorithm)) >= {("sfujim", "td3"), ("tianshou", "td3"),
-                                                 ("tianshou", "ddpg")}
+    assert set(zip(df.source, df.algorithm)) >= {("sfujim", "td3"), ("tianshou", "td3"), ("tianshou", "ddpg")}
     assert df["seed"].dtype == np.int64 and df["step"].dtype == np.int64
     assert df["mean_return"].dtype == np.float64
     # ten seeds per curve, each with the same evaluation schedule
@@ -39,19 +39,20 @@ def test_tianshou_curves_match_readme_means_at_500k():
         assert round(df[df.step == 500000]["mean_return"].mean(), 2) == expected
 
 
-GOOD = ("source,algorithm,env,seed,step,mean_return\n"
-        "x,td3,Reacher-v2,0,0,-10.5\n"
-        "x,td3,Reacher-v2,0,5000,-5.25\n")
+GOOD = "source,algorithm,env,seed,step,mean_return\nx,td3,Reacher-v2,0,0,-10.5\nx,td3,Reacher-v2,0,5000,-5.25\n"
 
 
-@pytest.mark.parametrize("name, text, problem", [
-    ("missing_col.csv", GOOD.replace(",mean_return", ""), "missing column"),
-    ("non_numeric.csv", GOOD.replace("-5.25", "oops"), "non-numeric"),
-    ("bad_step.csv", GOOD.replace(",5000,", ",5k,"), "step"),
-    ("empty.csv", "", "empty"),
-    ("header_only.csv", GOOD.split("\n")[0] + "\n", "no rows"),
-    ("duplicate.csv", GOOD + "x,td3,Reacher-v2,0,0,-9\n", "duplicate"),
-])
+@pytest.mark.parametrize(
+    "name, text, problem",
+    [
+        ("missing_col.csv", GOOD.replace(",mean_return", ""), "missing column"),
+        ("non_numeric.csv", GOOD.replace("-5.25", "oops"), "non-numeric"),
+        ("bad_step.csv", GOOD.replace(",5000,", ",5k,"), "step"),
+        ("empty.csv", "", "empty"),
+        ("header_only.csv", GOOD.split("\n")[0] + "\n", "no rows"),
+        ("duplicate.csv", GOOD + "x,td3,Reacher-v2,0,0,-9\n", "duplicate"),
+    ],
+)
 def test_malformed_reference_rejected_naming_file(tmp_path, name, text, problem):
     path = tmp_path / name
     path.write_text(text)

@@ -1,4 +1,5 @@
 """Known-answer tests for studystats and comparison_tables on synthetic curves."""
+
 import time
 
 import numpy as np
@@ -14,18 +15,19 @@ def curves_from(matrix, steps=None):
     """Tidy curves from a seeds x evaluations matrix."""
     matrix = np.asarray(matrix, dtype=float)
     steps = np.arange(matrix.shape[1]) * 5000 if steps is None else np.asarray(steps)
-    return pd.DataFrame([(s, int(steps[j]), matrix[s, j])
-                         for s in range(matrix.shape[0]) for j in range(matrix.shape[1])],
-                        columns=["seed", "step", "mean_return"])
+    return pd.DataFrame(
+        [(s, int(steps[j]), matrix[s, j]) for s in range(matrix.shape[0]) for j in range(matrix.shape[1])],
+        columns=["seed", "step", "mean_return"],
+    )
 
 
 # --------------------------------------------------------------------- max average return
 
+
 def test_max_average_return_picks_best_mean_step_and_population_std():
     # Seed means per step: -10, -4, -6. Step 5000 wins; a single seed's higher peak at
     # 10000 (-1) must not decide it.
-    m = [[-10, -3, -1],
-         [-10, -5, -11]]
+    m = [[-10, -3, -1], [-10, -5, -11]]
     r = studystats.max_average_return(curves_from(m))
     assert r["step"] == 5000
     assert r["value"] == pytest.approx(-4.0)
@@ -51,8 +53,7 @@ def test_max_average_return_rejects_duplicates():
 
 
 def test_last_k_mean_uses_each_seeds_last_k():
-    m = [[0, 0, 1, 3],
-         [0, 0, 5, 7]]
+    m = [[0, 0, 1, 3], [0, 0, 5, 7]]
     r = studystats.last_k_mean(curves_from(m), k=2)
     np.testing.assert_allclose(r["per_seed"], [2.0, 6.0])
     assert r["value"] == pytest.approx(4.0)
@@ -62,11 +63,12 @@ def test_last_k_mean_uses_each_seeds_last_k():
 
 # --------------------------------------------------------------------- IQM
 
+
 def test_iqm_equals_hand_trimmed_mean():
     x = np.array([9.0, -100.0, 3.0, 4.0, 1.0, 2.0, 50.0, 5.0])
-    s = np.sort(x)                      # -100 1 2 3 4 5 9 50
-    q = len(s) // 4                     # drop two from each end
-    hand = s[q:len(s) - q].mean()       # (2 + 3 + 4 + 5) / 4
+    s = np.sort(x)  # -100 1 2 3 4 5 9 50
+    q = len(s) // 4  # drop two from each end
+    hand = s[q : len(s) - q].mean()  # (2 + 3 + 4 + 5) / 4
     assert hand == pytest.approx(3.5)
     assert studystats.iqm(x) == pytest.approx(hand)
 
@@ -96,6 +98,7 @@ def test_ci_width_shrinks_with_more_seeds():
 
 # --------------------------------------------------------------------- PoI
 
+
 def test_poi_dominated_identical_and_reversed():
     a, b = [5.0, 6.0, 7.0], [1.0, 2.0, 3.0]
     assert studystats.probability_of_improvement(a, b) == 1.0
@@ -105,7 +108,7 @@ def test_poi_dominated_identical_and_reversed():
 
 def test_poi_matches_mann_whitney_u_with_ties():
     rng = np.random.default_rng(11)
-    a = rng.integers(0, 5, size=9).astype(float)   # small integers: many ties
+    a = rng.integers(0, 5, size=9).astype(float)  # small integers: many ties
     b = rng.integers(0, 5, size=7).astype(float)
     u = stats.mannwhitneyu(a, b).statistic
     assert studystats.probability_of_improvement(a, b) == pytest.approx(u / (len(a) * len(b)))
@@ -121,6 +124,7 @@ def test_poi_ci_degenerate_and_overlapping():
 
 
 # --------------------------------------------------------------------- bands
+
 
 def test_mean_ci_band_contains_mean_and_is_fast():
     rng = np.random.default_rng(2)
@@ -153,6 +157,7 @@ def test_mean_ci_band_one_seed_collapses_and_counts_seeds_per_step():
 
 # --------------------------------------------------------------------- tables
 
+
 def study(rng, methods):
     frames = []
     for method, mu in methods.items():
@@ -180,16 +185,23 @@ def test_returns_table_and_pairwise_poi():
 
 
 def test_reference_comparison_only_at_reached_steps():
-    ours = pd.concat([
-        curves_from([[-5.0, -4.0, -3.0], [-7.0, -6.0, -5.0]], steps=[0, 100000, 200000])
-        .assign(method="td3"),
-        curves_from([[-9.0, -9.0]], steps=[0, 100000]).assign(method="ourddpg"),
-    ], ignore_index=True)
-    refs = pd.DataFrame({
-        "source": "pub", "algorithm": ["td3"] * 4 + ["ddpg"] * 2, "env": "Reacher-v2",
-        "seed": [0, 1, 0, 1, 0, 0], "step": [100000, 100000, 200000, 200000, 100000, 200000],
-        "mean_return": [-4.0, -2.0, -3.0, -3.0, -8.0, -7.0],
-    })
+    ours = pd.concat(
+        [
+            curves_from([[-5.0, -4.0, -3.0], [-7.0, -6.0, -5.0]], steps=[0, 100000, 200000]).assign(method="td3"),
+            curves_from([[-9.0, -9.0]], steps=[0, 100000]).assign(method="ourddpg"),
+        ],
+        ignore_index=True,
+    )
+    refs = pd.DataFrame(
+        {
+            "source": "pub",
+            "algorithm": ["td3"] * 4 + ["ddpg"] * 2,
+            "env": "Reacher-v2",
+            "seed": [0, 1, 0, 1, 0, 0],
+            "step": [100000, 100000, 200000, 200000, 100000, 200000],
+            "mean_return": [-4.0, -2.0, -3.0, -3.0, -8.0, -7.0],
+        }
+    )
     out = comparison_tables.reference_comparison(ours, refs, steps=(100000, 200000, 500000))
     got = out.set_index(["method", "step"])
     assert sorted(got.index) == [("ourddpg", 100000), ("td3", 100000), ("td3", 200000)]

@@ -5,6 +5,7 @@ diverged runs (huge and non-finite values); the grid and the findings table are 
 numbers computed here by hand. One test trains a tiny run that diverges (--divergence-bound
 1e-3) and feeds its folder through the aggregation, Figure 5 and the findings table.
 """
+
 from __future__ import annotations
 
 import json
@@ -29,36 +30,61 @@ import td3core.config
 import valuestats
 
 REPO = Path(__file__).resolve().parents[1]
-KINDS = ["estimate_q1", "estimate_min", "estimate_q1_paired", "estimate_min_paired", "true_value",
-         "true_value_episode"]
+KINDS = ["estimate_q1", "estimate_min", "estimate_q1_paired", "estimate_min_paired", "true_value", "true_value_episode"]
 MEASURE = [1000, 2000, 3000, 4000]
 
 
-def cell_rows(experiment, method, tau, d, seed, steps=4000, true=-10.0, bias=2.0, diverge_at=None,
-              blowup=False):
+def cell_rows(experiment, method, tau, d, seed, steps=4000, true=-10.0, bias=2.0, diverge_at=None, blowup=False):
     """values rows of one run: true value `true`, estimates true + bias (q1 a bit higher)."""
     rows = []
     steps_measured = [s for s in MEASURE if diverge_at is None or s < diverge_at]
     for step in steps_measured:
         tv = true + 0.1 * seed + step / 4000
         est = tv + bias
-        vals = {"estimate_q1": est + 0.5, "estimate_min": est, "estimate_q1_paired": est + 0.5,
-                "estimate_min_paired": est, "true_value": tv, "true_value_episode": tv / 5}
-        if blowup and step == steps_measured[-1]:   # the blow-up just before the run stopped
-            vals.update(estimate_q1=float("inf"), estimate_min=1e9, estimate_q1_paired=1e9,
-                        estimate_min_paired=1e9)
-        rows += [dict(experiment=experiment, method=method, run_method=method, tau=tau, d=d, steps=steps,
-                      seed=seed, step=step, kind=k, value=vals[k]) for k in KINDS]
+        vals = {
+            "estimate_q1": est + 0.5,
+            "estimate_min": est,
+            "estimate_q1_paired": est + 0.5,
+            "estimate_min_paired": est,
+            "true_value": tv,
+            "true_value_episode": tv / 5,
+        }
+        if blowup and step == steps_measured[-1]:  # the blow-up just before the run stopped
+            vals.update(estimate_q1=float("inf"), estimate_min=1e9, estimate_q1_paired=1e9, estimate_min_paired=1e9)
+        rows += [
+            dict(
+                experiment=experiment,
+                method=method,
+                run_method=method,
+                tau=tau,
+                d=d,
+                steps=steps,
+                seed=seed,
+                step=step,
+                kind=k,
+                value=vals[k],
+            )
+            for k in KINDS
+        ]
     return rows
 
 
 def run_row(experiment, method, tau, d, seed, steps=4000, diverge_at=None):
-    return {"experiment": experiment, "method": method, "run_method": method, "tau": tau, "d": d, "steps": steps,
-            "seed": seed, "run_dir": f"results/runs/{method}/tau{tau}_d{d}/steps{steps}/seed{seed}",
-            "diverged": diverge_at is not None, "diverged_step": diverge_at,
-            "completed_steps": diverge_at or steps,
-            # as aggregate_runs.py flattens run.json's config
-            "config.clipped_double_q": td3core.config.resolve(method).clipped_double_q}
+    return {
+        "experiment": experiment,
+        "method": method,
+        "run_method": method,
+        "tau": tau,
+        "d": d,
+        "steps": steps,
+        "seed": seed,
+        "run_dir": f"results/runs/{method}/tau{tau}_d{d}/steps{steps}/seed{seed}",
+        "diverged": diverge_at is not None,
+        "diverged_step": diverge_at,
+        "completed_steps": diverge_at or steps,
+        # as aggregate_runs.py flattens run.json's config
+        "config.clipped_double_q": td3core.config.resolve(method).clipped_double_q,
+    }
 
 
 def tables(experiment, cells):
@@ -84,6 +110,7 @@ def assert_figure(tmp_path, name) -> list[dict]:
 
 # ----------------------------------------------------------------------------- figures
 
+
 def test_fig3_with_a_diverged_single_critic_run(tmp_path):
     cells = [("td3", 0.005, 2, s, dict(bias=-1.0)) for s in range(3)]
     cells += [("ourddpg", 0.005, 1, s, dict(bias=3.0)) for s in range(2)]
@@ -94,8 +121,11 @@ def test_fig3_with_a_diverged_single_critic_run(tmp_path):
     td3, ddpg, bias = assert_figure(tmp_path, "f3")
     assert (td3["title"], ddpg["title"]) == ("TD3", "OurDDPG")
     # Twin critics (TD3) show min(Q1, Q2) and Q1; the single critic Q; both the true value.
-    assert td3["legend"][:3] == ["estimate: min(Q1, Q2) (CDQ target) (n=3)", "estimate: Q1 alone (n=3)",
-                                 "true value (discounted MC return) (n=3)"]
+    assert td3["legend"][:3] == [
+        "estimate: min(Q1, Q2) (CDQ target) (n=3)",
+        "estimate: Q1 alone (n=3)",
+        "true value (discounted MC return) (n=3)",
+    ]
     assert ddpg["legend"][:2] == ["estimate: Q (single critic) (n=3)", "true value (discounted MC return) (n=3)"]
     assert ddpg["legend"][-1].startswith("diverged run") and ddpg["legend"][-1].endswith("(1)")
     assert bias["legend"] == ["TD3: min(Q1, Q2) (n=3)", "TD3: Q1 alone (n=3)", "OurDDPG: Q (n=3)"]
@@ -103,7 +133,7 @@ def test_fig3_with_a_diverged_single_critic_run(tmp_path):
 
 def test_fig3_reads_twin_critics_from_the_runs_config_not_the_name(tmp_path):
     values, runs = tables("overestimation", [("td3", 0.005, 2, 0, {}), ("ourddpg", 0.005, 1, 0, {})])
-    runs["config.clipped_double_q"] = [False, True]   # as if the presets were the other way round
+    runs["config.clipped_double_q"] = [False, True]  # as if the presets were the other way round
     fig3_overestimation.make_figure(values, roundtrip(runs, tmp_path / "r.csv"), str(tmp_path / "f3.png"))
     td3, ddpg, _ = plotting.read_drawn(str(tmp_path / "f3.png"))
     assert td3["legend"][0] == "estimate: Q (single critic) (n=1)"
@@ -113,11 +143,18 @@ def test_fig3_reads_twin_critics_from_the_runs_config_not_the_name(tmp_path):
 
 
 def test_fig4_fixed_policy_per_tau(tmp_path):
-    cells = [("td3", tau, 2, s, dict(bias=b)) for tau, b in [(1.0, 4.0), (0.1, 1.0), (0.01, 0.3), (0.005, 0.1)]
-             for s in range(2)]
+    cells = [
+        ("td3", tau, 2, s, dict(bias=b))
+        for tau, b in [(1.0, 4.0), (0.1, 1.0), (0.01, 0.3), (0.005, 0.1)]
+        for s in range(2)
+    ]
     values, runs = tables("target_fixed_policy", cells)
-    fig4_target_fixed_policy.make_figure(roundtrip(values, tmp_path / "v.csv"), roundtrip(runs, tmp_path / "r.csv"),
-                                         str(tmp_path / "f4.png"), str(tmp_path / "f4.pdf"))
+    fig4_target_fixed_policy.make_figure(
+        roundtrip(values, tmp_path / "v.csv"),
+        roundtrip(runs, tmp_path / "r.csv"),
+        str(tmp_path / "f4.png"),
+        str(tmp_path / "f4.pdf"),
+    )
     est, bias = assert_figure(tmp_path, "f4")
     taus = ["1", "0.1", "0.01", "0.005"]
     assert est["legend"] == [f"estimate, τ = {t} (n=2)" for t in taus] + ["true value of the fixed policy (n=2)"]
@@ -125,22 +162,28 @@ def test_fig4_fixed_policy_per_tau(tmp_path):
 
 
 def test_fig5_marks_diverged_runs(tmp_path):
-    cells = [("ourddpg", 1.0, 1, 0, dict(bias=50.0, diverge_at=3000, blowup=True)),
-             ("ourddpg", 1.0, 1, 1, dict(bias=5.0, diverge_at=1000)),   # diverged before any measurement
-             ("ourddpg", 0.1, 1, 0, dict(bias=1.0)), ("ourddpg", 0.01, 1, 0, dict(bias=0.5))]
+    cells = [
+        ("ourddpg", 1.0, 1, 0, dict(bias=50.0, diverge_at=3000, blowup=True)),
+        ("ourddpg", 1.0, 1, 1, dict(bias=5.0, diverge_at=1000)),  # diverged before any measurement
+        ("ourddpg", 0.1, 1, 0, dict(bias=1.0)),
+        ("ourddpg", 0.01, 1, 0, dict(bias=0.5)),
+    ]
     values, runs = tables("target_learned_policy", cells)
     values, runs = roundtrip(values, tmp_path / "v.csv"), roundtrip(runs, tmp_path / "r.csv")
     assert not np.isfinite(values["value"]).all() and values["value"].abs().max() >= 1e9
     fig5_target_learned_policy.make_figure(values, runs, str(tmp_path / "f5.png"), str(tmp_path / "f5.pdf"))
     est, bias = assert_figure(tmp_path, "f5")
     assert est["legend"][0] == "estimate, τ = 1, 2/2 diverged (n=1)"
-    assert [t for t in est["legend"] if t.startswith("estimate")][1:] == ["estimate, τ = 0.1 (n=1)",
-                                                                          "estimate, τ = 0.01 (n=1)"]
-    for ax in (est, bias):   # both runs of tau = 1 marked
+    assert [t for t in est["legend"] if t.startswith("estimate")][1:] == [
+        "estimate, τ = 0.1 (n=1)",
+        "estimate, τ = 0.01 (n=1)",
+    ]
+    for ax in (est, bias):  # both runs of tau = 1 marked
         assert ax["legend"][-1].startswith("diverged run") and ax["legend"][-1].endswith("(2)")
 
 
 # ----------------------------------------------------------------------------- grid
+
 
 def grid_inputs():
     """2 x 2 grid, 2 seeds; cell (d=2, tau=0.01) seed 1 diverged at step 3000."""
@@ -152,9 +195,20 @@ def grid_inputs():
                 cells.append(("td3", tau, d, seed, dict(bias=d * 10 + tau * 100 + seed, diverge_at=div)))
                 last = div or 10000
                 for step in range(0, last + 1, 1000):
-                    evals.append(dict(experiment="delay_tau_grid", method="td3", run_method="td3", tau=tau, d=d,
-                                      steps=10000, seed=seed, step=step, mean_return=-(step / 1000) - d - seed,
-                                      std_return=0.0))
+                    evals.append(
+                        dict(
+                            experiment="delay_tau_grid",
+                            method="td3",
+                            run_method="td3",
+                            tau=tau,
+                            d=d,
+                            steps=10000,
+                            seed=seed,
+                            step=step,
+                            mean_return=-(step / 1000) - d - seed,
+                            std_return=0.0,
+                        )
+                    )
     values, runs = tables("delay_tau_grid", cells)
     return pd.DataFrame(evals), values, runs
 
@@ -183,24 +237,29 @@ def test_grid_picks_the_right_cells(tmp_path):
     out = {k: str(tmp_path / f"grid.{k}") for k in ("png", "pdf", "csv", "md")}
     fig_delay_tau_grid.make_outputs(ev, values, runs, out["png"], out["pdf"], out["csv"], out["md"])
     heat_maps = [ax for ax in assert_figure(tmp_path, "grid") if ax["images"]]
-    assert [ax["title"].split(" (")[0].split(":")[0] for ax in heat_maps] == ["final return",
-                                                                              "final estimation error"]
+    assert [ax["title"].split(" (")[0].split(":")[0] for ax in heat_maps] == ["final return", "final estimation error"]
     assert len(pd.read_csv(out["csv"])) == 4 and "n_diverged" in Path(out["md"]).read_text()
 
 
 # ----------------------------------------------------------------------------- findings
 
+
 def test_findings_bias_is_estimate_minus_true_value(tmp_path):
     cells = [("td3", 0.005, 2, s, dict(bias=-0.5 + 0.2 * s)) for s in range(3)]
     cells += [("ourddpg", 0.005, 1, s, dict(bias=2.0 + s)) for s in range(2)]
     values, runs = tables("overestimation", cells)
-    lp_values, lp_runs = tables("target_learned_policy", [
-        ("ourddpg", 1.0, 1, 0, dict(bias=100.0, diverge_at=3000)), ("ourddpg", 0.01, 1, 0, dict(bias=1.0))])
+    lp_values, lp_runs = tables(
+        "target_learned_policy",
+        [("ourddpg", 1.0, 1, 0, dict(bias=100.0, diverge_at=3000)), ("ourddpg", 0.01, 1, 0, dict(bias=1.0))],
+    )
     t = table_value_findings.table([values, lp_values], [runs, lp_runs])
     for _, row in t.iterrows():
         raw = pd.concat([values, lp_values])
-        raw = raw[(raw["experiment"] == row["experiment"]) & (raw["method"] == row["method"])
-                  & np.isclose(raw["tau"], row["tau"])]
+        raw = raw[
+            (raw["experiment"] == row["experiment"])
+            & (raw["method"] == row["method"])
+            & np.isclose(raw["tau"], row["tau"])
+        ]
         # Each seed's last measurement (diverged runs stop early), then the mean over seeds.
         last = raw[raw["step"] == raw.groupby("seed")["step"].transform("max")]
         est = last[last["kind"] == "estimate_min_paired"]["value"].mean()
@@ -227,7 +286,7 @@ def test_measurement_off_gives_empty_but_valid_exhibits(tmp_path):
     values, runs = tables("overestimation", [("td3", 0.005, 2, 0, {}), ("ourddpg", 0.005, 1, 0, {})])
     empty = values.iloc[0:0]
     fig3_overestimation.make_figure(empty, runs, str(tmp_path / "f3.png"), str(tmp_path / "f3.pdf"))
-    assert [ax["lines"] for ax in assert_figure(tmp_path, "f3")] == [0, 0, 1]   # only the zero line
+    assert [ax["lines"] for ax in assert_figure(tmp_path, "f3")] == [0, 0, 1]  # only the zero line
     t = table_value_findings.table([empty], [runs])
     assert list(t["n_measured"]) == [0, 0] and t["bias"].isna().all()
     table_value_findings.write(t, str(tmp_path / "f.csv"), str(tmp_path / "f.md"))
@@ -239,21 +298,67 @@ def test_measurement_off_gives_empty_but_valid_exhibits(tmp_path):
 
 # ----------------------------------------------------------------------------- a real diverged run
 
+
 def test_a_diverged_run_is_recorded_and_goes_through_figure_and_table(tmp_path, monkeypatch):
     """A tiny run with --divergence-bound 1e-3 diverges at its first check (step 1000 of 2000)."""
     monkeypatch.chdir(tmp_path)
     members = []
     for tau, bound in [(1.0, "1e-3"), (0.01, "1e6")]:
         run_dir = f"results/runs/ourddpg/tau{tau:g}_d1/steps2000/seed0"
-        cmd = [sys.executable, "-m", "td3core", "train", "--method", "ourddpg", "--seed", "0", "--out", run_dir,
-               "--total-steps", "2000", "--start-steps", "500", "--eval-every", "500", "--eval-episodes", "1",
-               "--measure-every", "500", "--value-states", "100", "--true-value-rollouts", "5",
-               "--true-value-horizon", "50", "--divergence-bound", bound, "--checkpoint-every", "0",
-               "--hidden", "16,16", "--batch-size", "32", "--tau", str(tau), "--threads", "1"]
+        cmd = [
+            sys.executable,
+            "-m",
+            "td3core",
+            "train",
+            "--method",
+            "ourddpg",
+            "--seed",
+            "0",
+            "--out",
+            run_dir,
+            "--total-steps",
+            "2000",
+            "--start-steps",
+            "500",
+            "--eval-every",
+            "500",
+            "--eval-episodes",
+            "1",
+            "--measure-every",
+            "500",
+            "--value-states",
+            "100",
+            "--true-value-rollouts",
+            "5",
+            "--true-value-horizon",
+            "50",
+            "--divergence-bound",
+            bound,
+            "--checkpoint-every",
+            "0",
+            "--hidden",
+            "16,16",
+            "--batch-size",
+            "32",
+            "--tau",
+            str(tau),
+            "--threads",
+            "1",
+        ]
         env = {**os.environ, "PYTHONPATH": os.pathsep.join(filter(None, [str(REPO), os.environ.get("PYTHONPATH")]))}
         subprocess.run(cmd, check=True, capture_output=True, env=env)
-        members.append({"experiment": "target_learned_policy", "method": "ourddpg", "run_method": "ourddpg",
-                        "tau": tau, "d": 1, "steps": 2000, "seed": 0, "run_dir": run_dir})
+        members.append(
+            {
+                "experiment": "target_learned_policy",
+                "method": "ourddpg",
+                "run_method": "ourddpg",
+                "tau": tau,
+                "d": 1,
+                "steps": 2000,
+                "seed": 0,
+                "run_dir": run_dir,
+            }
+        )
     info = json.loads(Path(members[0]["run_dir"], "run.json").read_text())
     # A diverged run is a finished run: every declared output is there (the DAG goes on).
     for f in ("evaluations.csv", "values.csv", "run.json", "actor.pt", "critic.pt"):
@@ -271,9 +376,11 @@ def test_a_diverged_run_is_recorded_and_goes_through_figure_and_table(tmp_path, 
 
 # ----------------------------------------------------------------------------- the DAG
 
-VALUE_TARGETS = [f"results/figures/{n}.{e}" for n in ("fig3_overestimation", "fig4_target_fixed_policy",
-                                                      "fig5_target_learned_policy", "fig_delay_tau_grid")
-                 for e in ("png", "pdf")]
+VALUE_TARGETS = [
+    f"results/figures/{n}.{e}"
+    for n in ("fig3_overestimation", "fig4_target_fixed_policy", "fig5_target_learned_policy", "fig_delay_tau_grid")
+    for e in ("png", "pdf")
+]
 VALUE_TARGETS += [f"results/tables/{n}.{e}" for n in ("table_delay_tau_grid", "value_findings") for e in ("csv", "md")]
 
 
@@ -282,10 +389,20 @@ def test_rule_all_builds_the_value_exhibits_and_fixed_policy_runs(tmp_path, scal
     """At every scale, `rule all` asks for every value exhibit and trains each critic-only run once."""
     import study_grid
 
-    cmd = [sys.executable, "-m", "snakemake", "-s", str(REPO / "Snakefile"), "--directory", str(tmp_path),
-           "-n", "--config", f"scale={scale}"]
+    cmd = [
+        sys.executable,
+        "-m",
+        "snakemake",
+        "-s",
+        str(REPO / "Snakefile"),
+        "--directory",
+        str(tmp_path),
+        "-n",
+        "--config",
+        f"scale={scale}",
+    ]
     out = subprocess.run(cmd, cwd=REPO, capture_output=True, text=True, check=True).stdout
-    rule_all = out[out.rindex("rule all:"):]
+    rule_all = out[out.rindex("rule all:") :]
     for target in VALUE_TARGETS:
         assert target in rule_all, target
     cfg = study_grid.load_config(scale=scale)

@@ -3,6 +3,7 @@
 Workflow runs use `--directory` into a temporary folder, so the repository's results/ is never
 touched. The slow tests train the whole smoke scale (a few minutes on 2 cores).
 """
+
 from __future__ import annotations
 
 import json
@@ -23,10 +24,26 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO / "workflow" / "scripts"))
 import study_grid  # noqa: E402
 
-FIGURES = ["fig7_learning_curve", "fig8_ablations", "fig9_ddpg", "fig6_policy_delay", "poi_pairwise",
-           "fig3_overestimation", "fig4_target_fixed_policy", "fig5_target_learned_policy", "fig_delay_tau_grid"]
-TABLES = ["table3_returns", "table3_extended", "reference_comparison", "table1_hyperparameters",
-          "table2_architecture", "table_delay_tau_grid", "value_findings"]
+FIGURES = [
+    "fig7_learning_curve",
+    "fig8_ablations",
+    "fig9_ddpg",
+    "fig6_policy_delay",
+    "poi_pairwise",
+    "fig3_overestimation",
+    "fig4_target_fixed_policy",
+    "fig5_target_learned_policy",
+    "fig_delay_tau_grid",
+]
+TABLES = [
+    "table3_returns",
+    "table3_extended",
+    "reference_comparison",
+    "table1_hyperparameters",
+    "table2_architecture",
+    "table_delay_tau_grid",
+    "value_findings",
+]
 FIG1 = ["fig1_scene.png", "fig1_filmstrip.png", "fig1_reach.gif"]
 
 
@@ -42,10 +59,10 @@ def wrong_python_first(workdir: Path) -> dict:
 
 
 def snakemake(*args, workdir: Path, check=True, timeout=3600):
-    cmd = [sys.executable, "-m", "snakemake", "-s", str(REPO / "Snakefile"), "--directory", str(workdir),
-           *args]
-    proc = subprocess.run(cmd, cwd=REPO, capture_output=True, text=True, timeout=timeout,
-                          env=wrong_python_first(workdir))
+    cmd = [sys.executable, "-m", "snakemake", "-s", str(REPO / "Snakefile"), "--directory", str(workdir), *args]
+    proc = subprocess.run(
+        cmd, cwd=REPO, capture_output=True, text=True, timeout=timeout, env=wrong_python_first(workdir)
+    )
     out = proc.stdout + proc.stderr
     if check and proc.returncode != 0:
         raise AssertionError(f"{' '.join(cmd)} failed ({proc.returncode}):\n{out[-6000:]}")
@@ -71,6 +88,7 @@ def presets():
 
 # ----------------------------------------------------------------------------- study grid
 
+
 def test_runs_are_named_by_parameters_and_deduplicated(presets):
     cfg = study_grid.load_config(scale="paper")
     members = study_grid.experiment_members(cfg, "ablations", presets)
@@ -87,8 +105,10 @@ def test_runs_are_named_by_parameters_and_deduplicated(presets):
     assert ddpg[0].dir.startswith("results/runs/ddpg/tau0.001_d1/")
     # No two runs compute the same thing.
     runs = study_grid.study_runs(cfg, presets)
-    resolved = [json.dumps(study_grid.resolve(presets, r.method, r.tau, r.d, r.steps), sort_keys=True)
-                + str(r.seed) for r in runs]
+    resolved = [
+        json.dumps(study_grid.resolve(presets, r.method, r.tau, r.d, r.steps), sort_keys=True) + str(r.seed)
+        for r in runs
+    ]
     assert len(set(resolved)) == len(runs)
 
 
@@ -100,25 +120,40 @@ def test_every_method_of_the_registry_has_a_colour_and_labels():
 
 
 def test_fmt_float_is_stable():
-    assert [study_grid.fmt_float(x) for x in (0.005, 1, 1.0, 0.1, 0.001, 1e-5)] == \
-        ["0.005", "1", "1", "0.1", "0.001", "0.00001"]
+    assert [study_grid.fmt_float(x) for x in (0.005, 1, 1.0, 0.1, 0.001, 1e-5)] == [
+        "0.005",
+        "1",
+        "1",
+        "0.1",
+        "0.001",
+        "0.00001",
+    ]
 
 
-@pytest.mark.parametrize("mutate, needle", [
-    (lambda c: c.update(colour="red"), "colour"),
-    (lambda c: c["experiments"]["ablations"].update(seed=3), "experiments.ablations.seed"),
-    (lambda c: c["experiments"]["ablations"]["seeds"].update(paper="ten"), "experiments.ablations.seeds.paper"),
-    (lambda c: c["experiments"]["ablations"]["methods"].append("td4"),
-     "experiments.ablations.methods[4]: unknown method 'td4' (methods: td3, td3-cdq,"),
-    (lambda c: c["scales"]["quick"].update(eval_every=1.5), "scales.quick.eval_every"),
-    (lambda c: c["experiments"]["policy_delay"].update(tau=[2]), "experiments.policy_delay.tau[0]"),
-    (lambda c: c.update(scale="huge"), "scale"),
-    # options that would be accepted and then ignored, or fail late
-    (lambda c: c["experiments"]["ablations"].update(actor_from="learning_curve"),
-     "experiments.ablations.actor_from: only for kind: fixed_policy"),
-    (lambda c: c["experiments"]["target_fixed_policy"]["seeds"].update(smoke=5),
-     "experiments.target_fixed_policy.seeds.smoke: 5 seeds, but actor_from 'learning_curve' has only 2"),
-])
+@pytest.mark.parametrize(
+    "mutate, needle",
+    [
+        (lambda c: c.update(colour="red"), "colour"),
+        (lambda c: c["experiments"]["ablations"].update(seed=3), "experiments.ablations.seed"),
+        (lambda c: c["experiments"]["ablations"]["seeds"].update(paper="ten"), "experiments.ablations.seeds.paper"),
+        (
+            lambda c: c["experiments"]["ablations"]["methods"].append("td4"),
+            "experiments.ablations.methods[4]: unknown method 'td4' (methods: td3, td3-cdq,",
+        ),
+        (lambda c: c["scales"]["quick"].update(eval_every=1.5), "scales.quick.eval_every"),
+        (lambda c: c["experiments"]["policy_delay"].update(tau=[2]), "experiments.policy_delay.tau[0]"),
+        (lambda c: c.update(scale="huge"), "scale"),
+        # options that would be accepted and then ignored, or fail late
+        (
+            lambda c: c["experiments"]["ablations"].update(actor_from="learning_curve"),
+            "experiments.ablations.actor_from: only for kind: fixed_policy",
+        ),
+        (
+            lambda c: c["experiments"]["target_fixed_policy"]["seeds"].update(smoke=5),
+            "experiments.target_fixed_policy.seeds.smoke: 5 seeds, but actor_from 'learning_curve' has only 2",
+        ),
+    ],
+)
 def test_check_config_names_the_key(mutate, needle):
     cfg = yaml.safe_load((REPO / "config.yaml").read_text())
     mutate(cfg)
@@ -129,23 +164,32 @@ def test_check_config_names_the_key(mutate, needle):
 def test_cost_command(presets):
     cfg = study_grid.load_config(scale="paper")
     n = len(study_grid.study_runs(cfg, presets)) + len(study_grid.study_runs(cfg, presets, kind="fixed_policy"))
-    out = subprocess.run([sys.executable, "workflow/scripts/study_cost.py", "--scale", "paper",
-                          "--results", "/nonexistent"], cwd=REPO, capture_output=True, text=True, check=True).stdout
+    out = subprocess.run(
+        [sys.executable, "workflow/scripts/study_cost.py", "--scale", "paper", "--results", "/nonexistent"],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout
     assert f"scale paper: {n} runs after de-duplication" in out
     assert "core-hours" in out and "default" in out
 
 
 # ----------------------------------------------------------------------------- aggregation
 
+
 def _fake_run(run_dir: Path, method: str, seed: int, returns):
     run_dir.mkdir(parents=True)
     steps = np.arange(len(returns)) * 1000
-    pd.DataFrame({"step": steps, "mean_return": returns, "std_return": 0.1, "episode_returns": "1;2",
-                  "elapsed_s": 1.0}).to_csv(run_dir / "evaluations.csv", index=False)
+    pd.DataFrame(
+        {"step": steps, "mean_return": returns, "std_return": 0.1, "episode_returns": "1;2", "elapsed_s": 1.0}
+    ).to_csv(run_dir / "evaluations.csv", index=False)
     pd.DataFrame({"step": [1000], "kind": ["true_value"], "value": [-3.0]}).to_csv(run_dir / "values.csv", index=False)
-    (run_dir / "run.json").write_text(json.dumps({"method": method, "seed": seed,
-                                                  "config": {"tau": 0.005, "hidden": [256, 256]},
-                                                  "steps_per_second": 200.0}))
+    (run_dir / "run.json").write_text(
+        json.dumps(
+            {"method": method, "seed": seed, "config": {"tau": 0.005, "hidden": [256, 256]}, "steps_per_second": 200.0}
+        )
+    )
 
 
 def test_aggregate_labels_rows_by_the_experiments_method(tmp_path, monkeypatch):
@@ -156,11 +200,31 @@ def test_aggregate_labels_rows_by_the_experiments_method(tmp_path, monkeypatch):
     for method, run_method, d in [("td3", "td3", 2), ("td3-dp", "td3", 1)]:
         run_dir = f"results/runs/{run_method}/tau0.005_d{d}/steps2000/seed0"
         _fake_run(tmp_path / run_dir, run_method, 0, [-40.0, -10.0, -5.0])
-        members.append({"experiment": "ablations", "method": method, "run_method": run_method, "tau": 0.005,
-                        "d": d, "steps": 2000, "seed": 0, "run_dir": run_dir})
+        members.append(
+            {
+                "experiment": "ablations",
+                "method": method,
+                "run_method": run_method,
+                "tau": 0.005,
+                "d": d,
+                "steps": 2000,
+                "seed": 0,
+                "run_dir": run_dir,
+            }
+        )
     ev, va, runs = aggregate_runs.aggregate(members)
-    assert list(ev.columns[:10]) == ["experiment", "method", "run_method", "tau", "d", "steps", "seed",
-                                     "step", "mean_return", "std_return"]
+    assert list(ev.columns[:10]) == [
+        "experiment",
+        "method",
+        "run_method",
+        "tau",
+        "d",
+        "steps",
+        "seed",
+        "step",
+        "mean_return",
+        "std_return",
+    ]
     assert len(ev) == 6 and list(dict.fromkeys(ev["method"])) == ["td3", "td3-dp"]
     assert set(va["kind"]) == {"true_value"} and len(va) == 2
     assert list(runs["method"]) == ["td3", "td3-dp"] and list(runs["run_method"]) == ["td3", "td3"]
@@ -168,6 +232,7 @@ def test_aggregate_labels_rows_by_the_experiments_method(tmp_path, monkeypatch):
 
 
 # ----------------------------------------------------------------------------- the DAG
+
 
 def test_lint_reports_nothing(tmp_path):
     code, out = snakemake("--lint", workdir=tmp_path, check=False)
@@ -183,7 +248,7 @@ def test_paper_dry_run_schedules_each_run_once(tmp_path, presets):
     if not (REPO / "workflow" / "rules" / "values.smk").exists():
         fixed = set()
     _, out = snakemake("-n", "--config", "scale=paper", workdir=tmp_path)
-    assert "td3-reacher: the study" not in out   # the cost is said before real runs only
+    assert "td3-reacher: the study" not in out  # the cost is said before real runs only
     dirs = planned_train_dirs(out)
     assert len(dirs) == len(set(dirs)), "a run is scheduled twice"
     assert set(dirs) == train | fixed
@@ -193,11 +258,14 @@ def test_paper_dry_run_schedules_each_run_once(tmp_path, presets):
     assert not (tmp_path / "results").exists()
 
 
-@pytest.mark.parametrize("bad, needle", [
-    ({"colour": "red"}, "colour"),
-    ({"experiments": {"ablations": {"seeds": {"paper": "ten"}}}}, "experiments.ablations.seeds.paper"),
-    ({"experiments": {"ablations": {"methods": ["td3", "td4"]}}}, "unknown method 'td4'"),
-])
+@pytest.mark.parametrize(
+    "bad, needle",
+    [
+        ({"colour": "red"}, "colour"),
+        ({"experiments": {"ablations": {"seeds": {"paper": "ten"}}}}, "experiments.ablations.seeds.paper"),
+        ({"experiments": {"ablations": {"methods": ["td3", "td4"]}}}, "unknown method 'td4'"),
+    ],
+)
 def test_invalid_config_stops_before_any_job(tmp_path, bad, needle):
     path = tmp_path / "bad.yaml"
     path.write_text(yaml.safe_dump(bad))
@@ -208,6 +276,7 @@ def test_invalid_config_stops_before_any_job(tmp_path, bad, needle):
 
 
 # ----------------------------------------------------------------------------- smoke, end to end
+
 
 def smoke_config(workdir: Path) -> list[str]:
     """--configfile with config.yaml as it was when the smoke run started (then scale=smoke), so
@@ -261,23 +330,27 @@ def test_smoke_figures_draw_each_experiments_series(smoke):
     def seeds(experiment):
         return cfg["experiments"][experiment]["seeds"]["smoke"]
 
-    for name, exp in [("fig7_learning_curve", "learning_curve"), ("fig8_ablations", "ablations"),
-                      ("fig9_ddpg", "ddpg_baseline")]:
+    for name, exp in [
+        ("fig7_learning_curve", "learning_curve"),
+        ("fig8_ablations", "ablations"),
+        ("fig9_ddpg", "ddpg_baseline"),
+    ]:
         (ax,) = drawn(name)
         ours = [f"{plotting.METHOD_LABELS[m]} (n={seeds(exp)})" for m in methods(exp)]
-        assert ax["legend"][:len(ours)] == ours, name
-        assert all("(published)" in label for label in ax["legend"][len(ours):]), name
+        assert ax["legend"][: len(ours)] == ours, name
+        assert all("(published)" in label for label in ax["legend"][len(ours) :]), name
     (ax,) = drawn("fig6_policy_delay")
     n = seeds("policy_delay")
     assert ax["legend"][:3] == [f"d = 1 (no delay) (n={n})", f"d = 2 (TD3 default) (n={n})", f"d = 4 (n={n})"]
     (ax,) = drawn("poi_pairwise")
-    assert sorted(ax["yticklabels"]) == sorted(f"TD3 > {plotting.METHOD_SHORT[m]}"
-                                               for m in methods("returns_table") if m != "td3")
+    assert sorted(ax["yticklabels"]) == sorted(
+        f"TD3 > {plotting.METHOD_SHORT[m]}" for m in methods("returns_table") if m != "td3"
+    )
     titles = [ax["title"] for ax in drawn("fig3_overestimation")]
     assert titles[:-1] == [plotting.METHOD_SHORT[m] for m in methods("overestimation")]
     for name in ("fig3_overestimation", "fig4_target_fixed_policy", "fig5_target_learned_policy"):
         assert all(ax["lines"] > 0 and ax["legend"] for ax in drawn(name)), name
-    assert sum(ax["images"] for ax in drawn("fig_delay_tau_grid")) == 2   # return and error heat maps
+    assert sum(ax["images"] for ax in drawn("fig_delay_tau_grid")) == 2  # return and error heat maps
 
 
 @pytest.mark.slow
@@ -288,8 +361,13 @@ def test_smoke_table3_matches_the_run_outputs(smoke, presets):
     members = study_grid.experiment_members(cfg, "returns_table", presets)
     assert set(table.index) == {m.method for m in members}
     for method in table.index:
-        curves = np.stack([pd.read_csv(smoke / m.run.dir / "evaluations.csv")["mean_return"].to_numpy()
-                           for m in members if m.method == method])          # seeds x evaluations
+        curves = np.stack(
+            [
+                pd.read_csv(smoke / m.run.dir / "evaluations.csv")["mean_return"].to_numpy()
+                for m in members
+                if m.method == method
+            ]
+        )  # seeds x evaluations
         mean = curves.mean(axis=0)
         best = int(np.argmax(mean))
         row = table.loc[method]
@@ -320,8 +398,9 @@ def test_smoke_second_invocation_has_nothing_to_do(smoke):
 @pytest.mark.slow
 def test_deleting_one_run_schedules_that_run_and_its_dependants(smoke, presets, tmp_path):
     cfg = smoke_study(smoke)
-    run = next(m.run for m in study_grid.experiment_members(cfg, "ablations", presets)
-               if m.method == "td3-cdq" and m.seed == 1)
+    run = next(
+        m.run for m in study_grid.experiment_members(cfg, "ablations", presets) if m.method == "td3-cdq" and m.seed == 1
+    )
     saved = tmp_path / "saved"
     saved.mkdir()
     for f in study_grid.RUN_FILES:
@@ -331,9 +410,17 @@ def test_deleting_one_run_schedules_that_run_and_its_dependants(smoke, presets, 
         assert planned_train_dirs(out) == [run.dir]
         rules = planned_rules(out)
         # td3-cdq is in the ablations and the returns table, nowhere else.
-        assert rules == {"train": 1, "aggregate": 2, "fig8_ablations": 1, "table3_returns": 1,
-                         "table3_extended": 1, "poi_pairwise": 1, "reference_comparison": 1,
-                         "tables_hyperparameters": 1, "all": 1}, out
+        assert rules == {
+            "train": 1,
+            "aggregate": 2,
+            "fig8_ablations": 1,
+            "table3_returns": 1,
+            "table3_extended": 1,
+            "poi_pairwise": 1,
+            "reference_comparison": 1,
+            "tables_hyperparameters": 1,
+            "all": 1,
+        }, out
     finally:
         for f in study_grid.RUN_FILES:
             os.replace(saved / f, smoke / run.dir / f)
@@ -366,10 +453,21 @@ def test_killed_run_resumes_from_its_checkpoint(tmp_path, presets):
     cfg = study_grid.load_config(scale="smoke")
     run = next(m.run for m in study_grid.experiment_members(cfg, "learning_curve", presets))
     target = f"{run.dir}/run.json"
-    cmd = [sys.executable, "-m", "snakemake", "-s", str(REPO / "Snakefile"), "--directory", str(tmp_path),
-           target, "--cores", "1", "--config", "scale=smoke"]  # targets before --config (nargs=*)
-    proc = subprocess.Popen(cmd, cwd=REPO, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                            start_new_session=True)
+    cmd = [
+        sys.executable,
+        "-m",
+        "snakemake",
+        "-s",
+        str(REPO / "Snakefile"),
+        "--directory",
+        str(tmp_path),
+        target,
+        "--cores",
+        "1",
+        "--config",
+        "scale=smoke",
+    ]  # targets before --config (nargs=*)
+    proc = subprocess.Popen(cmd, cwd=REPO, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
     checkpoint = tmp_path / run.dir / "checkpoint.pt"
     deadline = time.time() + 600
     while not checkpoint.exists() and proc.poll() is None and time.time() < deadline:

@@ -18,12 +18,12 @@ rule aggregate:
         evaluations="results/tables/{experiment}_evaluations.csv",
         values="results/tables/{experiment}_values.csv",
         runs="results/tables/{experiment}_runs.csv",
+    log:
+        "results/logs/aggregate/{experiment}.log",
+    conda:
+        "../envs/td3.yaml"
     params:
         # The experiment's cells: method as the figure names it, and the run serving it.
         members=lambda wildcards: [m.row() for m in MEMBERS[wildcards.experiment]],
-    conda:
-        "../envs/td3.yaml"
-    log:
-        "results/logs/aggregate/{experiment}.log",
     script:
         "../scripts/aggregate_runs.py"

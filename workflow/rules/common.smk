@@ -15,7 +15,6 @@ sys.path.insert(0, os.path.join(REPO, "workflow", "scripts"))
 import study_cost
 import study_grid
 
-
 # A short message naming the bad key first; then snakemake's validate fills in the defaults.
 try:
     study_grid.check_config(config)
@@ -29,8 +28,7 @@ validate(config, "../schemas/config.schema.yaml")
 # environment does not count as a parameter change that retrains every run.
 PYTHON_BIN = os.path.dirname(sys.executable)
 shell.prefix(
-    f"export PATH={shlex.quote(PYTHON_BIN)}:$PATH"
-    f" PYTHONPATH={shlex.quote(REPO)}${{{{PYTHONPATH:+:$PYTHONPATH}}}}; "
+    f"export PATH={shlex.quote(PYTHON_BIN)}:$PATH" f" PYTHONPATH={shlex.quote(REPO)}${{{{PYTHONPATH:+:$PYTHONPATH}}}}; "
 )
 
 SCALE = config["scale"]
@@ -64,10 +62,7 @@ def member_files(experiment, files=("evaluations.csv", "values.csv", "run.json")
 
 
 def tables(experiment):
-    return {
-        kind: f"results/tables/{experiment}_{kind}.csv"
-        for kind in ("evaluations", "values", "runs")
-    }
+    return {kind: f"results/tables/{experiment}_{kind}.csv" for kind in ("evaluations", "values", "runs")}
 
 
 def train_runtime_min(steps):

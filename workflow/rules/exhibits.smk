@@ -1,12 +1,12 @@
 # The study's other exhibits: Figure 1 (the Reacher-v5 scene and a trained TD3 policy reaching
 # its target) and Tables 1-2 (hyper-parameters and architectures, read from the runs' run.json).
 
+
 # Seconds each (8 rendered frames; two small tables): on a cluster they run on the submitting
 # host, which workflow/setup.sh gave the offscreen OpenGL libraries.
 localrules:
     fig1_render,
     tables_hyperparameters,
-
 
 
 rule fig1_render:
@@ -29,14 +29,14 @@ rule fig1_render:
             caption="../report/fig1_reach.rst",
             category="Environment",
         ),
+    log:
+        "results/logs/figures/fig1_render.log",
+    conda:
+        "../envs/td3.yaml"
+    threads: 1
     params:
         seed=1000,  # an episode (target position) the policy never trained on
         frames=8,
-    conda:
-        "../envs/td3.yaml"
-    log:
-        "results/logs/figures/fig1_render.log",
-    threads: 1
     shell:
         # MuJoCo's offscreen renderer without a display: EGL (Mesa, software) by default.
         "MUJOCO_GL=${{MUJOCO_GL:-egl}} python -m td3core render"
@@ -61,9 +61,9 @@ rule tables_hyperparameters:
             category="Tables",
         ),
         table2_md="results/tables/table2_architecture.md",
-    conda:
-        "../envs/td3.yaml"
     log:
         "results/logs/tables/tables_hyperparameters.log",
+    conda:
+        "../envs/td3.yaml"
     script:
         "../scripts/table_hyperparameters.py"

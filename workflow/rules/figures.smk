@@ -2,6 +2,7 @@
 # its own experiment. Shared code (plotting.py, studystats.py, ...) is an input, so changing it
 # reruns these rules and nothing upstream. `rule all`'s list of them: EXHIBITS in common.smk.
 
+
 # Seconds each: on a cluster they run on the submitting host, not as jobs of their own.
 localrules:
     fig7_learning_curve,
@@ -14,16 +15,15 @@ localrules:
     reference_comparison,
 
 
-
 rule fig7_learning_curve:
     input:
         **curve_figure_rule_input("learning_curve"),
     output:
         **figure("fig7_learning_curve", "Learning curves"),
-    conda:
-        "../envs/td3.yaml"
     log:
         "results/logs/figures/fig7_learning_curve.log",
+    conda:
+        "../envs/td3.yaml"
     script:
         "../scripts/fig7_learning_curve.py"
 
@@ -33,10 +33,10 @@ rule fig8_ablations:
         **curve_figure_rule_input("ablations"),
     output:
         **figure("fig8_ablations", "Learning curves"),
-    conda:
-        "../envs/td3.yaml"
     log:
         "results/logs/figures/fig8_ablations.log",
+    conda:
+        "../envs/td3.yaml"
     script:
         "../scripts/fig8_ablations.py"
 
@@ -46,10 +46,10 @@ rule fig9_ddpg:
         **curve_figure_rule_input("ddpg_baseline"),
     output:
         **figure("fig9_ddpg", "Learning curves"),
-    conda:
-        "../envs/td3.yaml"
     log:
         "results/logs/figures/fig9_ddpg.log",
+    conda:
+        "../envs/td3.yaml"
     script:
         "../scripts/fig9_ddpg.py"
 
@@ -59,10 +59,10 @@ rule fig6_policy_delay:
         **curve_figure_rule_input("policy_delay"),
     output:
         **figure("fig6_policy_delay", "Learning curves"),
-    conda:
-        "../envs/td3.yaml"
     log:
         "results/logs/figures/fig6_policy_delay.log",
+    conda:
+        "../envs/td3.yaml"
     script:
         "../scripts/fig6_policy_delay.py"
 
@@ -78,12 +78,12 @@ rule table3_returns:
             category="Tables",
         ),
         md="results/tables/table3_returns.md",
-    params:
-        extended=False,
-    conda:
-        "../envs/td3.yaml"
     log:
         "results/logs/tables/table3_returns.log",
+    conda:
+        "../envs/td3.yaml"
+    params:
+        extended=False,
     script:
         "../scripts/table3_returns.py"
 
@@ -99,12 +99,12 @@ rule table3_extended:
             category="Tables",
         ),
         md="results/tables/table3_extended.md",
-    params:
-        extended=True,
-    conda:
-        "../envs/td3.yaml"
     log:
         "results/logs/tables/table3_extended.log",
+    conda:
+        "../envs/td3.yaml"
+    params:
+        extended=True,
     script:
         "../scripts/table3_returns.py"
 
@@ -120,10 +120,10 @@ rule poi_pairwise:
             caption="../report/poi_pairwise_table.rst",
             category="Comparisons",
         ),
-    conda:
-        "../envs/td3.yaml"
     log:
         "results/logs/figures/poi_pairwise.log",
+    conda:
+        "../envs/td3.yaml"
     script:
         "../scripts/fig_poi_pairwise.py"
 
@@ -140,11 +140,11 @@ rule reference_comparison:
             category="Comparisons",
         ),
         md="results/tables/reference_comparison.md",
-    params:
-        steps=SETTINGS["reference_steps"],
-    conda:
-        "../envs/td3.yaml"
     log:
         "results/logs/tables/reference_comparison.log",
+    conda:
+        "../envs/td3.yaml"
+    params:
+        steps=SETTINGS["reference_steps"],
     script:
         "../scripts/table_reference_comparison.py"

@@ -26,19 +26,19 @@ rule train:
         f"results/logs/train/{RUN}.log",
     benchmark:
         f"results/benchmarks/train/{RUN}.tsv"
+    conda:
+        "../envs/td3.yaml"
+    threads: 1
+    resources:
+        runtime=lambda wildcards: train_runtime_min(int(wildcards.steps)),
+        # torch + replay buffer (capacity min(steps, 1e6)) with physics states.
+        mem_mb=lambda wildcards: 1500 + int(wildcards.steps) // 500,
     params:
         out=lambda wildcards, output: os.path.dirname(output.run_json),
         eval_every=SETTINGS["eval_every"],
         measure_every=SETTINGS["measurement"]["measure_every"],
         extra=train_extra_args,
         device=config["device"],
-    threads: 1
-    conda:
-        "../envs/td3.yaml"
-    resources:
-        runtime=lambda wildcards: train_runtime_min(int(wildcards.steps)),
-        # torch + replay buffer (capacity min(steps, 1e6)) with physics states.
-        mem_mb=lambda wildcards: 1500 + int(wildcards.steps) // 500,
     shell:
         # >> keeps the log of an interrupted attempt above the resumed one.
         "python -m td3core train --method {wildcards.method} --seed {wildcards.seed}"

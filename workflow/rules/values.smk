@@ -9,6 +9,7 @@
 #   fig_delay_tau_grid          delay_tau_grid        heat maps + results/tables/table_delay_tau_grid
 #   value_findings              the three above       results/tables/value_findings.{csv,md}
 
+
 include: "values_common.smk"
 
 
@@ -47,10 +48,10 @@ rule fig3_overestimation:
         code=VALUE_CODE,
     output:
         **figure("fig3_overestimation", "Value estimates"),
-    conda:
-        "../envs/td3.yaml"
     log:
         "results/logs/figures/fig3_overestimation.log",
+    conda:
+        "../envs/td3.yaml"
     script:
         "../scripts/fig3_overestimation.py"
 
@@ -61,10 +62,10 @@ rule fig4_target_fixed_policy:
         code=VALUE_CODE,
     output:
         **figure("fig4_target_fixed_policy", "Value estimates"),
-    conda:
-        "../envs/td3.yaml"
     log:
         "results/logs/figures/fig4_target_fixed_policy.log",
+    conda:
+        "../envs/td3.yaml"
     script:
         "../scripts/fig4_target_fixed_policy.py"
 
@@ -75,10 +76,10 @@ rule fig5_target_learned_policy:
         code=VALUE_CODE,
     output:
         **figure("fig5_target_learned_policy", "Value estimates"),
-    conda:
-        "../envs/td3.yaml"
     log:
         "results/logs/figures/fig5_target_learned_policy.log",
+    conda:
+        "../envs/td3.yaml"
     script:
         "../scripts/fig5_target_learned_policy.py"
 
@@ -95,20 +96,16 @@ rule fig_delay_tau_grid:
             category="Value estimates",
         ),
         md="results/tables/table_delay_tau_grid.md",
-    conda:
-        "../envs/td3.yaml"
     log:
         "results/logs/figures/fig_delay_tau_grid.log",
+    conda:
+        "../envs/td3.yaml"
     script:
         "../scripts/fig_delay_tau_grid.py"
 
 
 # Experiments summarised by the findings table (those enabled).
-FINDINGS_EXPERIMENTS = [
-    e
-    for e in ("overestimation", "target_fixed_policy", "target_learned_policy")
-    if enabled(e)
-]
+FINDINGS_EXPERIMENTS = [e for e in ("overestimation", "target_fixed_policy", "target_learned_policy") if enabled(e)]
 
 
 rule value_findings:
@@ -123,9 +120,9 @@ rule value_findings:
             category="Value estimates",
         ),
         md="results/tables/value_findings.md",
-    conda:
-        "../envs/td3.yaml"
     log:
         "results/logs/tables/value_findings.log",
+    conda:
+        "../envs/td3.yaml"
     script:
         "../scripts/table_value_findings.py"

@@ -7,6 +7,7 @@ Outputs (one row per ...):
 `method` is the method as the experiment names it (e.g. td3-dp); `run_method` the run that
 served it (td3 with d = 1), so a figure labels curves by what it compares.
 """
+
 import json
 import sys
 from pathlib import Path
@@ -49,11 +50,14 @@ def aggregate(members: list[dict]):
     va = tidy(values, ID_COLUMNS + ["step", "kind", "value"]) if values else pd.DataFrame()
     # Methods keep the experiment's order; rows sorted for stable, diffable tables.
     order = {name: i for i, name in enumerate(dict.fromkeys(m["method"] for m in members))}
-    sort = lambda df, keys: df.sort_values(keys, key=lambda s: s.map(order) if s.name == "method" else s,
-                                           kind="stable").reset_index(drop=True)
-    return (sort(ev, ["method", "tau", "d", "seed", "step"]),
-            sort(va, ["method", "tau", "d", "seed", "step", "kind"]),
-            sort(tidy([pd.DataFrame(runs)], ID_COLUMNS + ["run_dir"]), ["method", "tau", "d", "seed"]))
+    sort = lambda df, keys: df.sort_values(
+        keys, key=lambda s: s.map(order) if s.name == "method" else s, kind="stable"
+    ).reset_index(drop=True)
+    return (
+        sort(ev, ["method", "tau", "d", "seed", "step"]),
+        sort(va, ["method", "tau", "d", "seed", "step", "kind"]),
+        sort(tidy([pd.DataFrame(runs)], ID_COLUMNS + ["run_dir"]), ["method", "tau", "d", "seed"]),
+    )
 
 
 if __name__ == "__main__":

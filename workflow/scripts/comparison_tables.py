@@ -3,6 +3,7 @@
 Input curves are tidy: ``method, seed, step, mean_return`` (one row per method x seed x
 evaluation). All statistics come from studystats; this module only arranges them in rows.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -27,8 +28,9 @@ def _final_scores(curves: pd.DataFrame, method, k: int) -> np.ndarray:
     return studystats.last_k_mean(curves[curves["method"] == method], k=k)["per_seed"]
 
 
-def returns_table(curves_by_method: pd.DataFrame, k: int = 10, confidence: float = 0.95,
-                  n_resamples: int = 10000, seed: int = 0) -> pd.DataFrame:
+def returns_table(
+    curves_by_method: pd.DataFrame, k: int = 10, confidence: float = 0.95, n_resamples: int = 10000, seed: int = 0
+) -> pd.DataFrame:
     """One row per method: paper metric, last-k mean, and IQM (with CI) of final scores.
 
     max_avg / max_avg_std / max_avg_step: studystats.max_average_return (population std).
@@ -40,21 +42,32 @@ def returns_table(curves_by_method: pd.DataFrame, k: int = 10, confidence: float
         c = curves_by_method[curves_by_method["method"] == method]
         mar = studystats.max_average_return(c)
         last = studystats.last_k_mean(c, k=k)
-        q, lo, hi = studystats.iqm_ci(last["per_seed"], confidence=confidence,
-                                      n_resamples=n_resamples, seed=seed)
-        rows.append({
-            "method": method,
-            "max_avg": mar["value"], "max_avg_std": mar["std"], "max_avg_step": mar["step"],
-            "last10_mean": last["value"], "last10_std": last["std"],
-            "iqm_final": q, "iqm_lo": lo, "iqm_hi": hi,
-            "n_seeds": last["n_seeds"],
-        })
+        q, lo, hi = studystats.iqm_ci(last["per_seed"], confidence=confidence, n_resamples=n_resamples, seed=seed)
+        rows.append(
+            {
+                "method": method,
+                "max_avg": mar["value"],
+                "max_avg_std": mar["std"],
+                "max_avg_step": mar["step"],
+                "last10_mean": last["value"],
+                "last10_std": last["std"],
+                "iqm_final": q,
+                "iqm_lo": lo,
+                "iqm_hi": hi,
+                "n_seeds": last["n_seeds"],
+            }
+        )
     return pd.DataFrame(rows)
 
 
-def pairwise_poi(curves: pd.DataFrame, reference_method: str = "td3", k: int = 10,
-                 confidence: float = 0.95, n_resamples: int = 5000,
-                 seed: int = 0) -> pd.DataFrame:
+def pairwise_poi(
+    curves: pd.DataFrame,
+    reference_method: str = "td3",
+    k: int = 10,
+    confidence: float = 0.95,
+    n_resamples: int = 5000,
+    seed: int = 0,
+) -> pd.DataFrame:
     """PoI of ``reference_method`` over each other method, on per-seed final (last-k) scores.
 
     Rows: method_a (the reference), method_b, poi = P(final_a > final_b), lo, hi, n_a, n_b.
@@ -68,10 +81,18 @@ def pairwise_poi(curves: pd.DataFrame, reference_method: str = "td3", k: int = 1
         if method == reference_method:
             continue
         b = _final_scores(curves, method, k)
-        poi, lo, hi = studystats.poi_ci(a, b, confidence=confidence,
-                                        n_resamples=n_resamples, seed=seed)
-        rows.append({"method_a": reference_method, "method_b": method, "poi": poi,
-                     "lo": lo, "hi": hi, "n_a": len(a), "n_b": len(b)})
+        poi, lo, hi = studystats.poi_ci(a, b, confidence=confidence, n_resamples=n_resamples, seed=seed)
+        rows.append(
+            {
+                "method_a": reference_method,
+                "method_b": method,
+                "poi": poi,
+                "lo": lo,
+                "hi": hi,
+                "n_a": len(a),
+                "n_b": len(b),
+            }
+        )
     return pd.DataFrame(rows, columns=["method_a", "method_b", "poi", "lo", "hi", "n_a", "n_b"])
 
 
@@ -89,9 +110,12 @@ def _at_step(curves: pd.DataFrame, step: int):
     return float(v.mean()), float(v.std(ddof=0)), int(len(v))
 
 
-def reference_comparison(curves: pd.DataFrame, references: pd.DataFrame,
-                         steps=(100000, 200000, 500000),
-                         reference_algorithm: dict | None = None) -> pd.DataFrame:
+def reference_comparison(
+    curves: pd.DataFrame,
+    references: pd.DataFrame,
+    steps=(100000, 200000, 500000),
+    reference_algorithm: dict | None = None,
+) -> pd.DataFrame:
     """Our mean +- std vs each published curve's mean +- std at fixed steps.
 
     Compares td3 with the published td3 curves and ddpg/ourddpg with the published ddpg
@@ -111,15 +135,36 @@ def reference_comparison(curves: pd.DataFrame, references: pd.DataFrame,
                 o, r = _at_step(ours, step), _at_step(ref, step)
                 if o is None or r is None:
                     continue
-                rows.append({
-                    "method": method, "step": int(step),
-                    "ours_mean": o[0], "ours_std": o[1], "ours_n": o[2],
-                    "source": source, "ref_algorithm": algo, "ref_env": env,
-                    "ref_mean": r[0], "ref_std": r[1], "ref_n": r[2],
-                    "diff": o[0] - r[0],
-                })
-    cols = ["method", "step", "ours_mean", "ours_std", "ours_n", "source", "ref_algorithm",
-            "ref_env", "ref_mean", "ref_std", "ref_n", "diff"]
+                rows.append(
+                    {
+                        "method": method,
+                        "step": int(step),
+                        "ours_mean": o[0],
+                        "ours_std": o[1],
+                        "ours_n": o[2],
+                        "source": source,
+                        "ref_algorithm": algo,
+                        "ref_env": env,
+                        "ref_mean": r[0],
+                        "ref_std": r[1],
+                        "ref_n": r[2],
+                        "diff": o[0] - r[0],
+                    }
+                )
+    cols = [
+        "method",
+        "step",
+        "ours_mean",
+        "ours_std",
+        "ours_n",
+        "source",
+        "ref_algorithm",
+        "ref_env",
+        "ref_mean",
+        "ref_std",
+        "ref_n",
+        "diff",
+    ]
     return pd.DataFrame(rows, columns=cols)
 
 
@@ -132,17 +177,17 @@ def _cell(value, float_format: str, na: str) -> str:
     return str(value).replace("|", "\\|").replace("\n", " ")
 
 
-def to_markdown(df: pd.DataFrame, path=None, float_format: str = "{:.2f}",
-                na: str = "") -> str:
+def to_markdown(df: pd.DataFrame, path=None, float_format: str = "{:.2f}", na: str = "") -> str:
     """GitHub-style markdown table, hand-written so the `tabulate` package is not needed.
 
     Numeric columns are right-aligned. Returns the text; also writes it to ``path`` if given.
     """
     header = "| " + " | ".join(str(c) for c in df.columns) + " |"
-    align = "|" + "|".join("---:" if pd.api.types.is_numeric_dtype(df[c]) else "---"
-                           for c in df.columns) + "|"
-    body = ["| " + " | ".join(_cell(v, float_format, na) for v in row) + " |"
-            for row in df.itertuples(index=False, name=None)]
+    align = "|" + "|".join("---:" if pd.api.types.is_numeric_dtype(df[c]) else "---" for c in df.columns) + "|"
+    body = [
+        "| " + " | ".join(_cell(v, float_format, na) for v in row) + " |"
+        for row in df.itertuples(index=False, name=None)
+    ]
     text = "\n".join([header, align, *body]) + "\n"
     if path is not None:
         with open(path, "w", encoding="utf-8") as fh:

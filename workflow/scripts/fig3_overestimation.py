@@ -5,6 +5,7 @@ Panels: one per method with its estimates over value_states replay pairs and its
 rollouts thin and dotted), then the bias estimate - true value on the identical pairs
 (estimate_*_paired vs true_value) of every method. Mean over seeds, 95% bootstrap band.
 """
+
 import sys
 
 import pandas as pd
@@ -14,10 +15,9 @@ import valueplots as vp
 import valuestats
 
 # Which estimates a method shows: (kind, label, line style); single critics have Q1 only.
-TWIN = [("estimate_min", "estimate: min(Q1, Q2) (CDQ target)", "-"),
-        ("estimate_q1", "estimate: Q1 alone", "--")]
+TWIN = [("estimate_min", "estimate: min(Q1, Q2) (CDQ target)", "-"), ("estimate_q1", "estimate: Q1 alone", "--")]
 SINGLE = [("estimate_q1", "estimate: Q (single critic)", "-")]
-CDQ_COLUMN = "config.clipped_double_q"   # run.json's config, flattened by aggregate_runs.py
+CDQ_COLUMN = "config.clipped_double_q"  # run.json's config, flattened by aggregate_runs.py
 
 
 def twin_critics(runs: pd.DataFrame) -> dict:
@@ -28,8 +28,10 @@ def twin_critics(runs: pd.DataFrame) -> dict:
     out = {}
     for method, f in flags.groupby(runs["method"], sort=False):
         if f.isna().any() or f.nunique() != 1:
-            raise ValueError(f"method {method!r}: {CDQ_COLUMN} is {sorted(set(runs.loc[f.index, CDQ_COLUMN].astype(str)))}"
-                             ", not one true/false value for all its runs")
+            raise ValueError(
+                f"method {method!r}: {CDQ_COLUMN} is {sorted(set(runs.loc[f.index, CDQ_COLUMN].astype(str)))}"
+                ", not one true/false value for all its runs"
+            )
         out[method] = bool(f.iloc[0])
     return out
 
@@ -48,8 +50,16 @@ def make_figure(values: pd.DataFrame, runs: pd.DataFrame, png: str, pdf: str | N
             seen.append(b["mean"] if b is not None else [])
         b = vp.kind_band(ax, v, "true_value", "true value (discounted MC return)", vp.TRUE_COLOR)
         seen.append(b["mean"] if b is not None else [])
-        vp.kind_band(ax, v, "true_value_episode", "true value cut at the 50-step episode",
-                     vp.TRUE_COLOR, ls=":", lw=1.0, fill=False)
+        vp.kind_band(
+            ax,
+            v,
+            "true_value_episode",
+            "true value cut at the 50-step episode",
+            vp.TRUE_COLOR,
+            ls=":",
+            lw=1.0,
+            fill=False,
+        )
         n_div += vp.mark_divergence(ax, v, r, "estimate_q1", vp.ESTIMATE_COLOR)
         ax.set_ylabel("average value (discounted return)")
         per_panel.append((ax, seen))
@@ -60,8 +70,7 @@ def make_figure(values: pd.DataFrame, runs: pd.DataFrame, png: str, pdf: str | N
         short = plotting.METHOD_SHORT.get(method, method)
         if twin[method]:
             vp.bias_band(ax, v, f"{short}: min(Q1, Q2)", color)
-            vp.bias_band(ax, v, f"{short}: Q1 alone", color, estimate="estimate_q1_paired",
-                         ls="--", fill=False)
+            vp.bias_band(ax, v, f"{short}: Q1 alone", color, estimate="estimate_q1_paired", ls="--", fill=False)
         else:
             vp.bias_band(ax, v, f"{short}: Q", color)
     ax.axhline(0, color="black", lw=0.8)
@@ -88,5 +97,9 @@ def make_figure(values: pd.DataFrame, runs: pd.DataFrame, png: str, pdf: str | N
 
 if __name__ == "__main__":
     sys.stderr = open(snakemake.log[0], "w")  # noqa: F821 (snakemake script)
-    make_figure(pd.read_csv(snakemake.input.values), pd.read_csv(snakemake.input.runs),  # noqa: F821
-                snakemake.output.png, snakemake.output.pdf)  # noqa: F821
+    make_figure(
+        pd.read_csv(snakemake.input.values),
+        pd.read_csv(snakemake.input.runs),  # noqa: F821
+        snakemake.output.png,
+        snakemake.output.pdf,
+    )  # noqa: F821

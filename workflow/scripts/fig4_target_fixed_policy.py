@@ -6,6 +6,7 @@ true value is one reference (black, pooled over tau) and the curves differ only 
 Panel a: average estimate min(Q1, Q2) over value_states replay pairs per tau, with the
 true value; panel b: estimate - true value on the identical pairs. Mean over seeds, 95% band.
 """
+
 import sys
 
 import pandas as pd
@@ -15,8 +16,9 @@ import valueplots as vp
 
 def make_figure(values: pd.DataFrame, runs: pd.DataFrame, png: str, pdf: str | None = None):
     taus = sorted(set(runs["tau"]) | set(values["tau"]), reverse=True)
-    fig, (ax, bx) = vp.axes_row(2, ["average value estimate, fixed policy",
-                                     "bias on identical pairs: estimate − true value"])
+    fig, (ax, bx) = vp.axes_row(
+        2, ["average value estimate, fixed policy", "bias on identical pairs: estimate − true value"]
+    )
     n_div, seen = 0, []
     for tau in taus:
         v, r = values[values["tau"] == tau], runs[runs["tau"] == tau]
@@ -47,5 +49,9 @@ def make_figure(values: pd.DataFrame, runs: pd.DataFrame, png: str, pdf: str | N
 
 if __name__ == "__main__":
     sys.stderr = open(snakemake.log[0], "w")  # noqa: F821 (snakemake script)
-    make_figure(pd.read_csv(snakemake.input.values), pd.read_csv(snakemake.input.runs),  # noqa: F821
-                snakemake.output.png, snakemake.output.pdf)  # noqa: F821
+    make_figure(
+        pd.read_csv(snakemake.input.values),
+        pd.read_csv(snakemake.input.runs),  # noqa: F821
+        snakemake.output.png,
+        snakemake.output.pdf,
+    )  # noqa: F821

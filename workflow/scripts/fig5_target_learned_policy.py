@@ -6,6 +6,7 @@ on the identical pairs. A diverged run (|Q| above --divergence-bound, or non-fin
 its divergence step: it is marked there with an x at its last measured estimate, the band then
 continues over the remaining seeds, and the y axis is symlog so the blow-up stays readable.
 """
+
 import sys
 
 import pandas as pd
@@ -16,8 +17,9 @@ import valuestats
 
 def make_figure(values: pd.DataFrame, runs: pd.DataFrame, png: str, pdf: str | None = None):
     taus = sorted(set(runs["tau"]) | set(values["tau"]), reverse=True)
-    fig, (ax, bx) = vp.axes_row(2, ["average value estimate, learned policy",
-                                     "bias on identical pairs: estimate − true value"])
+    fig, (ax, bx) = vp.axes_row(
+        2, ["average value estimate, learned policy", "bias on identical pairs: estimate − true value"]
+    )
     n_div, seen = 0, []
     for tau in taus:
         v, r = values[values["tau"] == tau], runs[runs["tau"] == tau]
@@ -26,8 +28,7 @@ def make_figure(values: pd.DataFrame, runs: pd.DataFrame, png: str, pdf: str | N
         note = f", {k}/{len(r)} diverged" if k else ""
         b = vp.kind_band(ax, v, "estimate_q1", f"estimate, {vp.tau_label(tau)}{note}", color)
         seen.append(b["mean"] if b is not None else [])
-        b = vp.kind_band(ax, v, "true_value", f"true value, {vp.tau_label(tau)}", color, ls="--",
-                         lw=1.1, fill=False)
+        b = vp.kind_band(ax, v, "true_value", f"true value, {vp.tau_label(tau)}", color, ls="--", lw=1.1, fill=False)
         seen.append(b["mean"] if b is not None else [])
         vp.bias_band(bx, v, vp.tau_label(tau), color, estimate="estimate_q1_paired")
         n_div += vp.mark_divergence(ax, v, r, "estimate_q1", color)
@@ -58,5 +59,9 @@ def _bias_as_kind(v: pd.DataFrame) -> pd.DataFrame:
 
 if __name__ == "__main__":
     sys.stderr = open(snakemake.log[0], "w")  # noqa: F821 (snakemake script)
-    make_figure(pd.read_csv(snakemake.input.values), pd.read_csv(snakemake.input.runs),  # noqa: F821
-                snakemake.output.png, snakemake.output.pdf)  # noqa: F821
+    make_figure(
+        pd.read_csv(snakemake.input.values),
+        pd.read_csv(snakemake.input.runs),  # noqa: F821
+        snakemake.output.png,
+        snakemake.output.pdf,
+    )  # noqa: F821

@@ -1,4 +1,5 @@
 """Figure 6: TD3 with policy delay d in {1, 2, 4} (tau = 0.005)."""
+
 import sys
 
 import pandas as pd

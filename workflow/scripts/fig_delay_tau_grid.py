@@ -5,6 +5,7 @@ in the last 10% of its steps (valuestats.final_returns). Right: final estimation
 the mean over seeds of estimate_min_paired - true_value at the seed's last measurement. Each cell
 shows its value and n (seeds); a cell with diverged runs is hatched and says how many.
 """
+
 import sys
 
 import numpy as np
@@ -45,10 +46,16 @@ def heatmap(ax, table: pd.DataFrame, column: str, title: str, cmap: str, centred
             text += f"\nn={int(c['n_seeds'])}"
             if c["n_diverged"]:
                 text += f"\n{int(c['n_diverged'])} diverged"
-                ax.add_patch(Rectangle(
-                    (j - 0.5, i - 0.5), 1, 1, fill=False, hatch="///", edgecolor="black", lw=1.2))
-            ax.text(j, i, text, ha="center", va="center", fontsize=7,
-                    bbox=dict(boxstyle="round,pad=0.15", fc="white", alpha=0.6, lw=0))
+                ax.add_patch(Rectangle((j - 0.5, i - 0.5), 1, 1, fill=False, hatch="///", edgecolor="black", lw=1.2))
+            ax.text(
+                j,
+                i,
+                text,
+                ha="center",
+                va="center",
+                fontsize=7,
+                bbox=dict(boxstyle="round,pad=0.15", fc="white", alpha=0.6, lw=0),
+            )
 
 
 def make_outputs(evaluations, values, runs, png, pdf, csv, md):
@@ -59,8 +66,21 @@ def make_outputs(evaluations, values, runs, png, pdf, csv, md):
     fig.suptitle("TD3: policy delay d × target update rate τ (hatched: cell with diverged runs)", fontsize=10)
     vp.save(fig, png, pdf)
     table.to_csv(csv, index=False)
-    show = table[["d", "tau", "final_return", "final_return_std", "final_error", "final_error_std",
-                  "final_estimate", "final_true_value", "n_seeds", "n_diverged", "return_steps"]].copy()
+    show = table[
+        [
+            "d",
+            "tau",
+            "final_return",
+            "final_return_std",
+            "final_error",
+            "final_error_std",
+            "final_estimate",
+            "final_true_value",
+            "n_seeds",
+            "n_diverged",
+            "return_steps",
+        ]
+    ].copy()
     show["tau"] = show["tau"].map(lambda t: f"{t:g}")
     comparison_tables.to_markdown(show, md)
     return table
@@ -69,5 +89,4 @@ def make_outputs(evaluations, values, runs, png, pdf, csv, md):
 if __name__ == "__main__":
     sys.stderr = open(snakemake.log[0], "w")  # noqa: F821 (snakemake script)
     i, o = snakemake.input, snakemake.output  # noqa: F821
-    make_outputs(pd.read_csv(i.evaluations), pd.read_csv(i.values), pd.read_csv(i.runs),
-                 o.png, o.pdf, o.csv, o.md)
+    make_outputs(pd.read_csv(i.evaluations), pd.read_csv(i.values), pd.read_csv(i.runs), o.png, o.pdf, o.csv, o.md)

@@ -3,6 +3,7 @@
 PoI = P(final score of a random TD3 seed > that of a random seed of the other method), final
 score = mean of a seed's last 10 evaluations; 95% CI by bootstrap over seeds of both groups.
 """
+
 import sys
 
 import pandas as pd
@@ -19,8 +20,9 @@ fig, ax = plotting.plt.subplots(figsize=(6.0, 1.2 + 0.45 * len(poi)), constraine
 y = range(len(poi))
 for i, row in poi.iterrows():
     color = plotting.METHOD_COLORS.get(row["method_b"])
-    ax.errorbar(row["poi"], i, xerr=[[row["poi"] - row["lo"]], [row["hi"] - row["poi"]]],
-                fmt="o", color=color, capsize=4)
+    ax.errorbar(
+        row["poi"], i, xerr=[[row["poi"] - row["lo"]], [row["hi"] - row["poi"]]], fmt="o", color=color, capsize=4
+    )
 ax.axvline(0.5, color="grey", ls=":", lw=1)
 ax.set_yticks(list(y), [f"TD3 > {plotting.METHOD_SHORT.get(m, m)}" for m in poi["method_b"]])
 ax.set_xlim(-0.03, 1.03)

@@ -7,6 +7,7 @@ One-off converter (run by hand, outputs committed): the raw data lives outside t
     python workflow/scripts/make_reference_csvs.py [--src /work/shared/reference]
                                                     [--out workflow/resources/reference]
 """
+
 from __future__ import annotations
 
 import argparse
@@ -30,11 +31,18 @@ def sfujim(src: Path) -> pd.DataFrame:
     for f in files:
         seed = int(f.stem.rsplit("_", 1)[1])
         values = np.load(f).astype(float).ravel()
-        frames.append(pd.DataFrame({
-            "source": "sfujim", "algorithm": "td3", "env": "Reacher-v1", "seed": seed,
-            "step": np.arange(len(values), dtype=np.int64) * SFUJIM_EVAL_EVERY,
-            "mean_return": values,
-        }))
+        frames.append(
+            pd.DataFrame(
+                {
+                    "source": "sfujim",
+                    "algorithm": "td3",
+                    "env": "Reacher-v1",
+                    "seed": seed,
+                    "step": np.arange(len(values), dtype=np.int64) * SFUJIM_EVAL_EVERY,
+                    "mean_return": values,
+                }
+            )
+        )
     return pd.concat(frames, ignore_index=True)
 
 
@@ -47,9 +55,12 @@ def tianshou(csv: Path, algorithm: str) -> pd.DataFrame:
     seed_cols = {c: int(m.group(1)) for c in wide.columns if (m := TIANSHOU_SEED.match(c))}
     if not seed_cols:
         raise ValueError(f"{csv}: no per-seed 'rew:seed_N_...' columns")
-    long = (wide[["env_step", *seed_cols]].rename(columns={"env_step": "step", **seed_cols})
-            .melt(id_vars="step", var_name="seed", value_name="mean_return")
-            .dropna(subset=["mean_return"]))
+    long = (
+        wide[["env_step", *seed_cols]]
+        .rename(columns={"env_step": "step", **seed_cols})
+        .melt(id_vars="step", var_name="seed", value_name="mean_return")
+        .dropna(subset=["mean_return"])
+    )
     long.insert(0, "source", "tianshou")
     long.insert(1, "algorithm", algorithm)
     long.insert(2, "env", "Reacher-v2")
@@ -74,8 +85,10 @@ def main(argv=None) -> None:
         df = df.sort_values(["seed", "step"], kind="stable")
         # float_format keeps full precision but a stable textual form across runs
         df.to_csv(args.out / name, index=False, float_format="%.10g")
-        print(f"{args.out / name}: {len(df)} rows, {df['seed'].nunique()} seeds, "
-              f"steps {df['step'].min()}..{df['step'].max()}")
+        print(
+            f"{args.out / name}: {len(df)} rows, {df['seed'].nunique()} seeds, "
+            f"steps {df['step'].min()}..{df['step'].max()}"
+        )
 
 
 if __name__ == "__main__":

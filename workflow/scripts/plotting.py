@@ -3,6 +3,7 @@
 Every learning-curve figure draws the mean over seeds with a bootstrap 95% confidence band of
 that mean (studystats.mean_ci_band) and the published curves as labelled dashed lines.
 """
+
 from __future__ import annotations
 
 import json
@@ -16,7 +17,7 @@ import pandas as pd  # noqa: E402
 import studystats  # noqa: E402
 
 METHOD_COLORS = {
-    "td3": "#d62728",      # red, as in the study's figures
+    "td3": "#d62728",  # red, as in the study's figures
     "td3-cdq": "#1f77b4",
     "td3-dp": "#2ca02c",
     "td3-tps": "#9467bd",
@@ -24,12 +25,21 @@ METHOD_COLORS = {
     "ddpg": "#8c564b",
 }
 METHOD_LABELS = {
-    "td3": "TD3", "td3-cdq": "TD3-CDQ (no clipped double Q)", "td3-dp": "TD3-DP (no delay)",
-    "td3-tps": "TD3-TPS (no smoothing)", "ourddpg": "OurDDPG (TD3 settings, no tricks)",
+    "td3": "TD3",
+    "td3-cdq": "TD3-CDQ (no clipped double Q)",
+    "td3-dp": "TD3-DP (no delay)",
+    "td3-tps": "TD3-TPS (no smoothing)",
+    "ourddpg": "OurDDPG (TD3 settings, no tricks)",
     "ddpg": "DDPG (Lillicrap et al. settings)",
 }
-METHOD_SHORT = {"td3": "TD3", "td3-cdq": "TD3-CDQ", "td3-dp": "TD3-DP", "td3-tps": "TD3-TPS",
-                "ourddpg": "OurDDPG", "ddpg": "DDPG"}
+METHOD_SHORT = {
+    "td3": "TD3",
+    "td3-cdq": "TD3-CDQ",
+    "td3-dp": "TD3-DP",
+    "td3-tps": "TD3-TPS",
+    "ourddpg": "OurDDPG",
+    "ddpg": "DDPG",
+}
 # Policy delay, coloured as in the study's Figure 6 (d = 2 red, 4 blue, 1 green).
 DELAY_COLORS = {1: "#2ca02c", 2: "#d62728", 4: "#1f77b4", 8: "#9467bd"}
 REFERENCE_STYLES = {  # (source, algorithm) -> colour; all dashed
@@ -69,12 +79,12 @@ def overlay_references(ax, references: pd.DataFrame, algorithms=("td3",), max_st
     for (source, algo, env), ref in refs.groupby(["source", "algorithm", "env"], sort=True):
         mean = ref.groupby("step")["mean_return"].mean()
         name = f"{REFERENCE_NAMES.get(source, source)} {algo.upper()} {env} (published)"
-        ax.plot(mean.index, mean.values, ls="--", lw=1.1,
-                color=REFERENCE_STYLES.get((source, algo), "grey"), label=name)
+        ax.plot(
+            mean.index, mean.values, ls="--", lw=1.1, color=REFERENCE_STYLES.get((source, algo), "grey"), label=name
+        )
 
 
-def curve_figure(evaluations: pd.DataFrame, groups, title: str, references=None,
-                 reference_algorithms=("td3",)):
+def curve_figure(evaluations: pd.DataFrame, groups, title: str, references=None, reference_algorithms=("td3",)):
     """One band per group; groups = [(label, colour, mask over evaluations)].
 
     The y axis focuses on the learned range (early, poor evaluations would squash differences of
@@ -101,8 +111,7 @@ def curve_figure(evaluations: pd.DataFrame, groups, title: str, references=None,
 
 
 def method_groups(evaluations: pd.DataFrame, methods):
-    return [(METHOD_LABELS.get(m, m), METHOD_COLORS.get(m, None), evaluations["method"] == m)
-            for m in methods]
+    return [(METHOD_LABELS.get(m, m), METHOD_COLORS.get(m, None), evaluations["method"] == m) for m in methods]
 
 
 # PNG text chunk with what a figure draws (drawn()), so tests check the series, not a file size.
@@ -114,10 +123,15 @@ def drawn(fig) -> list[dict]:
     out = []
     for ax in fig.axes:
         legend = ax.get_legend()
-        out.append({"title": ax.get_title(),
-                    "legend": [t.get_text() for t in legend.get_texts()] if legend else [],
-                    "lines": len(ax.get_lines()), "images": len(ax.images),
-                    "yticklabels": [t.get_text() for t in ax.get_yticklabels()]})
+        out.append(
+            {
+                "title": ax.get_title(),
+                "legend": [t.get_text() for t in legend.get_texts()] if legend else [],
+                "lines": len(ax.get_lines()),
+                "images": len(ax.images),
+                "yticklabels": [t.get_text() for t in ax.get_yticklabels()],
+            }
+        )
     return out
 
 

@@ -4,6 +4,7 @@ Files are tidy CSVs (``source, algorithm, env, seed, step, mean_return``) writte
 make_reference_csvs.py. Loading validates them so that a damaged or hand-edited file fails
 loudly, naming the file, instead of quietly skewing a comparison figure.
 """
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -49,8 +50,7 @@ def load_reference(path) -> pd.DataFrame:
         bad = num.isna() | ~np.isfinite(num.astype(float))
         if bad.any():
             row = int(np.flatnonzero(bad.to_numpy())[0])
-            fail(f"column '{col}' has non-numeric or non-finite value {df[col].iloc[row]!r} "
-                 f"(data row {row + 1})")
+            fail(f"column '{col}' has non-numeric or non-finite value {df[col].iloc[row]!r} (data row {row + 1})")
         if col in INT_COLUMNS:
             if (num != np.round(num)).any():
                 fail(f"column '{col}' must hold integers")

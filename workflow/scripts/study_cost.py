@@ -10,6 +10,7 @@ study_grid.DEFAULT_STEPS_PER_SECOND (180 steps/s on one core). Each run uses one
 wall time on N cores is about core-hours / N (a lower bound: the last runs may not fill the cores).
 Critic-only runs of the fixed-policy experiment are counted at the full step cost (an upper bound).
 """
+
 from __future__ import annotations
 
 import argparse
@@ -39,17 +40,17 @@ def measured_throughput(results: Path):
 def cost(config: dict, presets: dict, scale: str) -> dict:
     train = study_grid.study_runs(config, presets, scale, kind="train")
     fixed = study_grid.study_runs(config, presets, scale, kind="fixed_policy")
-    cells = {n: study_grid.experiment_members(config, n, presets, scale)
-             for n in study_grid.experiment_names(config)}
+    cells = {n: study_grid.experiment_members(config, n, presets, scale) for n in study_grid.experiment_names(config)}
     return {
         "runs": len(train) + len(fixed),
         "train_runs": len(train),
         "fixed_policy_runs": len(fixed),
         "cells": sum(len(c) for c in cells.values()),
         "steps": sum(r.steps for r in train) + sum(r.steps for r in fixed),
-        "per_experiment": {n: {"cells": len(c), "runs": len({m.run for m in c}),
-                               "steps": sum(r.steps for r in {m.run for m in c})}
-                           for n, c in cells.items()},
+        "per_experiment": {
+            n: {"cells": len(c), "runs": len({m.run for m in c}), "steps": sum(r.steps for r in {m.run for m in c})}
+            for n, c in cells.items()
+        },
     }
 
 
@@ -70,27 +71,34 @@ def announcement(config: dict, presets: dict, parallel: int, results: Path = Pat
     `parallel` jobs of one core each (the wall time is at least the longest single run).
     """
     scale = config["scale"]
-    runs = (study_grid.study_runs(config, presets, scale, kind="train")
-            + study_grid.study_runs(config, presets, scale, kind="fixed_policy"))
+    runs = study_grid.study_runs(config, presets, scale, kind="train") + study_grid.study_runs(
+        config, presets, scale, kind="fixed_policy"
+    )
     todo = [r.steps for r in runs if not Path(r.dir, "run.json").exists()]
     sps, source = throughput(results)
     parallel = max(1, int(parallel))
     wall_h = max(sum(todo) / parallel, max(todo, default=0)) / sps / 3600
     wall = f"{wall_h:,.1f} h" if wall_h >= 1 else f"{wall_h * 60:.0f} min"
-    return (f"td3-reacher: the study at scale {scale}: {len(runs)} training runs, {sum(r.steps for r in runs):,} "
-            f"environment steps; {len(runs) - len(todo)} finished, {len(todo)} to train: about "
-            f"{wall} wall on {parallel} parallel job(s) ({sum(todo) / sps / 3600:,.1f} core-hours at "
-            f"{sps:.0f} steps/s per core, {source}).\n"
-            "td3-reacher: not the scale you meant? Stop now (Ctrl-C) and choose one with "
-            "--config scale=paper|quick|smoke.")
+    return (
+        f"td3-reacher: the study at scale {scale}: {len(runs)} training runs, {sum(r.steps for r in runs):,} "
+        f"environment steps; {len(runs) - len(todo)} finished, {len(todo)} to train: about "
+        f"{wall} wall on {parallel} parallel job(s) ({sum(todo) / sps / 3600:,.1f} core-hours at "
+        f"{sps:.0f} steps/s per core, {source}).\n"
+        "td3-reacher: not the scale you meant? Stop now (Ctrl-C) and choose one with "
+        "--config scale=paper|quick|smoke."
+    )
 
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--scale", choices=study_grid.SCALES, help="default: config.yaml's scale")
     p.add_argument("--config", type=Path, default=study_grid.CONFIG, help="default: config.yaml")
-    p.add_argument("--results", type=Path, default=Path("results"),
-                   help="folder with finished runs to measure throughput from (default results/)")
+    p.add_argument(
+        "--results",
+        type=Path,
+        default=Path("results"),
+        help="folder with finished runs to measure throughput from (default results/)",
+    )
     p.add_argument("--steps-per-second", type=float, help="override the throughput per core")
     p.add_argument("--cores", type=int, default=2, help="cores for the wall-time estimate (default 2)")
     p.add_argument("--per-experiment", action="store_true", help="also list each experiment")
@@ -105,14 +113,18 @@ def main(argv=None) -> int:
     c = cost(config, study_grid.load_presets(), scale)
     sps, source = throughput(args.results, args.steps_per_second)
     core_hours = c["steps"] / sps / 3600
-    print(f"scale {scale}: {c['runs']} runs after de-duplication "
-          f"({c['cells']} experiment cells; {c['train_runs']} training runs"
-          + (f" + {c['fixed_policy_runs']} fixed-policy critic runs" if c["fixed_policy_runs"] else "")
-          + ")")
+    print(
+        f"scale {scale}: {c['runs']} runs after de-duplication "
+        f"({c['cells']} experiment cells; {c['train_runs']} training runs"
+        + (f" + {c['fixed_policy_runs']} fixed-policy critic runs" if c["fixed_policy_runs"] else "")
+        + ")"
+    )
     print(f"  environment steps: {c['steps']:,}")
     print(f"  throughput: {sps:.0f} steps/s per core, {source}")
-    print(f"  estimated cost: {core_hours:,.1f} core-hours; about {core_hours / args.cores:,.1f} h "
-          f"wall on {args.cores} cores")
+    print(
+        f"  estimated cost: {core_hours:,.1f} core-hours; about {core_hours / args.cores:,.1f} h "
+        f"wall on {args.cores} cores"
+    )
     if args.per_experiment:
         print("  per experiment (runs shared between experiments are listed under each):")
         for name, e in c["per_experiment"].items():

@@ -10,6 +10,7 @@ shared by every figure that uses it.
 Plain Python (no Snakemake import at module level) so that scripts and tests can use it; it
 imports td3core.config, which imports no torch.
 """
+
 from __future__ import annotations
 
 import functools
@@ -43,6 +44,7 @@ class ConfigError(ValueError):
 
 # ----------------------------------------------------------------------------- presets
 
+
 @functools.lru_cache(maxsize=None)
 def load_presets() -> dict:
     """{method: resolved hyper-parameters}, as `python -m td3core presets` prints them (cached)."""
@@ -69,6 +71,7 @@ def resolve(presets: dict, method: str, tau="default", d="default", steps: int |
 
 # ----------------------------------------------------------------------------- runs
 
+
 @dataclass(frozen=True, order=True)
 class Run:
     """One training run, named by its canonical method and resolved parameters."""
@@ -81,13 +84,12 @@ class Run:
 
     @property
     def dir(self) -> str:
-        return (f"results/runs/{self.method}/tau{fmt_float(self.tau)}_d{self.d}"
-                f"/steps{self.steps}/seed{self.seed}")
+        return f"results/runs/{self.method}/tau{fmt_float(self.tau)}_d{self.d}/steps{self.steps}/seed{self.seed}"
 
     @property
     def id(self) -> str:
         """The run's path below results/runs/, also used for its log and benchmark files."""
-        return self.dir[len("results/runs/"):]
+        return self.dir[len("results/runs/") :]
 
     def files(self) -> list[str]:
         return [f"{self.dir}/{f}" for f in RUN_FILES]
@@ -98,19 +100,26 @@ class Member:
     """One cell of an experiment: the method as the figure names it, and the run that serves it."""
 
     experiment: str
-    method: str          # as requested by the experiment (e.g. td3-dp)
-    tau: float           # resolved
-    d: int               # resolved
+    method: str  # as requested by the experiment (e.g. td3-dp)
+    tau: float  # resolved
+    d: int  # resolved
     steps: int
     seed: int
-    run: Run             # canonical run (e.g. td3, d = 1)
-    actor_from: Run | None = None   # fixed_policy experiments: the run whose actor is fixed
+    run: Run  # canonical run (e.g. td3, d = 1)
+    actor_from: Run | None = None  # fixed_policy experiments: the run whose actor is fixed
 
     def row(self) -> dict:
         """A flat dict for tables (and for Snakemake params, which must be simple values)."""
-        return {"experiment": self.experiment, "method": self.method, "run_method": self.run.method,
-                "tau": self.tau, "d": self.d, "steps": self.steps, "seed": self.seed,
-                "run_dir": self.run.dir}
+        return {
+            "experiment": self.experiment,
+            "method": self.method,
+            "run_method": self.run.method,
+            "tau": self.tau,
+            "d": self.d,
+            "steps": self.steps,
+            "seed": self.seed,
+            "run_dir": self.run.dir,
+        }
 
 
 def canonical_run(presets: dict, method: str, tau, d, steps: int, seed: int) -> Run:
@@ -138,8 +147,7 @@ def experiment_members(config: dict, name: str, presets: dict, scale: str | None
                         src = experiment_members(config, exp["actor_from"], presets, scale)
                         actor = next(m.run for m in src if m.seed == seed)
                         cfg = resolve(presets, method, tau, d, steps)
-                        run = Run(f"fixed-{method}", float(cfg["tau"]), int(cfg["policy_delay"]),
-                                  steps, seed)
+                        run = Run(f"fixed-{method}", float(cfg["tau"]), int(cfg["policy_delay"]), steps, seed)
                         members.append(Member(name, method, run.tau, run.d, steps, seed, run, actor))
                     else:
                         run = canonical_run(presets, method, tau, d, steps, seed)
@@ -148,19 +156,21 @@ def experiment_members(config: dict, name: str, presets: dict, scale: str | None
 
 
 def experiment_names(config: dict, kind: str | None = None, enabled_only: bool = True) -> list[str]:
-    return [n for n, e in config["experiments"].items()
-            if (not enabled_only or e.get("enabled", True))
-            and (kind is None or e.get("kind", "train") == kind)]
+    return [
+        n
+        for n, e in config["experiments"].items()
+        if (not enabled_only or e.get("enabled", True)) and (kind is None or e.get("kind", "train") == kind)
+    ]
 
 
 def study_runs(config: dict, presets: dict, scale: str | None = None, kind: str = "train") -> list[Run]:
     """The de-duplicated, sorted runs of every enabled experiment of `kind`."""
-    runs = {m.run for n in experiment_names(config, kind)
-            for m in experiment_members(config, n, presets, scale)}
+    runs = {m.run for n in experiment_names(config, kind) for m in experiment_members(config, n, presets, scale)}
     return sorted(runs)
 
 
 # ----------------------------------------------------------------------------- config
+
 
 def _where(path) -> str:
     out = ""
@@ -193,8 +203,7 @@ def check_config(config: dict, schema_path: Path = SCHEMA) -> None:
         if err.validator == "enum":
             msg = f"{err.instance!r} is not one of {', '.join(map(str, err.validator_value))}"
         elif err.validator == "oneOf":
-            msg = (f"{err.instance!r} is not valid; expected "
-                   + " or ".join(_describe(o) for o in err.validator_value))
+            msg = f"{err.instance!r} is not valid; expected " + " or ".join(_describe(o) for o in err.validator_value)
         else:
             msg = err.message
         problems.append(f"{where}: {msg}")
@@ -205,8 +214,9 @@ def check_config(config: dict, schema_path: Path = SCHEMA) -> None:
         methods = exp.get("methods") if isinstance(exp, dict) else None
         for i, method in enumerate(methods if isinstance(methods, list) else []):
             if isinstance(method, str) and method not in METHOD_ORDER:
-                problems.append(f"experiments.{name}.methods[{i}]: unknown method {method!r} "
-                                f"(methods: {', '.join(METHOD_ORDER)})")
+                problems.append(
+                    f"experiments.{name}.methods[{i}]: unknown method {method!r} (methods: {', '.join(METHOD_ORDER)})"
+                )
         if not isinstance(exp, dict):
             continue
         if exp.get("kind") != "fixed_policy":
@@ -223,8 +233,10 @@ def check_config(config: dict, schema_path: Path = SCHEMA) -> None:
             for scale, n in seeds.items():
                 have = src_seeds.get(scale)
                 if isinstance(n, int) and isinstance(have, int) and n > have:
-                    problems.append(f"experiments.{name}.seeds.{scale}: {n} seeds, but actor_from "
-                                    f"{src!r} has only {have} at that scale")
+                    problems.append(
+                        f"experiments.{name}.seeds.{scale}: {n} seeds, but actor_from "
+                        f"{src!r} has only {have} at that scale"
+                    )
     if problems:
         raise ConfigError("invalid config:\n  " + "\n  ".join(problems))
 
@@ -233,9 +245,11 @@ def _describe(option: dict) -> str:
     """'number > 0, <= 1' / "'default'": one alternative of a oneOf, in words."""
     if "const" in option:
         return repr(option["const"])
-    bounds = [f"{op} {option[k]}" for k, op in (("exclusiveMinimum", ">"), ("minimum", ">="),
-                                                 ("exclusiveMaximum", "<"), ("maximum", "<="))
-              if k in option]
+    bounds = [
+        f"{op} {option[k]}"
+        for k, op in (("exclusiveMinimum", ">"), ("minimum", ">="), ("exclusiveMaximum", "<"), ("maximum", "<="))
+        if k in option
+    ]
     return " ".join([str(option.get("type", "value"))] + ([", ".join(bounds)] if bounds else []))
 
 

@@ -12,6 +12,7 @@ Conventions used throughout:
   samples) the affected entries are recomputed with the percentile method, which then gives the
   honest zero-width interval instead of NaN.
 """
+
 from __future__ import annotations
 
 import warnings
@@ -24,6 +25,7 @@ CURVE_COLUMNS = ("seed", "step", "mean_return")
 
 
 # ----------------------------------------------------------------------------- helpers
+
 
 def _check_curves(curves: pd.DataFrame) -> pd.DataFrame:
     """Validate a tidy curve frame; duplicates would silently bias every per-step mean."""
@@ -49,8 +51,14 @@ def _bootstrap(data, statistic, *, confidence, n_resamples, seed, paired=False):
 
     ``statistic`` must be vectorized (accept ``axis``). Returns (lo, hi) arrays/scalars.
     """
-    kwargs = dict(statistic=statistic, vectorized=True, paired=paired, axis=-1,
-                  confidence_level=confidence, n_resamples=n_resamples)
+    kwargs = dict(
+        statistic=statistic,
+        vectorized=True,
+        paired=paired,
+        axis=-1,
+        confidence_level=confidence,
+        n_resamples=n_resamples,
+    )
     with warnings.catch_warnings():
         # BCa on degenerate data warns and returns NaN; we handle that below.
         warnings.simplefilter("ignore")
@@ -59,8 +67,7 @@ def _bootstrap(data, statistic, *, confidence, n_resamples, seed, paired=False):
         hi = np.asarray(res.confidence_interval.high, dtype=float)
         bad = ~(np.isfinite(lo) & np.isfinite(hi))
         if bad.any():
-            pct = stats.bootstrap(data, method="percentile",
-                                  rng=np.random.default_rng(seed), **kwargs)
+            pct = stats.bootstrap(data, method="percentile", rng=np.random.default_rng(seed), **kwargs)
             lo = np.where(bad, pct.confidence_interval.low, lo)
             hi = np.where(bad, pct.confidence_interval.high, hi)
     return lo, hi
@@ -71,6 +78,7 @@ def _as_1d(x) -> np.ndarray:
 
 
 # ----------------------------------------------------------------------------- paper metric
+
 
 def max_average_return(curves: pd.DataFrame) -> dict:
     """The TD3 paper's "max average return": best evaluation of the seed-averaged curve.
@@ -108,8 +116,9 @@ def last_k_mean(curves: pd.DataFrame, k: int = 10) -> dict:
         raise ValueError(f"k must be >= 1, got {k}")
     _check_curves(curves)
     finite = curves[np.isfinite(curves["mean_return"].astype(float))]
-    per_seed = (finite.sort_values("step").groupby("seed")["mean_return"]
-                .apply(lambda s: s.iloc[-k:].mean()).sort_index())
+    per_seed = (
+        finite.sort_values("step").groupby("seed")["mean_return"].apply(lambda s: s.iloc[-k:].mean()).sort_index()
+    )
     values = per_seed.to_numpy(dtype=float)
     return {
         "value": float(values.mean()),
@@ -122,6 +131,7 @@ def last_k_mean(curves: pd.DataFrame, k: int = 10) -> dict:
 
 
 # ----------------------------------------------------------------------------- IQM
+
 
 def _iqm_stat(x, axis=-1):
     return stats.trim_mean(x, 0.25, axis=axis)
@@ -148,19 +158,19 @@ def iqm_ci(x, confidence: float = 0.95, n_resamples: int = 10000, seed: int = 0)
     point = iqm(x)
     if x.size < 2:
         return point, float("nan"), float("nan")
-    lo, hi = _bootstrap((x,), _iqm_stat, confidence=confidence,
-                        n_resamples=n_resamples, seed=seed)
+    lo, hi = _bootstrap((x,), _iqm_stat, confidence=confidence, n_resamples=n_resamples, seed=seed)
     return point, float(lo), float(hi)
 
 
 # ----------------------------------------------------------------------------- PoI
+
 
 def _poi_stat(a, b, axis=-1):
     """P(A > B) + 0.5 P(A == B) over all pairs, vectorized over leading (resample) axes."""
     a = np.moveaxis(np.asarray(a, dtype=float), axis, -1)
     b = np.moveaxis(np.asarray(b, dtype=float), axis, -1)
     a_, b_ = a[..., :, None], b[..., None, :]
-    return ((a_ > b_).mean(axis=(-2, -1)) + 0.5 * (a_ == b_).mean(axis=(-2, -1)))
+    return (a_ > b_).mean(axis=(-2, -1)) + 0.5 * (a_ == b_).mean(axis=(-2, -1))
 
 
 def probability_of_improvement(a, b) -> float:
@@ -187,19 +197,20 @@ def poi_ci(a, b, confidence: float = 0.95, n_resamples: int = 5000, seed: int = 
     point = probability_of_improvement(a, b)
     if a.size < 2 or b.size < 2:
         return point, float("nan"), float("nan")
-    lo, hi = _bootstrap((a, b), _poi_stat, confidence=confidence,
-                        n_resamples=n_resamples, seed=seed, paired=False)
+    lo, hi = _bootstrap((a, b), _poi_stat, confidence=confidence, n_resamples=n_resamples, seed=seed, paired=False)
     return point, float(lo), float(hi)
 
 
 # ----------------------------------------------------------------------------- curve bands
 
+
 def _mean_stat(x, axis=-1):
     return np.mean(x, axis=axis)
 
 
-def mean_ci_band(curves: pd.DataFrame, confidence: float = 0.95, n_resamples: int = 2000,
-                 seed: int = 0) -> pd.DataFrame:
+def mean_ci_band(
+    curves: pd.DataFrame, confidence: float = 0.95, n_resamples: int = 2000, seed: int = 0
+) -> pd.DataFrame:
     """Bootstrap CI of the mean over seeds at each evaluation step, for shaded curve plots.
 
     Steps are grouped by how many seeds reached them and each group is bootstrapped in one
@@ -208,7 +219,7 @@ def mean_ci_band(curves: pd.DataFrame, confidence: float = 0.95, n_resamples: in
     there is no spread to estimate: lo = hi = mean. Columns: step, mean, lo, hi, n_seeds.
     """
     wide = _wide(curves)
-    values = wide.to_numpy(dtype=float)            # steps x seeds
+    values = wide.to_numpy(dtype=float)  # steps x seeds
     present = np.isfinite(values)
     counts = present.sum(axis=1)
     means = np.nanmean(np.where(present, values, np.nan), axis=1)
@@ -219,13 +230,14 @@ def mean_ci_band(curves: pd.DataFrame, confidence: float = 0.95, n_resamples: in
         rows = np.flatnonzero(counts == n)
         # Compact each step's available seeds into an (n_steps_in_group, n) block.
         block = np.stack([values[r][present[r]] for r in rows])
-        g_lo, g_hi = _bootstrap((block,), _mean_stat, confidence=confidence,
-                                n_resamples=n_resamples, seed=seed)
+        g_lo, g_hi = _bootstrap((block,), _mean_stat, confidence=confidence, n_resamples=n_resamples, seed=seed)
         lo[rows], hi[rows] = g_lo, g_hi
-    return pd.DataFrame({
-        "step": wide.index.to_numpy(dtype=np.int64),
-        "mean": means,
-        "lo": lo,
-        "hi": hi,
-        "n_seeds": counts.astype(np.int64),
-    })
+    return pd.DataFrame(
+        {
+            "step": wide.index.to_numpy(dtype=np.int64),
+            "mean": means,
+            "lo": lo,
+            "hi": hi,
+            "n_seeds": counts.astype(np.int64),
+        }
+    )

@@ -4,6 +4,7 @@ Max average return (TD3 paper): mean over seeds at each evaluation, the best eva
 std across seeds at that evaluation. With params.extended, also the IQM of per-seed final
 scores (mean of each seed's last 10 evaluations) with a 95% bootstrap CI (issue 7).
 """
+
 import sys
 
 import pandas as pd
@@ -27,15 +28,18 @@ def table3(ev: pd.DataFrame, extended: bool) -> tuple[pd.DataFrame, pd.DataFrame
         cols += ["iqm_final", "iqm_lo", "iqm_hi"]
     cols += ["n_seeds", "study_reacher_v2"]
     t = t[cols]
-    show = pd.DataFrame({
-        "method": t["method"],
-        "max average return ± std": [pm(m, s) for m, s in zip(t["max_avg"], t["max_avg_std"])],
-        "at step": t["max_avg_step"],
-        "last 10 evaluations ± std": [pm(m, s) for m, s in zip(t["last10_mean"], t["last10_std"])],
-    })
+    show = pd.DataFrame(
+        {
+            "method": t["method"],
+            "max average return ± std": [pm(m, s) for m, s in zip(t["max_avg"], t["max_avg_std"])],
+            "at step": t["max_avg_step"],
+            "last 10 evaluations ± std": [pm(m, s) for m, s in zip(t["last10_mean"], t["last10_std"])],
+        }
+    )
     if extended:
-        show["IQM of final [95% CI]"] = [f"{q:.2f} [{lo:.2f}, {hi:.2f}]" for q, lo, hi
-                                         in zip(t["iqm_final"], t["iqm_lo"], t["iqm_hi"])]
+        show["IQM of final [95% CI]"] = [
+            f"{q:.2f} [{lo:.2f}, {hi:.2f}]" for q, lo, hi in zip(t["iqm_final"], t["iqm_lo"], t["iqm_hi"])
+        ]
     show["seeds"] = t["n_seeds"]
     show["study (Reacher-v2)"] = t["study_reacher_v2"].map(lambda v: "" if pd.isna(v) else f"{v:.1f}")
     return t, show

@@ -3,6 +3,7 @@
 Read from the runs' run.json (flattened into <experiment>_runs.csv by aggregate_runs.py), never
 typed by hand: a preset or CLI change shows up here.
 """
+
 import sys
 
 import pandas as pd
@@ -11,16 +12,26 @@ import comparison_tables
 
 # Display names for run.json config fields; fields not listed appear under their own name.
 LABELS = {
-    "critic_lr": "Critic learning rate", "critic_weight_decay": "Critic L2 regularisation",
-    "actor_lr": "Actor learning rate", "tau": "Target update rate (tau)",
-    "batch_size": "Batch size", "policy_delay": "Policy frequency (d)",
-    "clipped_double_q": "Clipped double Q", "target_policy_smoothing": "Target policy smoothing",
-    "policy_noise": "Policy noise (std, x max action)", "noise_clip": "Noise clip",
-    "expl_noise": "Exploration noise (std)", "discount": "Discount factor",
-    "hidden": "Hidden layers", "critic_action_layer": "Critic layer taking the action",
-    "start_steps": "Random-action start steps", "buffer_size": "Replay buffer size",
-    "total_steps": "Environment steps", "eval_every": "Evaluation period",
-    "eval_episodes": "Evaluation episodes", "env_id": "Environment",
+    "critic_lr": "Critic learning rate",
+    "critic_weight_decay": "Critic L2 regularisation",
+    "actor_lr": "Actor learning rate",
+    "tau": "Target update rate (tau)",
+    "batch_size": "Batch size",
+    "policy_delay": "Policy frequency (d)",
+    "clipped_double_q": "Clipped double Q",
+    "target_policy_smoothing": "Target policy smoothing",
+    "policy_noise": "Policy noise (std, x max action)",
+    "noise_clip": "Noise clip",
+    "expl_noise": "Exploration noise (std)",
+    "discount": "Discount factor",
+    "hidden": "Hidden layers",
+    "critic_action_layer": "Critic layer taking the action",
+    "start_steps": "Random-action start steps",
+    "buffer_size": "Replay buffer size",
+    "total_steps": "Environment steps",
+    "eval_every": "Evaluation period",
+    "eval_episodes": "Evaluation episodes",
+    "env_id": "Environment",
 }
 SKIP = {"seed", "method"}  # per-run labels, not hyper-parameters
 
@@ -32,8 +43,7 @@ def _values(series: pd.Series) -> str:
 
 def table1(runs: pd.DataFrame) -> pd.DataFrame:
     cfg = [c for c in runs.columns if c.startswith("config.") and c[7:] not in SKIP]
-    order = [f"config.{k}" for k in LABELS if f"config.{k}" in cfg] + \
-        [c for c in cfg if c[7:] not in LABELS]
+    order = [f"config.{k}" for k in LABELS if f"config.{k}" in cfg] + [c for c in cfg if c[7:] not in LABELS]
     methods = list(dict.fromkeys(runs["method"]))
     rows = []
     for c in order:
@@ -41,10 +51,19 @@ def table1(runs: pd.DataFrame) -> pd.DataFrame:
         for m in methods:
             row[m] = _values(runs.loc[runs["method"] == m, c])
         rows.append(row)
-    rows.append({"hyper-parameter": "Threads / device",
-                 **{m: _values(runs.loc[runs["method"] == m, "threads"].astype(str) + " / "
-                               + runs.loc[runs["method"] == m, "device"].astype(str))
-                    for m in methods}})
+    rows.append(
+        {
+            "hyper-parameter": "Threads / device",
+            **{
+                m: _values(
+                    runs.loc[runs["method"] == m, "threads"].astype(str)
+                    + " / "
+                    + runs.loc[runs["method"] == m, "device"].astype(str)
+                )
+                for m in methods
+            },
+        }
+    )
     return pd.DataFrame(rows)
 
 

@@ -3,6 +3,7 @@
 Rows appear only where every one of our seeds reached the step (scales below paper compare at
 their own, earlier steps: config scales.<scale>.reference_steps).
 """
+
 import sys
 
 import pandas as pd
@@ -13,8 +14,9 @@ import references
 sys.stderr = open(snakemake.log[0], "w")  # noqa: F821 (snakemake script)
 ev = pd.read_csv(snakemake.input.evaluations)  # noqa: F821
 refs = references.load_references(snakemake.input.references)  # noqa: F821
-table = comparison_tables.reference_comparison(ev[["method", "seed", "step", "mean_return"]], refs,
-                                               steps=tuple(snakemake.params.steps))  # noqa: F821
+table = comparison_tables.reference_comparison(
+    ev[["method", "seed", "step", "mean_return"]], refs, steps=tuple(snakemake.params.steps)
+)  # noqa: F821
 table.to_csv(snakemake.output.csv, index=False)  # noqa: F821
 comparison_tables.to_markdown(table, snakemake.output.md)  # noqa: F821
 if table.empty:

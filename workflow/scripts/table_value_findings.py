@@ -5,6 +5,7 @@ pairs (Q for a single critic), estimate_q1, true_value, bias = estimate - true_v
 with Q1), bias_std, n_seeds, n_measured, n_overestimating, n_diverged. The markdown adds a
 mechanical verdict on each of the study's findings, with the numbers it rests on.
 """
+
 import sys
 
 import numpy as np
@@ -13,8 +14,23 @@ import pandas as pd
 import comparison_tables
 import valuestats
 
-COLUMNS = ["experiment", "method", "tau", "d", "step", "estimate", "estimate_q1", "true_value",
-           "bias", "bias_q1", "bias_std", "n_seeds", "n_measured", "n_overestimating", "n_diverged"]
+COLUMNS = [
+    "experiment",
+    "method",
+    "tau",
+    "d",
+    "step",
+    "estimate",
+    "estimate_q1",
+    "true_value",
+    "bias",
+    "bias_q1",
+    "bias_std",
+    "n_seeds",
+    "n_measured",
+    "n_overestimating",
+    "n_diverged",
+]
 
 
 def table(values_list, runs_list) -> pd.DataFrame:
@@ -40,9 +56,11 @@ def verdicts(t: pd.DataFrame) -> list[str]:
     dd, td = _row(t, "overestimation", "ourddpg"), _row(t, "overestimation", "td3")
     if len(dd) and np.isfinite(dd["bias"].iloc[0]):
         b = dd.iloc[0]
-        out.append(f"Single critic overestimates (OurDDPG): {'holds' if b.bias > 0 else 'does not hold'}"
-                   f" — bias {b.bias:+.3g} (estimate {b.estimate:.3g} vs true {b.true_value:.3g};"
-                   f" {b.n_overestimating}/{b.n_measured} seeds above the true value).")
+        out.append(
+            f"Single critic overestimates (OurDDPG): {'holds' if b.bias > 0 else 'does not hold'}"
+            f" — bias {b.bias:+.3g} (estimate {b.estimate:.3g} vs true {b.true_value:.3g};"
+            f" {b.n_overestimating}/{b.n_measured} seeds above the true value)."
+        )
     else:
         out.append("Single critic overestimates (OurDDPG): not measured.")
     if len(td) and np.isfinite(td["bias"].iloc[0]):
@@ -53,16 +71,19 @@ def verdicts(t: pd.DataFrame) -> list[str]:
             word = "partly (CDQ reduces the overestimation but stays above the true value)"
         else:
             word = "does not hold"
-        out.append(f"Clipped double Q at or below the true value (TD3): {word} — bias {b.bias:+.3g}"
-                   f" with min(Q1, Q2), {b.bias_q1:+.3g} with Q1 alone;"
-                   f" {b.n_overestimating}/{b.n_measured} seeds above the true value.")
+        out.append(
+            f"Clipped double Q at or below the true value (TD3): {word} — bias {b.bias:+.3g}"
+            f" with min(Q1, Q2), {b.bias_q1:+.3g} with Q1 alone;"
+            f" {b.n_overestimating}/{b.n_measured} seeds above the true value."
+        )
     else:
         out.append("Clipped double Q at or below the true value (TD3): not measured.")
     lp = _row(t, "target_learned_policy")
     if len(lp):
         fast = lp[np.isclose(lp["tau"].astype(float), 1.0)]
-        per_tau = "; ".join(f"τ={r.tau:g}: {r.n_diverged}/{r.n_seeds} diverged, bias {r.bias:+.3g}"
-                            for r in lp.itertuples())
+        per_tau = "; ".join(
+            f"τ={r.tau:g}: {r.n_diverged}/{r.n_seeds} diverged, bias {r.bias:+.3g}" for r in lp.itertuples()
+        )
         if len(fast):
             word = "holds" if fast["n_diverged"].iloc[0] > 0 else "does not hold at this scale"
         else:
@@ -73,8 +94,9 @@ def verdicts(t: pd.DataFrame) -> list[str]:
     fp = _row(t, "target_fixed_policy")
     if len(fp):
         word = "holds" if fp["n_diverged"].sum() == 0 else "does not hold"
-        per_tau = "; ".join(f"τ={r.tau:g}: {r.n_diverged}/{r.n_seeds} diverged, bias {r.bias:+.3g}"
-                            for r in fp.itertuples())
+        per_tau = "; ".join(
+            f"τ={r.tau:g}: {r.n_diverged}/{r.n_seeds} diverged, bias {r.bias:+.3g}" for r in fp.itertuples()
+        )
         out.append(f"A fixed policy converges for every τ (no divergence): {word} — {per_tau}.")
     else:
         out.append("A fixed policy converges for every τ: not measured.")
@@ -86,9 +108,16 @@ def write(t: pd.DataFrame, csv: str, md: str, scale: str = ""):
     show = t.copy()
     show["tau"] = show["tau"].map(lambda x: f"{float(x):g}")
     text = comparison_tables.to_markdown(show, float_format="{:.3g}")
-    lines = [f"# Value estimates at the final measurement{f' (scale {scale})' if scale else ''}", "",
-             "bias = estimate − true value on the same state-action pairs; estimate = min(Q1, Q2)"
-             " (Q for a single critic), means over seeds.", "", text, "## The study's findings", ""]
+    lines = [
+        f"# Value estimates at the final measurement{f' (scale {scale})' if scale else ''}",
+        "",
+        "bias = estimate − true value on the same state-action pairs; estimate = min(Q1, Q2)"
+        " (Q for a single critic), means over seeds.",
+        "",
+        text,
+        "## The study's findings",
+        "",
+    ]
     lines += [f"- {v}" for v in verdicts(t)]
     with open(md, "w", encoding="utf-8") as fh:
         fh.write("\n".join(lines) + "\n")

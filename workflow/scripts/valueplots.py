@@ -4,6 +4,7 @@ Style as in plotting.py: mean over seeds with a 95% bootstrap band of that mean
 (studystats.mean_ci_band via valuestats.band). Diverged runs get an x marker at the divergence
 step and, when values span orders of magnitude, the y axis becomes symlog.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -17,7 +18,7 @@ import valuestats  # noqa: E402
 
 # Target update rates, slow to fast (light to dark would hide tau = 1; use distinct hues).
 TAU_COLORS = {1.0: "#d62728", 0.1: "#ff7f0e", 0.01: "#2ca02c", 0.005: "#1f77b4", 0.001: "#9467bd"}
-TRUE_COLOR = "#1f77b4"      # blue true value, red estimate: as in the study's Figure 3
+TRUE_COLOR = "#1f77b4"  # blue true value, red estimate: as in the study's Figure 3
 ESTIMATE_COLOR = "#d62728"
 # A symlog axis is used when finite values exceed this many times the typical magnitude.
 SYMLOG_RATIO = 30.0
@@ -82,8 +83,17 @@ def mark_divergence(ax, values: pd.DataFrame, runs: pd.DataFrame, kind: str, col
 
 
 def divergence_legend_handle(n: int):
-    return Line2D([], [], marker="X", ms=9, color="grey", mec="black", mew=0.8, ls="none",
-                  label=f"diverged run: |Q| > bound or non-finite, at its divergence step ({n})")
+    return Line2D(
+        [],
+        [],
+        marker="X",
+        ms=9,
+        color="grey",
+        mec="black",
+        mew=0.8,
+        ls="none",
+        label=f"diverged run: |Q| > bound or non-finite, at its divergence step ({n})",
+    )
 
 
 def maybe_symlog(ax, arrays, force: bool = False) -> bool:

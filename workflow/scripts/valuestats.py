@@ -13,6 +13,7 @@ missing everywhere (they cannot be averaged); the run still counts in n_seeds an
 
 Plain pandas, no matplotlib, so that the tables and the tests can use it.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -22,7 +23,7 @@ import studystats
 
 # The estimate compared with the true value. Paired kinds are measured on exactly the state-action
 # pairs the true value was rolled out from, so estimate - true value compares identical pairs.
-ESTIMATE = "estimate_min_paired"      # clipped double Q (min over heads); = Q1 for one critic
+ESTIMATE = "estimate_min_paired"  # clipped double Q (min over heads); = Q1 for one critic
 ESTIMATE_Q1 = "estimate_q1_paired"
 TRUE = "true_value"
 # Group keys of a run cell (experiment x method x tau x d).
@@ -78,7 +79,7 @@ def divergence(runs: pd.DataFrame) -> pd.DataFrame:
 
 def last_measurements(values: pd.DataFrame) -> pd.DataFrame:
     """Per run (CELL + seed): every kind at the run's last step with a finite true value."""
-    if values.empty:     # measurement off (values.csv has only its header)
+    if values.empty:  # measurement off (values.csv has only its header)
         return pd.DataFrame(columns=CELL + ["seed", "step", ESTIMATE, ESTIMATE_Q1, TRUE])
     w = wide(values, keys=CELL + ["seed", "step"])
     if TRUE not in w:
@@ -108,14 +109,22 @@ def findings(values: pd.DataFrame, runs: pd.DataFrame) -> pd.DataFrame:
         m = last.merge(pd.DataFrame([dict(zip(CELL, key))]), on=CELL)
         m = m[np.isfinite(m["bias"])]
         est, q1, true = m[ESTIMATE].mean(), m[ESTIMATE_Q1].mean(), m[TRUE].mean()
-        rows.append({**dict(zip(CELL, key)),
-                     "step": int(m["step"].max()) if len(m) else np.nan,
-                     "estimate": est, "estimate_q1": q1, "true_value": true,
-                     "bias": est - true, "bias_q1": q1 - true,
-                     "bias_std": float(m["bias"].std(ddof=0)) if len(m) else np.nan,
-                     "n_seeds": int(cell["seed"].nunique()), "n_measured": int(len(m)),
-                     "n_overestimating": int((m["bias"] > 0).sum()),
-                     "n_diverged": int(cell["diverged"].sum())})
+        rows.append(
+            {
+                **dict(zip(CELL, key)),
+                "step": int(m["step"].max()) if len(m) else np.nan,
+                "estimate": est,
+                "estimate_q1": q1,
+                "true_value": true,
+                "bias": est - true,
+                "bias_q1": q1 - true,
+                "bias_std": float(m["bias"].std(ddof=0)) if len(m) else np.nan,
+                "n_seeds": int(cell["seed"].nunique()),
+                "n_measured": int(len(m)),
+                "n_overestimating": int((m["bias"] > 0).sum()),
+                "n_diverged": int(cell["diverged"].sum()),
+            }
+        )
     return pd.DataFrame(rows)
 
 
@@ -128,9 +137,16 @@ def final_returns(evaluations: pd.DataFrame, fraction: float = FINAL_FRACTION) -
     ev = finite(evaluations, "mean_return")
     last = ev.groupby(CELL + ["seed"], dropna=False)["step"].transform("max")
     ev = ev[ev["step"] >= (1 - fraction) * last]
-    out = (ev.groupby(CELL + ["seed"], dropna=False)
-           .agg(final_return=("mean_return", "mean"), n_evaluations=("step", "size"),
-                first_step=("step", "min"), last_step=("step", "max")).reset_index())
+    out = (
+        ev.groupby(CELL + ["seed"], dropna=False)
+        .agg(
+            final_return=("mean_return", "mean"),
+            n_evaluations=("step", "size"),
+            first_step=("step", "min"),
+            last_step=("step", "max"),
+        )
+        .reset_index()
+    )
     return out
 
 
@@ -147,16 +163,22 @@ def grid(evaluations: pd.DataFrame, values: pd.DataFrame, runs: pd.DataFrame) ->
     for (d, tau), cell in divergence(runs).groupby(["d", "tau"], sort=True):
         r = fr[(fr["d"] == d) & (fr["tau"] == tau)]
         e = f[(f["d"] == d) & (f["tau"] == tau)]
-        rows.append({"d": int(d), "tau": float(tau), "n_seeds": int(cell["seed"].nunique()),
-                     "n_diverged": int(cell["diverged"].sum()),
-                     "final_return": r["final_return"].mean(),
-                     "final_return_std": float(r["final_return"].std(ddof=0)) if len(r) else np.nan,
-                     "final_error": float(e["bias"].iloc[0]) if len(e) else np.nan,
-                     "final_error_std": float(e["bias_std"].iloc[0]) if len(e) else np.nan,
-                     "final_estimate": float(e["estimate"].iloc[0]) if len(e) else np.nan,
-                     "final_true_value": float(e["true_value"].iloc[0]) if len(e) else np.nan,
-                     "n_measured": int(e["n_measured"].iloc[0]) if len(e) else 0,
-                     "return_steps": _steps_text(r)})
+        rows.append(
+            {
+                "d": int(d),
+                "tau": float(tau),
+                "n_seeds": int(cell["seed"].nunique()),
+                "n_diverged": int(cell["diverged"].sum()),
+                "final_return": r["final_return"].mean(),
+                "final_return_std": float(r["final_return"].std(ddof=0)) if len(r) else np.nan,
+                "final_error": float(e["bias"].iloc[0]) if len(e) else np.nan,
+                "final_error_std": float(e["bias_std"].iloc[0]) if len(e) else np.nan,
+                "final_estimate": float(e["estimate"].iloc[0]) if len(e) else np.nan,
+                "final_true_value": float(e["true_value"].iloc[0]) if len(e) else np.nan,
+                "n_measured": int(e["n_measured"].iloc[0]) if len(e) else 0,
+                "return_steps": _steps_text(r),
+            }
+        )
     return pd.DataFrame(rows)
 
 

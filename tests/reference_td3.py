@@ -43,9 +43,9 @@ class ReferenceTD3:
         with torch.no_grad():
             for src, nets in ((c, self.critics), (fast_agent.critic_target, self.critic_targets)):
                 for h, net in enumerate(nets):
-                    for l, lin in enumerate(net.layers):
-                        lin.weight.copy_(src.weights[l][h].t())
-                        lin.bias.copy_(src.biases[l][h, 0])
+                    for k, lin in enumerate(net.layers):
+                        lin.weight.copy_(src.weights[k][h].t())
+                        lin.bias.copy_(src.biases[k][h, 0])
         self.actor_opt = torch.optim.Adam(self.actor.parameters(), lr=cfg.actor_lr)
         self.critic_opt = torch.optim.Adam(
             [p for n in self.critics for p in n.parameters()], lr=cfg.critic_lr, weight_decay=cfg.critic_weight_decay

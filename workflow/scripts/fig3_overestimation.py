@@ -12,7 +12,6 @@ import pandas as pd
 
 import plotting
 import valueplots as vp
-import valuestats
 
 # Which estimates a method shows: (kind, label, line style); single critics have Q1 only.
 TWIN = [("estimate_min", "estimate: min(Q1, Q2) (CDQ target)", "-"), ("estimate_q1", "estimate: Q1 alone", "--")]

@@ -51,7 +51,7 @@ def make_figure(values: pd.DataFrame, runs: pd.DataFrame, png: str, pdf: str | N
 def _bias_as_kind(v: pd.DataFrame) -> pd.DataFrame:
     """Per-seed bias as a pseudo kind 'bias', for the divergence markers of panel b."""
     out = []
-    for (tau, seed), g in v.groupby(["tau", "seed"]):
+    for (tau, _seed), g in v.groupby(["tau", "seed"]):
         b = valuestats.bias_curves(g, "estimate_q1_paired")
         out.append(b.rename(columns={"mean_return": "value"}).assign(tau=tau, kind="bias"))
     return pd.concat(out, ignore_index=True) if out else pd.DataFrame(columns=["seed", "step", "value", "tau", "kind"])

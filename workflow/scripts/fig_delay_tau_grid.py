@@ -10,12 +10,12 @@ import sys
 
 import numpy as np
 import pandas as pd
+from matplotlib.colors import TwoSlopeNorm
+from matplotlib.patches import Rectangle
 
 import comparison_tables
 import valueplots as vp
 import valuestats
-from matplotlib.colors import TwoSlopeNorm
-from matplotlib.patches import Rectangle
 
 
 def heatmap(ax, table: pd.DataFrame, column: str, title: str, cmap: str, centred: bool, fmt="{:.2f}"):

@@ -111,7 +111,7 @@ def curve_figure(evaluations: pd.DataFrame, groups, title: str, references=None,
 
 
 def method_groups(evaluations: pd.DataFrame, methods):
-    return [(METHOD_LABELS.get(m, m), METHOD_COLORS.get(m, None), evaluations["method"] == m) for m in methods]
+    return [(METHOD_LABELS.get(m, m), METHOD_COLORS.get(m), evaluations["method"] == m) for m in methods]
 
 
 # PNG text chunk with what a figure draws (drawn()), so tests check the series, not a file size.

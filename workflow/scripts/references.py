@@ -66,10 +66,7 @@ def load_reference(path) -> pd.DataFrame:
 def load_references(source=DEFAULT_DIR) -> pd.DataFrame:
     """Load and concatenate reference CSVs, sorted by name (for determinism): every *.csv in a
     directory, or a list of files (a rule's declared input: the workflow passes those)."""
-    if isinstance(source, (str, Path)):
-        files = sorted(Path(source).glob("*.csv"))
-    else:
-        files = sorted(map(Path, source))
+    files = sorted(Path(source).glob("*.csv")) if isinstance(source, (str, Path)) else sorted(map(Path, source))
     if not files:
         raise ValueError(f"no reference CSVs in {source}")
     return pd.concat([load_reference(f) for f in files], ignore_index=True)

@@ -45,7 +45,7 @@ class ConfigError(ValueError):
 # ----------------------------------------------------------------------------- presets
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def load_presets() -> dict:
     """{method: resolved hyper-parameters}, as `python -m td3core presets` prints them (cached)."""
     return td3core.config.presets()

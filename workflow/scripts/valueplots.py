@@ -10,11 +10,13 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
+# isort: off
 import plotting  # noqa: F401  (sets the Agg backend before pyplot is imported)
-import matplotlib.pyplot as plt  # noqa: E402
-from matplotlib.lines import Line2D  # noqa: E402
+import matplotlib.pyplot as plt
+from matplotlib.lines import Line2D
+# isort: on
 
-import valuestats  # noqa: E402
+import valuestats
 
 # Target update rates, slow to fast (light to dark would hide tau = 1; use distinct hues).
 TAU_COLORS = {1.0: "#d62728", 0.1: "#ff7f0e", 0.01: "#2ca02c", 0.005: "#1f77b4", 0.001: "#9467bd"}
@@ -25,7 +27,7 @@ SYMLOG_RATIO = 30.0
 
 
 def tau_color(tau: float):
-    return TAU_COLORS.get(float(tau), None)
+    return TAU_COLORS.get(float(tau))
 
 
 def tau_label(tau: float) -> str:

@@ -14,7 +14,7 @@ __use_yte__: true
 # More: workflow/slurm/README.md.
 #
 # The default workflow profile (workflow/profiles/default) is applied on top of this one and
-# wins per key (cores, latency-wait, rerun-incomplete, keep-going, ...): keep cluster settings
+# wins per key (cores, rerun-incomplete, keep-going, ...): keep cluster settings
 # out of it.
 __definitions__:
   - import os

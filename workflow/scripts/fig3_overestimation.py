@@ -6,8 +6,6 @@ rollouts thin and dotted), then the bias estimate - true value on the identical 
 (estimate_*_paired vs true_value) of every method. Mean over seeds, 95% bootstrap band.
 """
 
-import sys
-
 import pandas as pd
 
 import plotting
@@ -95,10 +93,4 @@ def make_figure(values: pd.DataFrame, runs: pd.DataFrame, png: str, pdf: str | N
 
 
 if __name__ == "__main__":
-    sys.stderr = open(snakemake.log[0], "w")  # noqa: F821 (snakemake script)
-    make_figure(
-        pd.read_csv(snakemake.input.values),
-        pd.read_csv(snakemake.input.runs),  # noqa: F821
-        snakemake.output.png,
-        snakemake.output.pdf,
-    )  # noqa: F821
+    vp.figure_job(snakemake, make_figure)  # noqa: F821 (snakemake script)

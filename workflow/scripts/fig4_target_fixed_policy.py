@@ -7,8 +7,6 @@ Panel a: average estimate min(Q1, Q2) over value_states replay pairs per tau, wi
 true value; panel b: estimate - true value on the identical pairs. Mean over seeds, 95% band.
 """
 
-import sys
-
 import pandas as pd
 
 import valueplots as vp
@@ -48,10 +46,4 @@ def make_figure(values: pd.DataFrame, runs: pd.DataFrame, png: str, pdf: str | N
 
 
 if __name__ == "__main__":
-    sys.stderr = open(snakemake.log[0], "w")  # noqa: F821 (snakemake script)
-    make_figure(
-        pd.read_csv(snakemake.input.values),
-        pd.read_csv(snakemake.input.runs),  # noqa: F821
-        snakemake.output.png,
-        snakemake.output.pdf,
-    )  # noqa: F821
+    vp.figure_job(snakemake, make_figure)  # noqa: F821 (snakemake script)

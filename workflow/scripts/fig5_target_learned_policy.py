@@ -7,8 +7,6 @@ its divergence step: it is marked there with an x at its last measured estimate,
 continues over the remaining seeds, and the y axis is symlog so the blow-up stays readable.
 """
 
-import sys
-
 import pandas as pd
 
 import valueplots as vp
@@ -58,10 +56,4 @@ def _bias_as_kind(v: pd.DataFrame) -> pd.DataFrame:
 
 
 if __name__ == "__main__":
-    sys.stderr = open(snakemake.log[0], "w")  # noqa: F821 (snakemake script)
-    make_figure(
-        pd.read_csv(snakemake.input.values),
-        pd.read_csv(snakemake.input.runs),  # noqa: F821
-        snakemake.output.png,
-        snakemake.output.pdf,
-    )  # noqa: F821
+    vp.figure_job(snakemake, make_figure)  # noqa: F821 (snakemake script)

@@ -7,6 +7,8 @@ step and, when values span orders of magnitude, the y axis becomes symlog.
 
 from __future__ import annotations
 
+import sys
+
 import numpy as np
 import pandas as pd
 
@@ -135,3 +137,14 @@ def steps_xlim(axes, runs: pd.DataFrame):
 
 def save(fig, png: str, pdf: str | None = None):
     plotting.save(fig, png, pdf)
+
+
+def figure_job(snakemake, make_figure):
+    """A value figure's Snakemake job: its values and runs tables -> make_figure -> png, pdf."""
+    sys.stderr = open(snakemake.log[0], "w")  # the job's log  # noqa: SIM115
+    make_figure(
+        pd.read_csv(snakemake.input.values),
+        pd.read_csv(snakemake.input.runs),
+        snakemake.output.png,
+        snakemake.output.pdf,
+    )

@@ -42,17 +42,23 @@ if [ ! -x "$VENV/bin/python" ]; then
     echo "setup: $PY is Python $("$PY" -c 'import platform; print(platform.python_version())'); need >= 3.11" >&2
     exit 1
   }
-  # Debian ships venv's pip bootstrap (ensurepip) in a package of its own.
-  if ! "$PY" -c 'import ensurepip, venv' >/dev/null 2>&1; then
+  # Debian ships venv's pip bootstrap (ensurepip's wheels) in python3-venv: `import ensurepip`
+  # works without it, only creating the environment fails. So try, and install it on failure.
+  echo "setup: creating $VENV with $("$PY" -c 'import sys; print(sys.executable)')"
+  if ! "$PY" -m venv "$VENV"; then
+    rm -rf "$VENV"
     command -v apt-get >/dev/null 2>&1 || {
-      echo "setup: $PY lacks the venv/ensurepip modules; install them (Debian: python3-venv)" >&2
+      echo "setup: $PY -m venv failed; install venv/ensurepip for it (Debian: python3-venv)" >&2
       exit 1
     }
-    echo "setup: installing Debian's python3-venv (venv/ensurepip for $PY)"
+    echo "setup: installing Debian's python3-venv (ensurepip for $PY), then again"
     apt_install python3-venv
+    "$PY" -m venv "$VENV" || {
+      rm -rf "$VENV"
+      echo "setup: $PY -m venv failed even with python3-venv installed" >&2
+      exit 1
+    }
   fi
-  echo "setup: creating $VENV with $("$PY" -c 'import sys; print(sys.executable)')"
-  "$PY" -m venv "$VENV"
 elif [ -n "${TD3_PYTHON:-}" ]; then
   echo "setup: $VENV exists (Python $("$VENV/bin/python" -c 'import platform; print(platform.python_version())')); TD3_PYTHON=$TD3_PYTHON is not used: rm -rf $VENV to rebuild with it" >&2
 fi

@@ -6,6 +6,7 @@
 #
 # config.yaml -> common.smk (experiments -> de-duplicated runs) -> train -> aggregate -> figures.
 
+
 configfile: os.path.join(workflow.basedir, "config.yaml")
 
 
@@ -15,16 +16,21 @@ include: "workflow/rules/aggregate.smk"
 include: "workflow/rules/figures.smk"
 include: "workflow/rules/exhibits.smk"
 include: "workflow/rules/report.smk"
+include: "workflow/rules/values.smk"
 
 
-# Value-estimation figures (issue 4) live in their own rule file once it exists; it may append
-# its targets to ALL_TARGETS.
-if os.path.exists(os.path.join(workflow.basedir, "workflow", "rules", "values.smk")):
+# Before the first job, never for dry runs, --lint or "Nothing to be done": what this invocation
+# costs, so that a bare `snakemake --cores 2` (the paper scale: days) can be stopped at once.
+onstart:
+    announce_cost()
 
-    include: "workflow/rules/values.smk"
+
+localrules:
+    all,
 
 
 rule all:
     default_target: True
     input:
-        lambda wildcards: ALL_TARGETS,
+        # every enabled experiment's runs, tables and exhibits (common.smk)
+        lambda wildcards: final_targets(),

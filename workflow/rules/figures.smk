@@ -1,6 +1,18 @@
 # Figures and Table 3: one rule and one script per exhibit, each reading only the tidy tables of
 # its own experiment. Shared code (plotting.py, studystats.py, ...) is an input, so changing it
-# reruns these rules and nothing upstream.
+# reruns these rules and nothing upstream. `rule all`'s list of them: EXHIBITS in common.smk.
+
+
+# Seconds each: on a cluster they run on the submitting host, not as jobs of their own.
+localrules:
+    fig7_learning_curve,
+    fig8_ablations,
+    fig9_ddpg,
+    fig6_policy_delay,
+    table3_returns,
+    table3_extended,
+    poi_pairwise,
+    reference_comparison,
 
 
 rule fig7_learning_curve:
@@ -8,12 +20,10 @@ rule fig7_learning_curve:
         **curve_figure_rule_input("learning_curve"),
     output:
         **figure("fig7_learning_curve", "Learning curves"),
-    params:
-        reference_dir=lambda wildcards, input: os.path.dirname(input.references[0]),
-    conda:
-        "../envs/td3.yaml"
     log:
         "results/logs/figures/fig7_learning_curve.log",
+    conda:
+        "../envs/td3.yaml"
     script:
         "../scripts/fig7_learning_curve.py"
 
@@ -23,12 +33,10 @@ rule fig8_ablations:
         **curve_figure_rule_input("ablations"),
     output:
         **figure("fig8_ablations", "Learning curves"),
-    params:
-        reference_dir=lambda wildcards, input: os.path.dirname(input.references[0]),
-    conda:
-        "../envs/td3.yaml"
     log:
         "results/logs/figures/fig8_ablations.log",
+    conda:
+        "../envs/td3.yaml"
     script:
         "../scripts/fig8_ablations.py"
 
@@ -38,12 +46,10 @@ rule fig9_ddpg:
         **curve_figure_rule_input("ddpg_baseline"),
     output:
         **figure("fig9_ddpg", "Learning curves"),
-    params:
-        reference_dir=lambda wildcards, input: os.path.dirname(input.references[0]),
-    conda:
-        "../envs/td3.yaml"
     log:
         "results/logs/figures/fig9_ddpg.log",
+    conda:
+        "../envs/td3.yaml"
     script:
         "../scripts/fig9_ddpg.py"
 
@@ -53,12 +59,10 @@ rule fig6_policy_delay:
         **curve_figure_rule_input("policy_delay"),
     output:
         **figure("fig6_policy_delay", "Learning curves"),
-    params:
-        reference_dir=lambda wildcards, input: os.path.dirname(input.references[0]),
-    conda:
-        "../envs/td3.yaml"
     log:
         "results/logs/figures/fig6_policy_delay.log",
+    conda:
+        "../envs/td3.yaml"
     script:
         "../scripts/fig6_policy_delay.py"
 
@@ -74,12 +78,12 @@ rule table3_returns:
             category="Tables",
         ),
         md="results/tables/table3_returns.md",
-    params:
-        extended=False,
-    conda:
-        "../envs/td3.yaml"
     log:
         "results/logs/tables/table3_returns.log",
+    conda:
+        "../envs/td3.yaml"
+    params:
+        extended=False,
     script:
         "../scripts/table3_returns.py"
 
@@ -95,12 +99,12 @@ rule table3_extended:
             category="Tables",
         ),
         md="results/tables/table3_extended.md",
-    params:
-        extended=True,
-    conda:
-        "../envs/td3.yaml"
     log:
         "results/logs/tables/table3_extended.log",
+    conda:
+        "../envs/td3.yaml"
+    params:
+        extended=True,
     script:
         "../scripts/table3_returns.py"
 
@@ -116,10 +120,10 @@ rule poi_pairwise:
             caption="../report/poi_pairwise_table.rst",
             category="Comparisons",
         ),
-    conda:
-        "../envs/td3.yaml"
     log:
         "results/logs/figures/poi_pairwise.log",
+    conda:
+        "../envs/td3.yaml"
     script:
         "../scripts/fig_poi_pairwise.py"
 
@@ -136,40 +140,11 @@ rule reference_comparison:
             category="Comparisons",
         ),
         md="results/tables/reference_comparison.md",
-    params:
-        reference_dir=lambda wildcards, input: os.path.dirname(input.references[0]),
-        steps=SETTINGS["reference_steps"],
-    conda:
-        "../envs/td3.yaml"
     log:
         "results/logs/tables/reference_comparison.log",
+    conda:
+        "../envs/td3.yaml"
+    params:
+        steps=SETTINGS["reference_steps"],
     script:
         "../scripts/table_reference_comparison.py"
-
-
-# Figure -> experiment it shows; only enabled experiments are built by `rule all`.
-FIGURES = {
-    "fig7_learning_curve": "learning_curve",
-    "fig8_ablations": "ablations",
-    "fig9_ddpg": "ddpg_baseline",
-    "fig6_policy_delay": "policy_delay",
-    "poi_pairwise": "returns_table",
-}
-TABLES = {
-    "table3_returns": "returns_table",
-    "table3_extended": "returns_table",
-    "reference_comparison": "returns_table",
-}
-ALL_TARGETS += [
-    f"results/figures/{name}.{ext}"
-    for name, exp in FIGURES.items()
-    if enabled(exp)
-    for ext in ("png", "pdf")
-]
-ALL_TARGETS += [
-    f"results/tables/{name}.{ext}"
-    for name, exp in TABLES.items()
-    if enabled(exp)
-    for ext in ("csv", "md")
-]
-ALL_TARGETS += ["results/tables/poi_pairwise.csv"] if enabled("returns_table") else []

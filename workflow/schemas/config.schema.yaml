@@ -8,8 +8,9 @@ required: [experiments]
 
 $defs:
   method:
+    # No enum here: the methods are td3core.config.METHODS, and study_grid.check_config rejects
+    # any other name (naming the key), so the list is written once.
     type: string
-    enum: [td3, td3-cdq, td3-dp, td3-tps, ourddpg, ddpg]
   per_scale_int:
     description: an integer for each scale
     type: object
@@ -64,7 +65,9 @@ $defs:
         type: boolean
         default: true
       actor_from:
-        description: fixed_policy only; experiment whose td3 run with the same seed provides the actor
+        description: >
+          fixed_policy only (an error elsewhere); experiment whose first method's run with the same
+          seed provides the actor (td3 in config.yaml); it needs at least as many seeds
         type: string
       methods:
         type: array

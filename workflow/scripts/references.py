@@ -4,6 +4,7 @@ Files are tidy CSVs (``source, algorithm, env, seed, step, mean_return``) writte
 make_reference_csvs.py. Loading validates them so that a damaged or hand-edited file fails
 loudly, naming the file, instead of quietly skewing a comparison figure.
 """
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -49,8 +50,7 @@ def load_reference(path) -> pd.DataFrame:
         bad = num.isna() | ~np.isfinite(num.astype(float))
         if bad.any():
             row = int(np.flatnonzero(bad.to_numpy())[0])
-            fail(f"column '{col}' has non-numeric or non-finite value {df[col].iloc[row]!r} "
-                 f"(data row {row + 1})")
+            fail(f"column '{col}' has non-numeric or non-finite value {df[col].iloc[row]!r} (data row {row + 1})")
         if col in INT_COLUMNS:
             if (num != np.round(num)).any():
                 fail(f"column '{col}' must hold integers")
@@ -63,10 +63,10 @@ def load_reference(path) -> pd.DataFrame:
     return df[REFERENCE_COLUMNS].reset_index(drop=True)
 
 
-def load_references(directory=DEFAULT_DIR) -> pd.DataFrame:
-    """Load and concatenate every *.csv in ``directory`` (sorted by name, for determinism)."""
-    directory = Path(directory)
-    files = sorted(directory.glob("*.csv"))
+def load_references(source=DEFAULT_DIR) -> pd.DataFrame:
+    """Load and concatenate reference CSVs, sorted by name (for determinism): every *.csv in a
+    directory, or a list of files (a rule's declared input: the workflow passes those)."""
+    files = sorted(Path(source).glob("*.csv")) if isinstance(source, (str, Path)) else sorted(map(Path, source))
     if not files:
-        raise ValueError(f"no reference CSVs in {directory}")
+        raise ValueError(f"no reference CSVs in {source}")
     return pd.concat([load_reference(f) for f in files], ignore_index=True)

@@ -1,29 +1,33 @@
 """Experiments -> runs: the grid expansion shared by the Snakefile, study_cost.py and the tests.
 
 A run is identified by its parameters, not by the figure that asks for it. Each experiment cell
-(method, tau, d, steps, seed) is resolved against the method presets printed by
-`python -m td3core presets`; cells whose fully resolved hyper-parameters are equal are one run,
-named by the first method in METHOD_ORDER whose preset (with the cell's tau and d) resolves to
-the same configuration. So td3-dp is trained as td3 with d = 1, and the td3 default run is
+(method, tau, d, steps, seed) is resolved against the method presets of td3core.config (the one
+registry of methods, order included); cells whose fully resolved hyper-parameters are equal are
+one run, named by the first method in METHOD_ORDER whose preset (with the cell's tau and d)
+resolves to the same configuration. So td3-dp is trained as td3 with d = 1, and the td3 default run is
 shared by every figure that uses it.
 
-Plain Python (no Snakemake import at module level) so that scripts and tests can use it.
+Plain Python (no Snakemake import at module level) so that scripts and tests can use it; it
+imports td3core.config, which imports no torch.
 """
+
 from __future__ import annotations
 
 import functools
-import json
-import os
-import subprocess
 import sys
 from dataclasses import dataclass
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[2]
+if str(REPO) not in sys.path:  # td3core from this checkout, also when it is not installed
+    sys.path.insert(0, str(REPO))
+import td3core.config  # noqa: E402
+
 SCHEMA = REPO / "workflow" / "schemas" / "config.schema.yaml"
 CONFIG = REPO / "config.yaml"
 
-METHOD_ORDER = ("td3", "td3-cdq", "td3-dp", "td3-tps", "ourddpg", "ddpg")
+# The study's methods, in display and naming order: td3core.config.METHODS is the one registry.
+METHOD_ORDER = tuple(td3core.config.METHODS)
 SCALES = ("paper", "quick", "smoke")
 # Preset keys that label a run rather than change what it computes.
 LABEL_KEYS = {"method", "seed"}
@@ -40,21 +44,11 @@ class ConfigError(ValueError):
 
 # ----------------------------------------------------------------------------- presets
 
-@functools.lru_cache(maxsize=None)
-def load_presets(python: str = sys.executable) -> dict:
-    """{method: resolved hyper-parameters} from `python -m td3core presets` (called once, cached)."""
-    env = dict(os.environ)
-    env["PYTHONPATH"] = os.pathsep.join(filter(None, [str(REPO), env.get("PYTHONPATH")]))
-    proc = subprocess.run([python, "-m", "td3core", "presets"], cwd=REPO, env=env,
-                          capture_output=True, text=True)
-    if proc.returncode != 0:
-        raise RuntimeError("`python -m td3core presets` failed (is td3core importable?):\n"
-                           + proc.stderr.strip())
-    presets = json.loads(proc.stdout)
-    missing = [m for m in METHOD_ORDER if m not in presets]
-    if missing:
-        raise RuntimeError(f"`python -m td3core presets` lacks method(s) {missing}")
-    return presets
+
+@functools.cache
+def load_presets() -> dict:
+    """{method: resolved hyper-parameters}, as `python -m td3core presets` prints them (cached)."""
+    return td3core.config.presets()
 
 
 def fmt_float(x: float) -> str:
@@ -77,6 +71,7 @@ def resolve(presets: dict, method: str, tau="default", d="default", steps: int |
 
 # ----------------------------------------------------------------------------- runs
 
+
 @dataclass(frozen=True, order=True)
 class Run:
     """One training run, named by its canonical method and resolved parameters."""
@@ -89,13 +84,12 @@ class Run:
 
     @property
     def dir(self) -> str:
-        return (f"results/runs/{self.method}/tau{fmt_float(self.tau)}_d{self.d}"
-                f"/steps{self.steps}/seed{self.seed}")
+        return f"results/runs/{self.method}/tau{fmt_float(self.tau)}_d{self.d}/steps{self.steps}/seed{self.seed}"
 
     @property
     def id(self) -> str:
         """The run's path below results/runs/, also used for its log and benchmark files."""
-        return self.dir[len("results/runs/"):]
+        return self.dir[len("results/runs/") :]
 
     def files(self) -> list[str]:
         return [f"{self.dir}/{f}" for f in RUN_FILES]
@@ -106,19 +100,26 @@ class Member:
     """One cell of an experiment: the method as the figure names it, and the run that serves it."""
 
     experiment: str
-    method: str          # as requested by the experiment (e.g. td3-dp)
-    tau: float           # resolved
-    d: int               # resolved
+    method: str  # as requested by the experiment (e.g. td3-dp)
+    tau: float  # resolved
+    d: int  # resolved
     steps: int
     seed: int
-    run: Run             # canonical run (e.g. td3, d = 1)
-    actor_from: Run | None = None   # fixed_policy experiments: the run whose actor is fixed
+    run: Run  # canonical run (e.g. td3, d = 1)
+    actor_from: Run | None = None  # fixed_policy experiments: the run whose actor is fixed
 
     def row(self) -> dict:
         """A flat dict for tables (and for Snakemake params, which must be simple values)."""
-        return {"experiment": self.experiment, "method": self.method, "run_method": self.run.method,
-                "tau": self.tau, "d": self.d, "steps": self.steps, "seed": self.seed,
-                "run_dir": self.run.dir}
+        return {
+            "experiment": self.experiment,
+            "method": self.method,
+            "run_method": self.run.method,
+            "tau": self.tau,
+            "d": self.d,
+            "steps": self.steps,
+            "seed": self.seed,
+            "run_dir": self.run.dir,
+        }
 
 
 def canonical_run(presets: dict, method: str, tau, d, steps: int, seed: int) -> Run:
@@ -146,8 +147,7 @@ def experiment_members(config: dict, name: str, presets: dict, scale: str | None
                         src = experiment_members(config, exp["actor_from"], presets, scale)
                         actor = next(m.run for m in src if m.seed == seed)
                         cfg = resolve(presets, method, tau, d, steps)
-                        run = Run(f"fixed-{method}", float(cfg["tau"]), int(cfg["policy_delay"]),
-                                  steps, seed)
+                        run = Run(f"fixed-{method}", float(cfg["tau"]), int(cfg["policy_delay"]), steps, seed)
                         members.append(Member(name, method, run.tau, run.d, steps, seed, run, actor))
                     else:
                         run = canonical_run(presets, method, tau, d, steps, seed)
@@ -156,19 +156,21 @@ def experiment_members(config: dict, name: str, presets: dict, scale: str | None
 
 
 def experiment_names(config: dict, kind: str | None = None, enabled_only: bool = True) -> list[str]:
-    return [n for n, e in config["experiments"].items()
-            if (not enabled_only or e.get("enabled", True))
-            and (kind is None or e.get("kind", "train") == kind)]
+    return [
+        n
+        for n, e in config["experiments"].items()
+        if (not enabled_only or e.get("enabled", True)) and (kind is None or e.get("kind", "train") == kind)
+    ]
 
 
 def study_runs(config: dict, presets: dict, scale: str | None = None, kind: str = "train") -> list[Run]:
     """The de-duplicated, sorted runs of every enabled experiment of `kind`."""
-    runs = {m.run for n in experiment_names(config, kind)
-            for m in experiment_members(config, n, presets, scale)}
+    runs = {m.run for n in experiment_names(config, kind) for m in experiment_members(config, n, presets, scale)}
     return sorted(runs)
 
 
 # ----------------------------------------------------------------------------- config
+
 
 def _where(path) -> str:
     out = ""
@@ -200,21 +202,41 @@ def check_config(config: dict, schema_path: Path = SCHEMA) -> None:
             continue
         if err.validator == "enum":
             msg = f"{err.instance!r} is not one of {', '.join(map(str, err.validator_value))}"
-            if err.validator_value and set(err.validator_value) == set(METHOD_ORDER):
-                msg = f"unknown method {err.instance!r} (methods: {', '.join(METHOD_ORDER)})"
         elif err.validator == "oneOf":
-            msg = (f"{err.instance!r} is not valid; expected "
-                   + " or ".join(_describe(o) for o in err.validator_value))
+            msg = f"{err.instance!r} is not valid; expected " + " or ".join(_describe(o) for o in err.validator_value)
         else:
             msg = err.message
         problems.append(f"{where}: {msg}")
-    # Cross-references the schema cannot express.
+    # What the schema cannot express: method names (the registry is td3core.config.METHODS, not a
+    # copy in the schema) and cross-references.
     exps = config.get("experiments", {}) if isinstance(config, dict) else {}
     for name, exp in exps.items():
-        if isinstance(exp, dict) and exp.get("kind") == "fixed_policy":
-            src = exp.get("actor_from")
-            if src not in exps:
-                problems.append(f"experiments.{name}.actor_from: {src!r} is not an experiment")
+        methods = exp.get("methods") if isinstance(exp, dict) else None
+        for i, method in enumerate(methods if isinstance(methods, list) else []):
+            if isinstance(method, str) and method not in METHOD_ORDER:
+                problems.append(
+                    f"experiments.{name}.methods[{i}]: unknown method {method!r} (methods: {', '.join(METHOD_ORDER)})"
+                )
+        if not isinstance(exp, dict):
+            continue
+        if exp.get("kind") != "fixed_policy":
+            if "actor_from" in exp:  # would be ignored
+                problems.append(f"experiments.{name}.actor_from: only for kind: fixed_policy")
+            continue
+        src = exp.get("actor_from")
+        if src not in exps:
+            problems.append(f"experiments.{name}.actor_from: {src!r} is not an experiment")
+            continue
+        # Each seed's actor comes from the same seed of the source (its first method).
+        seeds, src_seeds = exp.get("seeds"), exps[src].get("seeds") if isinstance(exps[src], dict) else None
+        if isinstance(seeds, dict) and isinstance(src_seeds, dict):
+            for scale, n in seeds.items():
+                have = src_seeds.get(scale)
+                if isinstance(n, int) and isinstance(have, int) and n > have:
+                    problems.append(
+                        f"experiments.{name}.seeds.{scale}: {n} seeds, but actor_from "
+                        f"{src!r} has only {have} at that scale"
+                    )
     if problems:
         raise ConfigError("invalid config:\n  " + "\n  ".join(problems))
 
@@ -223,9 +245,11 @@ def _describe(option: dict) -> str:
     """'number > 0, <= 1' / "'default'": one alternative of a oneOf, in words."""
     if "const" in option:
         return repr(option["const"])
-    bounds = [f"{op} {option[k]}" for k, op in (("exclusiveMinimum", ">"), ("minimum", ">="),
-                                                 ("exclusiveMaximum", "<"), ("maximum", "<="))
-              if k in option]
+    bounds = [
+        f"{op} {option[k]}"
+        for k, op in (("exclusiveMinimum", ">"), ("minimum", ">="), ("exclusiveMaximum", "<"), ("maximum", "<="))
+        if k in option
+    ]
     return " ".join([str(option.get("type", "value"))] + ([", ".join(bounds)] if bounds else []))
 
 

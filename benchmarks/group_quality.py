@@ -45,15 +45,34 @@ def train(out: Path, arm: str, seeds: list[int], steps: int) -> None:
     todo = [s for s in seeds if not (run_dir(out, arm, s) / "run.json").exists()]
     if not todo:
         return
-    who = (["--seeds", ",".join(map(str, todo)), "--out", str(arm_dir(out, arm) / "seed{seed}")] if kind == "group"
-           else ["--seed", str(todo[0]), "--out", str(run_dir(out, arm, todo[0]))])
-    cmd = [sys.executable, "-m", "td3core", "train", "--method", "td3", *who, "--precision", precision,
-           "--total-steps", str(steps), "--threads", "1", "--log-every", "10000"]
+    who = (
+        ["--seeds", ",".join(map(str, todo)), "--out", str(arm_dir(out, arm) / "seed{seed}")]
+        if kind == "group"
+        else ["--seed", str(todo[0]), "--out", str(run_dir(out, arm, todo[0]))]
+    )
+    cmd = [
+        sys.executable,
+        "-m",
+        "td3core",
+        "train",
+        "--method",
+        "td3",
+        *who,
+        "--precision",
+        precision,
+        "--total-steps",
+        str(steps),
+        "--threads",
+        "1",
+        "--log-every",
+        "10000",
+    ]
     log = arm_dir(out, arm) / (f"seed{todo[0]}.log" if kind == "single" else "group.log")
     log.parent.mkdir(parents=True, exist_ok=True)
     with open(log, "a") as f:
-        subprocess.run(cmd, cwd=ROOT, stdout=f, stderr=subprocess.STDOUT, check=True,
-                       env={**os.environ, "OMP_NUM_THREADS": "1"})
+        subprocess.run(
+            cmd, cwd=ROOT, stdout=f, stderr=subprocess.STDOUT, check=True, env={**os.environ, "OMP_NUM_THREADS": "1"}
+        )
 
 
 def tail_mean(d: Path, k: int = 5) -> float:
@@ -66,8 +85,9 @@ def tail_mean(d: Path, k: int = 5) -> float:
 def mean_ci(x: np.ndarray) -> tuple[float, float]:
     import studystats
 
-    lo, hi = studystats._bootstrap((x,), lambda v, axis=-1: np.mean(v, axis=axis), confidence=0.95,
-                                   n_resamples=10000, seed=0)
+    lo, hi = studystats._bootstrap(
+        (x,), lambda v, axis=-1: np.mean(v, axis=axis), confidence=0.95, n_resamples=10000, seed=0
+    )
     return float(lo), float(hi)
 
 
@@ -78,16 +98,27 @@ def summarize(out: Path, seeds: list[int], single_seeds: list[int]) -> None:
         return np.array([tail_mean(run_dir(out, arm, s)) for s in ss])
 
     group32, group16 = scores("group fp32", seeds), scores("group bf16", seeds)
-    singles = {s: tail_mean(run_dir(out, "single fp32", s)) for s in single_seeds
-               if (run_dir(out, "single fp32", s) / "run.json").exists()}
-    twins = {s: (run_dir(out, "single fp32", s) / "evaluations.csv").read_bytes()
-             == (run_dir(out, "group fp32", s) / "evaluations.csv").read_bytes() for s in singles}
+    singles = {
+        s: tail_mean(run_dir(out, "single fp32", s))
+        for s in single_seeds
+        if (run_dir(out, "single fp32", s) / "run.json").exists()
+    }
+    twins = {
+        s: (run_dir(out, "single fp32", s) / "evaluations.csv").read_bytes()
+        == (run_dir(out, "group fp32", s) / "evaluations.csv").read_bytes()
+        for s in singles
+    }
     steps = json.loads((run_dir(out, "group fp32", seeds[0]) / "run.json").read_text())["completed_steps"]
-    print(f"TD3, Reacher-v5, {len(seeds)} seeds x {steps:,} steps; per seed the mean of its last 5 evaluations "
-          f"(10 episodes each); 95% bootstrap CIs over seeds\n")
+    print(
+        f"TD3, Reacher-v5, {len(seeds)} seeds x {steps:,} steps; per seed the mean of its last 5 evaluations "
+        f"(10 episodes each); 95% bootstrap CIs over seeds\n"
+    )
     print("| arm | seeds | mean [95% CI] | IQM [95% CI] |\n|---|---|---|---|")
-    arms = [("single fp32", np.array(list(singles.values())), sorted(singles)), ("group fp32", group32, seeds),
-            ("group bf16", group16, seeds)]
+    arms = [
+        ("single fp32", np.array(list(singles.values())), sorted(singles)),
+        ("group fp32", group32, seeds),
+        ("group bf16", group16, seeds),
+    ]
     for name, x, ss in arms:
         if len(x) < 2:
             continue
@@ -102,8 +133,10 @@ def summarize(out: Path, seeds: list[int], single_seeds: list[int]) -> None:
     if singles:
         d = np.array([group32[seeds.index(s)] - singles[s] for s in singles])
         print(f"  group fp32 - single fp32 ({len(singles)} seeds): {d.mean():+.3f}, max |d| {np.abs(d).max():.3g}")
-        print(f"  single fp32 run bit-identical to its group fp32 member (evaluations.csv): "
-              f"{sum(twins.values())} of {len(twins)} seeds")
+        print(
+            f"  single fp32 run bit-identical to its group fp32 member (evaluations.csv): "
+            f"{sum(twins.values())} of {len(twins)} seeds"
+        )
     per_seed = " | ".join(f"{s}" for s in seeds)
     print(f"\n| arm | {per_seed} |\n|---|{'---|' * len(seeds)}")
     for name, x in (("group fp32", group32), ("group bf16", group16)):

@@ -41,10 +41,32 @@ def worker_ours(steps: int, threads: int, precision: str, members: int = 1) -> d
     # The real command, as the workflow runs it.
     with tempfile.TemporaryDirectory() as d:
         who = ["--seed", "0", "--out", d] if members == 1 else ["--seeds", f"0-{members - 1}", "--out", d + "/s{seed}"]
-        run = subprocess.run([sys.executable, "-m", "td3core", "train", "--total-steps", str(START + steps),
-                              "--eval-every", str(10**9), "--eval-episodes", "1", "--checkpoint-every", "0",
-                              "--precision", precision, "--threads", str(threads), *who,
-                              "--log-every", str(10**9)], cwd=ROOT, capture_output=True, text=True)
+        run = subprocess.run(
+            [
+                sys.executable,
+                "-m",
+                "td3core",
+                "train",
+                "--total-steps",
+                str(START + steps),
+                "--eval-every",
+                str(10**9),
+                "--eval-episodes",
+                "1",
+                "--checkpoint-every",
+                "0",
+                "--precision",
+                precision,
+                "--threads",
+                str(threads),
+                *who,
+                "--log-every",
+                str(10**9),
+            ],
+            cwd=ROOT,
+            capture_output=True,
+            text=True,
+        )
         if run.returncode:
             raise RuntimeError(f"python -m td3core train failed:\n{run.stderr[-2000:]}")
         info = json.loads((Path(d) / ("run.json" if members == 1 else "s0/run.json")).read_text())
@@ -58,6 +80,7 @@ def worker_authors(steps: int, threads: int, precision: str) -> dict:
 
     sys.path.insert(0, str(ROOT / "tests"))
     from reference_td3 import ReferenceTD3
+
     from td3core.agent import Batch, TD3Agent
     from td3core.config import resolve
 
@@ -70,8 +93,7 @@ def worker_authors(steps: int, threads: int, precision: str) -> dict:
     agent = ReferenceTD3(TD3Agent(cfg, [0], obs_dim, act_dim, float(env.action_space.high[0])))
     n = START + steps
     # The authors' ReplayBuffer: numpy arrays, a float tensor per field per sample.
-    buf = {k: np.zeros((n, dim)) for k, dim in (("s", obs_dim), ("a", act_dim), ("r", 1),
-                                                  ("s2", obs_dim), ("nd", 1))}
+    buf = {k: np.zeros((n, dim)) for k, dim in (("s", obs_dim), ("a", act_dim), ("r", 1), ("s2", obs_dim), ("nd", 1))}
     rng = np.random.default_rng(0)
     obs, _ = env.reset(seed=0)
     update_t, t0 = 0.0, None
@@ -115,11 +137,25 @@ def worker_sb3(steps: int, threads: int, precision: str) -> dict:
             return True
 
     env = gym.make("Reacher-v5")
-    model = TD3("MlpPolicy", env, learning_rate=3e-4, buffer_size=START + steps, learning_starts=START,
-                batch_size=256, tau=0.005, gamma=0.99, train_freq=1, gradient_steps=1, policy_delay=2,
-                target_policy_noise=0.2, target_noise_clip=0.5, device="cpu", seed=0,
-                action_noise=NormalActionNoise(np.zeros(2), 0.1 * np.ones(2)),
-                policy_kwargs={"net_arch": [256, 256]})
+    model = TD3(
+        "MlpPolicy",
+        env,
+        learning_rate=3e-4,
+        buffer_size=START + steps,
+        learning_starts=START,
+        batch_size=256,
+        tau=0.005,
+        gamma=0.99,
+        train_freq=1,
+        gradient_steps=1,
+        policy_delay=2,
+        target_policy_noise=0.2,
+        target_noise_clip=0.5,
+        device="cpu",
+        seed=0,
+        action_noise=NormalActionNoise(np.zeros(2), 0.1 * np.ones(2)),
+        policy_kwargs={"net_arch": [256, 256]},
+    )
     clock = Clock()
     model.learn(total_timesteps=START + steps, callback=clock)
     return {"steps_per_second": steps / (time.perf_counter() - clock.t0), "update_share": None}
@@ -129,8 +165,20 @@ WORKERS = {"ours": worker_ours, "authors": worker_authors, "sb3": worker_sb3}
 
 
 def measure(impl: str, steps: int, threads: int, precision: str, members: int = 1) -> dict:
-    cmd = [sys.executable, __file__, "--worker", impl, "--steps", str(steps), "--threads", str(threads),
-           "--precision", precision, "--members", str(members)]
+    cmd = [
+        sys.executable,
+        __file__,
+        "--worker",
+        impl,
+        "--steps",
+        str(steps),
+        "--threads",
+        str(threads),
+        "--precision",
+        precision,
+        "--members",
+        str(members),
+    ]
     env = {**os.environ, "OMP_NUM_THREADS": str(threads)}
     out = subprocess.run(cmd, capture_output=True, text=True, env=env, cwd=ROOT)
     if out.returncode:
@@ -163,8 +211,12 @@ def main() -> int:
             print("stable-baselines3 is not installed (pip install -r benchmarks/requirements.txt); skipping sb3")
             impls.remove("sb3")
     # (implementation, precision, members); only 'ours' has precisions and groups.
-    variants = [(i, pr, k) for i in impls for pr in (a.precisions.split(",") if i == "ours" else ["fp32"])
-                for k in ([int(m) for m in a.members.split(",")] if i == "ours" else [1])]
+    variants = [
+        (i, pr, k)
+        for i in impls
+        for pr in (a.precisions.split(",") if i == "ours" else ["fp32"])
+        for k in ([int(m) for m in a.members.split(",")] if i == "ours" else [1])
+    ]
     threads = [int(t) for t in a.threads.split(",")]
     results: dict[tuple, list[dict]] = {}
     for rep in range(a.reps):
@@ -172,14 +224,20 @@ def main() -> int:
             for impl, pr, k in variants:
                 r = measure(impl, a.steps, t, pr, k)
                 results.setdefault((impl, pr, k, t), []).append(r)
-                print(f"rep {rep + 1}/{a.reps}  {impl:8s} {pr} K={k} threads {t}: {r['steps_per_second']:.1f} "
-                      "member-steps/s", file=sys.stderr, flush=True)
+                print(
+                    f"rep {rep + 1}/{a.reps}  {impl:8s} {pr} K={k} threads {t}: {r['steps_per_second']:.1f} "
+                    "member-steps/s",
+                    file=sys.stderr,
+                    flush=True,
+                )
 
     def sps(key):
         return [r["steps_per_second"] for r in results[key]]
 
-    print(f"\nReacher-v5 learning phase, {a.steps} timed steps x {a.reps} reps, torch threads as shown;"
-          " K = runs trained together in one process\n")
+    print(
+        f"\nReacher-v5 learning phase, {a.steps} timed steps x {a.reps} reps, torch threads as shown;"
+        " K = runs trained together in one process\n"
+    )
     print("| implementation | precision | K | threads | member-steps/s (median) | update share | vs authors | vs sb3 |")
     print("|---|---|---|---|---|---|---|---|")
     for t in threads:
@@ -194,8 +252,10 @@ def main() -> int:
                     cols.append(f"{statistics.median(ratios):.2f}x ({min(ratios):.2f}-{max(ratios):.2f})")
                 else:
                     cols.append("")
-            print(f"| {impl} | {pr} | {k} | {t} | {statistics.median(sps(key)):.1f} | "
-                  f"{f'{statistics.median(share):.0%}' if share else ''} | {cols[0]} | {cols[1]} |")
+            print(
+                f"| {impl} | {pr} | {k} | {t} | {statistics.median(sps(key)):.1f} | "
+                f"{f'{statistics.median(share):.0%}' if share else ''} | {cols[0]} | {cols[1]} |"
+            )
     if a.json:
         a.json.write_text(json.dumps({"/".join(map(str, k)): v for k, v in results.items()}, indent=1))
     return 0

@@ -54,8 +54,16 @@ def member_networks(cfg: TD3Config, seed: int, obs_dim: int, act_dim: int, max_a
 class TD3Agent:
     """Actors, critics, their targets and optimisers of K members; `update` is one critic step of each."""
 
-    def __init__(self, cfg: TD3Config, seeds: list[int], obs_dim: int, act_dim: int, max_action: float,
-                 device: torch.device | str = "cpu", fixed_actor: bool = False):
+    def __init__(
+        self,
+        cfg: TD3Config,
+        seeds: list[int],
+        obs_dim: int,
+        act_dim: int,
+        max_action: float,
+        device: torch.device | str = "cpu",
+        fixed_actor: bool = False,
+    ):
         self.cfg = cfg
         self.seeds = list(seeds)
         self.members = len(self.seeds)
@@ -84,8 +92,10 @@ class TD3Agent:
         if self.device.type == "cpu":
             self._actor_np = [(w.numpy(), b.numpy()) for w, b in zip(self.actor.weights, self.actor.biases)]
         self._critic_pair = (self.critic_target.params(), self.critic.params())
-        self._all_pairs = (self.critic_target.params() + self.actor_target.params(),
-                           self.critic.params() + self.actor.params())
+        self._all_pairs = (
+            self.critic_target.params() + self.actor_target.params(),
+            self.critic.params() + self.actor.params(),
+        )
         self.noise_gens = [torch.Generator(device=self.device).manual_seed(s) for s in self.seeds]
         self.critic_updates = 0
         self.actor_updates = 0
@@ -165,8 +175,9 @@ class TD3Agent:
                 grad_q1 = self._minus_mean.get(q1.shape)
                 if grad_q1 is None:
                     grad_q1 = self._minus_mean[q1.shape] = torch.full_like(q1, -1.0 / q1.shape[1])
-                _, _, grad_a = backprop.critic_backward(self._critic_q1, q1_inputs, grad_q1,
-                                                        need_weights=False, need_action=True)
+                _, _, grad_a = backprop.critic_backward(
+                    self._critic_q1, q1_inputs, grad_q1, need_weights=False, need_action=True
+                )
                 self.actor_opt.step(backprop.actor_backward(self._actor, cache, grad_a))
                 backprop.refresh(self._actor)
                 self.actor_updates += 1

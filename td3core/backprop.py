@@ -66,8 +66,18 @@ def critic_layers(c: StackedCritic, precision: str = "fp32") -> Layers:
 def first_head(layers: Layers, members: int) -> Layers:
     """The first head of every member (the actor's Q1): views of `layers` (heads major), shadows included."""
     cut = lambda ts: [t[:members] for t in ts]  # noqa: E731
-    return Layers(cut(layers.weights), cut(layers.biases), cut(layers.mm_weights), cut(layers.mm_biases), [],
-                  members, 1, layers.action_layer, layers.act_dim, layers.max_action)
+    return Layers(
+        cut(layers.weights),
+        cut(layers.biases),
+        cut(layers.mm_weights),
+        cut(layers.mm_biases),
+        [],
+        members,
+        1,
+        layers.action_layer,
+        layers.act_dim,
+        layers.max_action,
+    )
 
 
 def actor_layers(a: StackedActor, precision: str = "fp32") -> Layers:
@@ -149,17 +159,16 @@ def _backward(layers: Layers, inputs, g: torch.Tensor, need_weights: bool, need_
         gx = (g * w.transpose(1, 2)).to(x.dtype) if w.shape[-1] == 1 else torch.bmm(g, w.transpose(1, 2))
         if i == layers.action_layer:
             if need_action:
-                grad_action = gx[..., -layers.act_dim:]
+                grad_action = gx[..., -layers.act_dim :]
             if i == 0 or not need_weights:
                 break
-            gx, x = gx[..., :-layers.act_dim], x[..., :-layers.act_dim]
+            gx, x = gx[..., : -layers.act_dim], x[..., : -layers.act_dim]
         # Through the ReLU that produced layer i's input (one fused kernel, ~8x a mask multiply).
         g = torch.ops.aten.threshold_backward(gx, x, 0)
     return w_grads[::-1], b_grads[::-1], grad_action
 
 
-def critic_backward(layers: Layers, inputs, grad_q: torch.Tensor, need_weights: bool = True,
-                    need_action: bool = False):
+def critic_backward(layers: Layers, inputs, grad_q: torch.Tensor, need_weights: bool = True, need_action: bool = False):
     """Gradients given dLoss/dQ (H * K, B, 1): weight and bias grads per layer, and dLoss/da (K, B, act)
     summed over the heads."""
     w_grads, b_grads, ga = _backward(layers, inputs, grad_q, need_weights, need_action)

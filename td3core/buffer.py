@@ -29,7 +29,8 @@ class ReplayBuffer:
         self._table = np.zeros((members, capacity, sum(widths)), np.float32)
         cols = np.cumsum((0,) + widths)
         self.obs, self.action, self.reward, self.next_obs, self.not_done = (
-            self._table[..., a:b] for a, b in zip(cols[:-1], cols[1:]))
+            self._table[..., a:b] for a, b in zip(cols[:-1], cols[1:])
+        )
         self._widths = list(widths)
         self._rows = torch.from_numpy(self._table).view(members * capacity, -1)
         self._member_offset = (np.arange(members) * capacity)[:, None]
@@ -66,19 +67,26 @@ class ReplayBuffer:
 
     def member(self, k: int) -> dict[str, np.ndarray]:
         """Member k's filled rows of every field (views)."""
-        return {f: getattr(self, f)[k, :self.size] for f in self.FIELDS}
+        return {f: getattr(self, f)[k, : self.size] for f in self.FIELDS}
 
     def state_dict(self) -> dict:
         n = self.size
-        return {"ptr": self.ptr, "size": n, "table": torch.from_numpy(self._table[:, :n].copy()),
-                "qpos": torch.from_numpy(self.qpos[:, :n].copy()), "qvel": torch.from_numpy(self.qvel[:, :n].copy()),
-                "t": torch.from_numpy(self.t[:, :n].copy())}
+        return {
+            "ptr": self.ptr,
+            "size": n,
+            "table": torch.from_numpy(self._table[:, :n].copy()),
+            "qpos": torch.from_numpy(self.qpos[:, :n].copy()),
+            "qvel": torch.from_numpy(self.qvel[:, :n].copy()),
+            "t": torch.from_numpy(self.t[:, :n].copy()),
+        }
 
     def load_state_dict(self, s: dict) -> None:
         n = int(s["size"])
         if s["table"].shape[0] != self.members or n > self.capacity:
-            raise ValueError(f"buffer: checkpoint holds {s['table'].shape[0]} members x {n} rows, "
-                             f"this buffer {self.members} x {self.capacity}")
+            raise ValueError(
+                f"buffer: checkpoint holds {s['table'].shape[0]} members x {n} rows, "
+                f"this buffer {self.members} x {self.capacity}"
+            )
         self._table[:, :n] = s["table"].numpy()
         self.qpos[:, :n] = s["qpos"].numpy()
         self.qvel[:, :n] = s["qvel"].numpy()

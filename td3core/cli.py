@@ -1,9 +1,9 @@
 """Command line: argument parsing only.
 
-    python -m td3core train --method td3 --seed 0 --out DIR [--tau X] [--policy-delay D] ...
-    python -m td3core train --method td3 --seeds 0-9 --out DIR/seed{seed} ...   # a group: 10 runs, one process
-    python -m td3core presets            # every method's resolved hyper-parameters, as JSON
-    python -m td3core render ...          # scene image and policy filmstrip (td3core.render)
+python -m td3core train --method td3 --seed 0 --out DIR [--tau X] [--policy-delay D] ...
+python -m td3core train --method td3 --seeds 0-9 --out DIR/seed{seed} ...   # a group: 10 runs, one process
+python -m td3core presets            # every method's resolved hyper-parameters, as JSON
+python -m td3core render ...          # scene image and policy filmstrip (td3core.render)
 """
 
 from __future__ import annotations
@@ -20,24 +20,42 @@ HYPER_FLAGS = [f for f in FIELDS if f not in ("method", "seed", "env_id")]
 
 
 def _train_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="python -m td3core train",
-                                description="Train one run, or a group of runs that differ only in seed (--seeds).")
+    p = argparse.ArgumentParser(
+        prog="python -m td3core train",
+        description="Train one run, or a group of runs that differ only in seed (--seeds).",
+    )
     p.add_argument("--method", default=None, help=f"one of {', '.join(METHODS)} (default td3)")
     p.add_argument("--seed", default=None, help="random seed (default 0)")
-    p.add_argument("--seeds", default=None, metavar="LIST",
-                   help="train these seeds together as one group, e.g. 0-9 or 0,3,5-7; --out must contain {seed}")
-    p.add_argument("--out", required=True, type=Path,
-                   help="folder for the run's outputs; with --seeds, a path containing {seed} (one folder per run)")
+    p.add_argument(
+        "--seeds",
+        default=None,
+        metavar="LIST",
+        help="train these seeds together as one group, e.g. 0-9 or 0,3,5-7; --out must contain {seed}",
+    )
+    p.add_argument(
+        "--out",
+        required=True,
+        type=Path,
+        help="folder for the run's outputs; with --seeds, a path containing {seed} (one folder per run)",
+    )
     docs = field_docs()
     p.add_argument("--config", type=Path, help="YAML/JSON file of hyper-parameters (flags override it)")
     for name in HYPER_FLAGS:
-        p.add_argument("--" + name.replace("_", "-"), dest=name, default=None, metavar="X",
-                       help=f"{docs.get(name, '')} (default {FIELDS[name].default!r})".replace('%', '%%'))
+        p.add_argument(
+            "--" + name.replace("_", "-"),
+            dest=name,
+            default=None,
+            metavar="X",
+            help=f"{docs.get(name, '')} (default {FIELDS[name].default!r})".replace("%", "%%"),
+        )
     p.add_argument("--checkpoint", type=Path, help="checkpoint file (default OUT/checkpoint.pt)")
     p.add_argument("--threads", type=int, default=1, help="torch threads (default 1)")
     p.add_argument("--device", default="auto", choices=["auto", "cpu", "cuda"])
-    p.add_argument("--fixed-actor", type=Path,
-                   help="fixed-policy mode: train critics only towards this actor.pt ({seed}: one per run of a group)")
+    p.add_argument(
+        "--fixed-actor",
+        type=Path,
+        help="fixed-policy mode: train critics only towards this actor.pt ({seed}: one per run of a group)",
+    )
     p.add_argument("--log-every", type=int, default=2500, help="progress line period in steps")
     p.add_argument("--restart", action="store_true", help="discard an incompatible checkpoint and start over")
     return p
@@ -83,8 +101,9 @@ def train_main(argv: list[str]) -> int:
         return _fail(str(e))
     template = "{seed}" in str(args.out)
     if len(seeds) > 1 and not template:
-        return _fail(f"out: a group of {len(seeds)} seeds needs {{seed}} in --out (one folder per run), "
-                     f"got {str(args.out)!r}")
+        return _fail(
+            f"out: a group of {len(seeds)} seeds needs {{seed}} in --out (one folder per run), got {str(args.out)!r}"
+        )
     if args.fixed_actor is not None and len(seeds) > 1 and "{seed}" not in str(args.fixed_actor):
         return _fail("fixed-actor: a group needs {seed} in --fixed-actor (each run fixes its own actor)")
     if args.threads < 1:
@@ -96,8 +115,15 @@ def train_main(argv: list[str]) -> int:
     from td3core.runtime import configure_process
     from td3core.train import RunOptions, train
 
-    opts = RunOptions(out=args.out, checkpoint=args.checkpoint, threads=args.threads, device=args.device,
-                      fixed_actor=args.fixed_actor, log_every=args.log_every, restart=args.restart)
+    opts = RunOptions(
+        out=args.out,
+        checkpoint=args.checkpoint,
+        threads=args.threads,
+        device=args.device,
+        fixed_actor=args.fixed_actor,
+        log_every=args.log_every,
+        restart=args.restart,
+    )
     for s in seeds:
         actor, out = opts.member_fixed_actor(s), opts.member_out(s)
         if actor is not None and not actor.is_file():

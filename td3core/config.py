@@ -155,8 +155,15 @@ def validate(cfg: TD3Config) -> TD3Config:
     if cfg.method not in METHODS:
         raise ConfigError(f"method: unknown method {cfg.method!r}; choose one of {', '.join(METHODS)}")
     non_negative = ["total_steps", "start_steps", "checkpoint_every", "measure_every"]
-    positive = ["eval_every", "eval_episodes", "batch_size", "buffer_size", "value_states",
-                "true_value_rollouts", "true_value_horizon"]
+    positive = [
+        "eval_every",
+        "eval_episodes",
+        "batch_size",
+        "buffer_size",
+        "value_states",
+        "true_value_rollouts",
+        "true_value_horizon",
+    ]
     for name in non_negative:
         if getattr(cfg, name) < 0:
             raise ConfigError(f"{name}: must be >= 0, got {getattr(cfg, name)}")

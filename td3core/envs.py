@@ -75,8 +75,12 @@ class Env:
         full = np.empty(mujoco.mj_stateSize(self.model, _FULL_STATE))
         mujoco.mj_getState(self.model, self.data, full, _FULL_STATE)
         # Plain lists (exact for float64) so checkpoints load with torch's weights_only unpickler.
-        return {"physics": full.tolist(), "t": self.t, "rng": self.env.np_random.bit_generator.state,
-                "obs": self.env._get_obs().tolist()}
+        return {
+            "physics": full.tolist(),
+            "t": self.t,
+            "rng": self.env.np_random.bit_generator.state,
+            "obs": self.env._get_obs().tolist(),
+        }
 
     def set_state(self, s: dict) -> np.ndarray:
         mujoco.mj_setState(self.model, self.data, np.asarray(s["physics"], dtype=np.float64), _FULL_STATE)
@@ -108,15 +112,20 @@ class LockstepReacher:
         self.n = n
         self.nq, self.nv = self.model.nq, self.model.nv
         pos = {name: self.model.body(name).pos.copy() for name in ("body0", "body1", "fingertip", "target")}
-        self.base, self.link1, self.link2, self.target = pos["body0"], pos["body1"][0], pos["fingertip"][0], pos["target"]
+        self.base, self.link1, self.link2, self.target = (
+            pos["body0"],
+            pos["body1"][0],
+            pos["fingertip"][0],
+            pos["target"],
+        )
         self.qpos0 = self.model.qpos0.copy()  # joint reference positions (the target's slides have ref != 0)
         self.state = np.zeros((n, mujoco.mj_stateSize(self.model, _PHYSICS)))
 
     def restore(self, qpos: np.ndarray, qvel: np.ndarray) -> None:
         """Put copy i into the state (qpos[i], qvel[i]), as `MujocoEnv.set_state` does."""
         self.state[:] = 0.0
-        self.state[:, 1:1 + self.nq] = qpos
-        self.state[:, 1 + self.nq:1 + self.nq + self.nv] = qvel
+        self.state[:, 1 : 1 + self.nq] = qpos
+        self.state[:, 1 + self.nq : 1 + self.nq + self.nv] = qvel
 
     def fingertip_minus_target(self, qpos: np.ndarray) -> np.ndarray:
         """(x, y) of fingertip minus target: both bodies sit at the same height."""
@@ -131,8 +140,8 @@ class LockstepReacher:
         control = np.repeat(np.asarray(actions, np.float64)[:, None, :], self.frame_skip, axis=1)
         states, _ = rollout.rollout(self.model, self.data, self.state, control)
         self.state[:] = states[:, -1]
-        qpos = self.state[:, 1:1 + self.nq]
-        qvel = self.state[:, 1 + self.nq:1 + self.nq + self.nv]
+        qpos = self.state[:, 1 : 1 + self.nq]
+        qvel = self.state[:, 1 + self.nq : 1 + self.nq + self.nv]
         vec = self.fingertip_minus_target(qpos)
         obs = np.concatenate([np.cos(qpos[:, :2]), np.sin(qpos[:, :2]), qpos[:, 2:], qvel[:, :2], vec], axis=1)
         reward = -np.linalg.norm(vec, axis=1) - np.square(actions).sum(axis=1)

@@ -38,8 +38,9 @@ class Critic(nn.Module):
     1: after the first layer, as in DDPG). Initialisation matches `nn.Linear`'s defaults.
     """
 
-    def __init__(self, obs_dim: int, act_dim: int, hidden: tuple[int, ...] = (256, 256),
-                 n_heads: int = 2, action_layer: int = 0):
+    def __init__(
+        self, obs_dim: int, act_dim: int, hidden: tuple[int, ...] = (256, 256), n_heads: int = 2, action_layer: int = 0
+    ):
         super().__init__()
         self.obs_dim, self.act_dim = obs_dim, act_dim
         self.n_heads = n_heads
@@ -84,14 +85,16 @@ class Critic(nn.Module):
 
 
 class StackedActor:
-    """K actors. Layer l: weight `weights[l]` (K, in, out) (nn.Linear's weight transposed), bias `biases[l]` (K, 1, out)."""
+    """K actors. Layer l: weight `weights[l]` (K, in, out) (nn.Linear's, transposed), bias `biases[l]` (K, 1, out)."""
 
     def __init__(self, actors: list[Actor]):
         layers = [[m for m in a.net if isinstance(m, nn.Linear)] for a in actors]
-        self.weights = [torch.stack([ls[i].weight.detach().t() for ls in layers]).contiguous()
-                        for i in range(len(layers[0]))]
-        self.biases = [torch.stack([ls[i].bias.detach()[None] for ls in layers]).contiguous()
-                       for i in range(len(layers[0]))]
+        self.weights = [
+            torch.stack([ls[i].weight.detach().t() for ls in layers]).contiguous() for i in range(len(layers[0]))
+        ]
+        self.biases = [
+            torch.stack([ls[i].bias.detach()[None] for ls in layers]).contiguous() for i in range(len(layers[0]))
+        ]
         self.max_action = actors[0].max_action
         self.members = len(actors)
 
@@ -125,10 +128,12 @@ class StackedCritic:
         c0 = critics[0]
         self.heads, self.members = c0.n_heads, len(critics)
         self.action_layer, self.act_dim = c0.action_layer, c0.act_dim
-        self.weights = [torch.stack([c.weights[i].detach() for c in critics], dim=1).contiguous()
-                        for i in range(len(c0.weights))]
-        self.biases = [torch.stack([c.biases[i].detach() for c in critics], dim=1).contiguous()
-                       for i in range(len(c0.biases))]
+        self.weights = [
+            torch.stack([c.weights[i].detach() for c in critics], dim=1).contiguous() for i in range(len(c0.weights))
+        ]
+        self.biases = [
+            torch.stack([c.biases[i].detach() for c in critics], dim=1).contiguous() for i in range(len(c0.biases))
+        ]
 
     def params(self) -> list[torch.Tensor]:
         """weight0, weight1, ..., bias0, bias1, ...: the order of the gradients backprop returns."""

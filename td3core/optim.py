@@ -32,9 +32,21 @@ class FusedAdam:
         group = self.opt.param_groups[0]
         beta1, beta2 = group["betas"]
         torch._foreach_add_(steps, 1)
-        torch._fused_adam_(params, grads, exp_avgs, exp_avg_sqs, [], steps, amsgrad=False, lr=group["lr"],
-                           beta1=beta1, beta2=beta2, weight_decay=group["weight_decay"], eps=group["eps"],
-                           maximize=False)
+        torch._fused_adam_(
+            params,
+            grads,
+            exp_avgs,
+            exp_avg_sqs,
+            [],
+            steps,
+            amsgrad=False,
+            lr=group["lr"],
+            beta1=beta1,
+            beta2=beta2,
+            weight_decay=group["weight_decay"],
+            eps=group["eps"],
+            maximize=False,
+        )
 
     def state_dict(self) -> dict:
         return self.opt.state_dict()
@@ -48,5 +60,9 @@ class FusedAdam:
 
     def _gather(self) -> None:
         st = [self.opt.state[p] for p in self.params]
-        self._state = ([p.detach() for p in self.params], [x["exp_avg"] for x in st],
-                       [x["exp_avg_sq"] for x in st], [x["step"] for x in st])
+        self._state = (
+            [p.detach() for p in self.params],
+            [x["exp_avg"] for x in st],
+            [x["exp_avg_sq"] for x in st],
+            [x["step"] for x in st],
+        )

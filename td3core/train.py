@@ -20,9 +20,9 @@ import math
 import platform
 import sys
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable
 
 import numpy as np
 import torch
@@ -73,7 +73,7 @@ class RunOptions:
             return Path(self.out) / "checkpoint.pt"
         # The deepest folder above every member folder: where the group's one checkpoint lives.
         parts = Path(self.out).parts
-        base = Path(*parts[:next(i for i, p in enumerate(parts) if SEED in p)] or ["."])
+        base = Path(*parts[: next(i for i, p in enumerate(parts) if SEED in p)] or ["."])
         return base / f"checkpoint-seeds{seed_spec(seeds)}.pt"
 
 
@@ -93,8 +93,13 @@ def versions() -> dict[str, str]:
     import gymnasium
     import mujoco
 
-    return {"python": platform.python_version(), "torch": torch.__version__, "gymnasium": gymnasium.__version__,
-            "mujoco": mujoco.__version__, "numpy": np.__version__}
+    return {
+        "python": platform.python_version(),
+        "torch": torch.__version__,
+        "gymnasium": gymnasium.__version__,
+        "mujoco": mujoco.__version__,
+        "numpy": np.__version__,
+    }
 
 
 @dataclass
@@ -120,8 +125,14 @@ class Group:
         self.agent = TD3Agent(cfg, seeds, env.obs_dim, env.act_dim, env.max_action, device, fixed_actor=self.fixed)
         for k, path in enumerate(fixed_actors or []):
             self.agent.load_fixed_actor(k, torch.load(path, map_location=device, weights_only=True))
-        self.buffer = ReplayBuffer(len(seeds), env.obs_dim, env.act_dim, env.model.nq, env.model.nv,
-                                   min(cfg.buffer_size, max(cfg.total_steps, 1)))
+        self.buffer = ReplayBuffer(
+            len(seeds),
+            env.obs_dim,
+            env.act_dim,
+            env.model.nq,
+            env.model.nv,
+            min(cfg.buffer_size, max(cfg.total_steps, 1)),
+        )
         # Per member: exploration noise and minibatch indices (the agent holds the smoothing noise).
         self.rngs = [np.random.default_rng(s) for s in seeds]
         self.obs = np.stack([e.reset(seed=s) for e, s in zip(self.envs, seeds)])
@@ -136,9 +147,15 @@ class Group:
         return [k for k, h in enumerate(self.histories) if not h.finished]
 
     def state_dict(self) -> dict:
-        return {"seeds": self.seeds, "step": self.step, "agent": self.agent.state_dict(),
-                "buffer": self.buffer.state_dict(), "rngs": [r.bit_generator.state for r in self.rngs],
-                "envs": [e.get_state() for e in self.envs], "histories": [h.__dict__ for h in self.histories]}
+        return {
+            "seeds": self.seeds,
+            "step": self.step,
+            "agent": self.agent.state_dict(),
+            "buffer": self.buffer.state_dict(),
+            "rngs": [r.bit_generator.state for r in self.rngs],
+            "envs": [e.get_state() for e in self.envs],
+            "histories": [h.__dict__ for h in self.histories],
+        }
 
     def load_state_dict(self, s: dict) -> None:
         self.agent.load_state_dict(s["agent"])
@@ -166,8 +183,16 @@ class Group:
         episode_t = [e.t for e in self.envs]
         results = [e.step(a) for e, a in zip(self.envs, actions)]
         next_obs = np.stack([r[0] for r in results])
-        self.buffer.add(self.obs, actions, [r[1] for r in results], next_obs, [r[2] for r in results],
-                        [p[0] for p in physics], [p[1] for p in physics], episode_t)
+        self.buffer.add(
+            self.obs,
+            actions,
+            [r[1] for r in results],
+            next_obs,
+            [r[2] for r in results],
+            [p[0] for p in physics],
+            [p[1] for p in physics],
+            episode_t,
+        )
         for k, (e, (_, _, terminated, truncated)) in enumerate(zip(self.envs, results)):
             if terminated or truncated:
                 next_obs[k] = e.reset()
@@ -208,9 +233,13 @@ def _csv(header: str, rows: list[str]) -> str:
 
 def write_outputs(out: Path, agent: TD3Agent, k: int, hist: History, info: dict) -> None:
     """Member k's run folder (docs/run-contract.md), each file atomically, run.json last."""
-    ckpt.atomic_write_text(out / "evaluations.csv", _csv(
-        "step,mean_return,std_return,episode_returns",
-        [f"{s},{m!r},{sd!r},{';'.join(repr(r) for r in rs)}" for s, m, sd, rs in hist.evaluations]))
+    ckpt.atomic_write_text(
+        out / "evaluations.csv",
+        _csv(
+            "step,mean_return,std_return,episode_returns",
+            [f"{s},{m!r},{sd!r},{';'.join(repr(r) for r in rs)}" for s, m, sd, rs in hist.evaluations],
+        ),
+    )
     ckpt.atomic_write_text(out / "values.csv", _csv("step,kind,value", [f"{s},{kd},{v!r}" for s, kd, v in hist.values]))
     # Wall-clock times live apart from the results so that evaluations.csv is byte-for-byte reproducible.
     ckpt.atomic_write_text(out / "timings.csv", _csv("step,elapsed_s", [f"{s},{e:.3f}" for s, e in hist.timings]))
@@ -222,8 +251,7 @@ def write_outputs(out: Path, agent: TD3Agent, k: int, hist: History, info: dict)
 
 def config_differences(saved: dict, cfg: TD3Config, ignore=RESUMABLE_CHANGES) -> list[str]:
     now = cfg.to_dict()
-    return [f"{k} (saved {saved.get(k)!r}, now {now[k]!r})" for k in now
-            if k not in ignore and saved.get(k) != now[k]]
+    return [f"{k} (saved {saved.get(k)!r}, now {now[k]!r})" for k in now if k not in ignore and saved.get(k) != now[k]]
 
 
 def _load_checkpoint(path: Path, cfg: TD3Config, seeds: list[int], opts: RunOptions, log) -> dict | None:
@@ -233,8 +261,9 @@ def _load_checkpoint(path: Path, cfg: TD3Config, seeds: list[int], opts: RunOpti
     try:
         state = ckpt.load_checkpoint(path)
         if state.get("format") != CHECKPOINT_FORMAT:
-            raise ckpt.CheckpointError(f"checkpoint {str(path)!r} has format {state.get('format')!r}, "
-                                       f"this td3core writes {CHECKPOINT_FORMAT}")
+            raise ckpt.CheckpointError(
+                f"checkpoint {str(path)!r} has format {state.get('format')!r}, this td3core writes {CHECKPOINT_FORMAT}"
+            )
         diffs = config_differences(state["config"], cfg, RESUMABLE_CHANGES | {"seed"})
         if state["fixed_actor"] != (str(opts.fixed_actor) if opts.fixed_actor else None):
             diffs.append(f"fixed_actor (checkpoint {state['fixed_actor']!r}, now {str(opts.fixed_actor)!r})")
@@ -242,11 +271,14 @@ def _load_checkpoint(path: Path, cfg: TD3Config, seeds: list[int], opts: RunOpti
         if extra:
             diffs.append(f"seeds (checkpoint holds {seed_spec(extra)}, not asked for now)")
         if diffs:
-            raise ckpt.CheckpointError(f"checkpoint {str(path)!r} was made with other hyper-parameters: "
-                                       + "; ".join(diffs))
+            raise ckpt.CheckpointError(
+                f"checkpoint {str(path)!r} was made with other hyper-parameters: " + "; ".join(diffs)
+            )
     except ckpt.CheckpointError as e:
         if not opts.restart:
-            raise ckpt.CheckpointError(f"{e}. Nothing was changed; delete it or pass --restart to start over.") from None
+            raise ckpt.CheckpointError(
+                f"{e}. Nothing was changed; delete it or pass --restart to start over."
+            ) from None
         log(f"WARNING: {e}; starting over (--restart)")
         path.rename(path.with_name(path.name + ".discarded"))
         return None
@@ -273,8 +305,10 @@ def finished_members(cfg: TD3Config, seeds: list[int], opts: RunOptions) -> list
         if fixed != member_fixed:
             diffs.append(f"fixed_actor (saved {fixed!r}, now {member_fixed!r})")
         if diffs:
-            raise ValueError(f"out: {str(run_json.parent)!r} already holds a finished run made with other "
-                             f"hyper-parameters: {'; '.join(diffs)}; remove it to train again")
+            raise ValueError(
+                f"out: {str(run_json.parent)!r} already holds a finished run made with other "
+                f"hyper-parameters: {'; '.join(diffs)}; remove it to train again"
+            )
         done.append(s)
     return done
 
@@ -338,14 +372,21 @@ def train(cfg: TD3Config, seeds: list[int], opts: RunOptions, log: Callable[[str
         """Write member k's run folder."""
         seed, hist = group.seeds[k], group.histories[k]
         info = {
-            "method": cfg.method, "seed": seed, "config": dataclasses.replace(cfg, seed=seed).to_dict(),
-            "versions": versions(), "completed_steps": group.step, "total_seconds": round(elapsed(), 3),
+            "method": cfg.method,
+            "seed": seed,
+            "config": dataclasses.replace(cfg, seed=seed).to_dict(),
+            "versions": versions(),
+            "completed_steps": group.step,
+            "total_seconds": round(elapsed(), 3),
             "steps_per_second": round((group.step - start_step) / max(time.perf_counter() - t0, 1e-9), 2),
             "learning_steps_per_second": round(learn["steps"] / learn["t"], 2) if learn["t"] else None,
             # Share of a learning step spent sampling the minibatch and updating the networks.
             "update_share": round(learn["update_t"] / learn["t"], 4) if learn["t"] else None,
-            "diverged": hist.diverged_step is not None, "diverged_step": hist.diverged_step,
-            "resumed_from": resumed_from, "device": str(device), "threads": torch.get_num_threads(),
+            "diverged": hist.diverged_step is not None,
+            "diverged_step": hist.diverged_step,
+            "resumed_from": resumed_from,
+            "device": str(device),
+            "threads": torch.get_num_threads(),
             "precision": cfg.precision,
             "fixed_actor": str(opts.member_fixed_actor(seed)) if opts.fixed_actor else None,
             # The process this run was trained in: its members (the seeds trained together), and the
@@ -380,8 +421,10 @@ def train(cfg: TD3Config, seeds: list[int], opts: RunOptions, log: Callable[[str
                 if not math.isfinite(q[k]) or q[k] > cfg.divergence_bound:
                     group.histories[k].diverged_step = step
                     diverged.append(k)
-                    log(f"seed {group.seeds[k]}: step {step}: diverged (max |Q| of the latest batch = "
-                        f"{q[k]:.3g} > {cfg.divergence_bound:g})")
+                    log(
+                        f"seed {group.seeds[k]}: step {step}: diverged (max |Q| of the latest batch = "
+                        f"{q[k]:.3g} > {cfg.divergence_bound:g})"
+                    )
         if meter is not None and step % cfg.measure_every == 0:
             measure_members = [k for k in group.active() if k not in diverged]
             if measure_members:
@@ -398,16 +441,25 @@ def train(cfg: TD3Config, seeds: list[int], opts: RunOptions, log: Callable[[str
             last_log_t, last_log_step = now, step
             log(_progress(group, step, sps))
         if cfg.checkpoint_every and step % cfg.checkpoint_every == 0 and step < cfg.total_steps and group.active():
-            ckpt.save_torch(path, {
-                "format": CHECKPOINT_FORMAT, "config": cfg.to_dict(), "group": group.state_dict(),
-                "fixed_actor": str(opts.fixed_actor) if opts.fixed_actor else None, "elapsed_s": elapsed()})
+            ckpt.save_torch(
+                path,
+                {
+                    "format": CHECKPOINT_FORMAT,
+                    "config": cfg.to_dict(),
+                    "group": group.state_dict(),
+                    "fixed_actor": str(opts.fixed_actor) if opts.fixed_actor else None,
+                    "elapsed_s": elapsed(),
+                },
+            )
 
     for k in group.active():
         infos[k] = finish(k)
     path.unlink(missing_ok=True)
     finals = [group.histories[k].evaluations[-1][1] for k in range(group.members)]
-    log(f"done: {group.step} steps of {group.members} member(s) in {elapsed() / 60:.1f} min, "
-        f"final eval mean {np.mean(finals):.2f} (per seed: {', '.join(f'{f:.2f}' for f in finals)})")
+    log(
+        f"done: {group.step} steps of {group.members} member(s) in {elapsed() / 60:.1f} min, "
+        f"final eval mean {np.mean(finals):.2f} (per seed: {', '.join(f'{f:.2f}' for f in finals)})"
+    )
     return [infos[k] for k in range(group.members)]
 
 
@@ -415,11 +467,16 @@ def _progress(group: Group, step: int, sps: float) -> str:
     cfg = group.cfg
     last = [h.evaluations[-1] for h in group.histories]
     evals = np.array([e[1] for e in last])
-    line = (f"step {step}/{cfg.total_steps}  {sps:.0f} steps/s"
-            + (f" x {group.members} members = {sps * group.members:.0f} member-steps/s" if group.members > 1 else "")
-            + f"  eta {(cfg.total_steps - step) / max(sps, 1e-9) / 60:.1f} min  last eval (step {last[0][0]})")
+    line = (
+        f"step {step}/{cfg.total_steps}  {sps:.0f} steps/s"
+        + (f" x {group.members} members = {sps * group.members:.0f} member-steps/s" if group.members > 1 else "")
+        + f"  eta {(cfg.total_steps - step) / max(sps, 1e-9) / 60:.1f} min  last eval (step {last[0][0]})"
+    )
     if group.members == 1:
         return line + f" {evals[0]:.2f}"
     n_div = sum(h.diverged_step is not None for h in group.histories)
-    return (line + f" mean {evals.mean():.2f} [{evals.min():.2f}, {evals.max():.2f}]"
-            + (f"  {n_div} diverged" if n_div else ""))
+    return (
+        line
+        + f" mean {evals.mean():.2f} [{evals.min():.2f}, {evals.max():.2f}]"
+        + (f"  {n_div} diverged" if n_div else "")
+    )

@@ -19,8 +19,7 @@ from td3core import backprop
 from td3core.buffer import ReplayBuffer
 from td3core.envs import Env, LockstepReacher
 
-KINDS = ("estimate_q1", "estimate_min", "estimate_q1_paired", "estimate_min_paired",
-         "true_value", "true_value_episode")
+KINDS = ("estimate_q1", "estimate_min", "estimate_q1_paired", "estimate_min_paired", "true_value", "true_value_episode")
 
 
 @torch.no_grad()
@@ -28,8 +27,8 @@ def critic_estimates(agent, obs: np.ndarray, action: np.ndarray, chunk: int = 25
     """Per member, mean Q1 and mean min over heads on its pairs: obs (K, N, obs_dim), action (K, N, act_dim)."""
     q1, qmin = np.zeros(obs.shape[0]), np.zeros(obs.shape[0])
     for i in range(0, obs.shape[1], chunk):  # bounded activations: (H * K, chunk, 256)
-        o = torch.as_tensor(obs[:, i:i + chunk], device=agent.device)
-        a = torch.as_tensor(action[:, i:i + chunk], device=agent.device)
+        o = torch.as_tensor(obs[:, i : i + chunk], device=agent.device)
+        a = torch.as_tensor(action[:, i : i + chunk], device=agent.device)
         q = backprop.forward(agent.critic_fp32, o, a)[0].view(agent.heads, agent.members, -1).double()
         q1 += q[0].sum(dim=1).cpu().numpy()
         qmin += q.amin(dim=0).sum(dim=1).cpu().numpy()
@@ -38,15 +37,18 @@ def critic_estimates(agent, obs: np.ndarray, action: np.ndarray, chunk: int = 25
 
 def stacked_policy(agent):
     """The members' deterministic policies as one callable on (K * n, obs_dim), member-major rows."""
+
     def policy(obs: torch.Tensor) -> torch.Tensor:
         x = obs.view(agent.members, -1, obs.shape[-1])
         return backprop.forward(agent.actor_fp32, x)[0].reshape(obs.shape[0], -1)
+
     return policy
 
 
 @torch.no_grad()
-def discounted_returns(sim: LockstepReacher, actor, qpos, qvel, first_action, t0, discount: float,
-                       horizon: int, episode_steps: int, device) -> tuple[np.ndarray, np.ndarray]:
+def discounted_returns(
+    sim: LockstepReacher, actor, qpos, qvel, first_action, t0, discount: float, horizon: int, episode_steps: int, device
+) -> tuple[np.ndarray, np.ndarray]:
     """Per rollout: the discounted return over `horizon` steps, and the same cut at the time limit.
 
     Rollout i starts in (qpos[i], qvel[i]) at episode step t0[i], takes first_action[i], then
@@ -90,9 +92,26 @@ class ValueMeter:
         q1_p, qmin_p = critic_estimates(agent, buffer.obs[rows, pairs], buffer.action[rows, pairs])
         flat = lambda x: x[rows, pairs].reshape(self.members * self.n, *x.shape[2:])  # noqa: E731
         full, episode = discounted_returns(
-            self.sim, stacked_policy(agent), flat(buffer.qpos), flat(buffer.qvel), flat(buffer.action),
-            flat(buffer.t), cfg.discount, cfg.true_value_horizon, self.env.max_episode_steps, agent.device)
+            self.sim,
+            stacked_policy(agent),
+            flat(buffer.qpos),
+            flat(buffer.qvel),
+            flat(buffer.action),
+            flat(buffer.t),
+            cfg.discount,
+            cfg.true_value_horizon,
+            self.env.max_episode_steps,
+            agent.device,
+        )
         full, episode = full.reshape(self.members, -1).mean(axis=1), episode.reshape(self.members, -1).mean(axis=1)
-        return [{"estimate_q1": float(q1[k]), "estimate_min": float(qmin[k]), "estimate_q1_paired": float(q1_p[k]),
-                 "estimate_min_paired": float(qmin_p[k]), "true_value": float(full[k]),
-                 "true_value_episode": float(episode[k])} for k in range(self.members)]
+        return [
+            {
+                "estimate_q1": float(q1[k]),
+                "estimate_min": float(qmin[k]),
+                "estimate_q1_paired": float(q1_p[k]),
+                "estimate_min_paired": float(qmin_p[k]),
+                "true_value": float(full[k]),
+                "true_value_episode": float(episode[k]),
+            }
+            for k in range(self.members)
+        ]

@@ -16,12 +16,16 @@ def make_agent(method="td3", seeds=SEEDS, **over):
     return TD3Agent(resolve(method, {"hidden": "32,32", **over}), seeds, OBS, ACT, max_action=1.0)
 
 
-def batch(n=64, seed=1, members=len(SEEDS)):
+def batch(n=64, seed=1, members=None):
     g = torch.Generator().manual_seed(seed)
-    k = members
-    return Batch(torch.randn(k, n, OBS, generator=g), torch.rand(k, n, ACT, generator=g) * 2 - 1,
-                 torch.randn(k, n, 1, generator=g), torch.randn(k, n, OBS, generator=g),
-                 (torch.rand(k, n, 1, generator=g) > 0.2).float())
+    k = members or len(SEEDS)
+    return Batch(
+        torch.randn(k, n, OBS, generator=g),
+        torch.rand(k, n, ACT, generator=g) * 2 - 1,
+        torch.randn(k, n, 1, generator=g),
+        torch.randn(k, n, OBS, generator=g),
+        (torch.rand(k, n, 1, generator=g) > 0.2).float(),
+    )
 
 
 def params(agent, what):
@@ -66,12 +70,13 @@ def test_target_smoothing_noise_is_clipped_and_action_stays_in_bounds():
     diff = noisy - clean
     assert noisy.abs().max() <= 1.0
     # Far inside the bounds the noise shows unclipped by the action bound: at most noise_clip.
-    inside = (clean.abs() < 0.4)
+    inside = clean.abs() < 0.4
     assert diff[inside].abs().max() <= 0.5 + 1e-6
     assert diff[inside].abs().max() > 0.45  # the huge std really hits the clip
     off = make_agent(target_policy_smoothing=False)
-    torch.testing.assert_close(off.target_action(obs),
-                               torch.stack([off.member_actor_target(k)(obs[k]) for k in range(2)]).detach())
+    torch.testing.assert_close(
+        off.target_action(obs), torch.stack([off.member_actor_target(k)(obs[k]) for k in range(2)]).detach()
+    )
 
 
 def test_each_member_draws_its_own_smoothing_noise():
@@ -157,9 +162,9 @@ def test_critic_heads_match_independent_linear_layers():
     q = c(obs, act)
     for i in range(2):
         x = torch.cat([obs, act], 1)
-        for l, (w, b) in enumerate(zip(c.weights, c.biases)):
+        for layer, (w, b) in enumerate(zip(c.weights, c.biases)):
             x = x @ w[i] + b[i]
-            if l < 2:
+            if layer < 2:
                 x = torch.relu(x)
         torch.testing.assert_close(q[i], x)
     torch.testing.assert_close(c.q1(obs, act), q[0])
@@ -173,16 +178,30 @@ def test_ddpg_critic_takes_the_action_at_the_second_layer():
 
 def test_method_presets_differ_from_td3_only_in_their_component():
     td3 = resolve("td3").to_dict()
-    for method, field, value in [("td3-cdq", "clipped_double_q", False), ("td3-dp", "policy_delay", 1),
-                                 ("td3-tps", "target_policy_smoothing", False)]:
+    for method, field, value in [
+        ("td3-cdq", "clipped_double_q", False),
+        ("td3-dp", "policy_delay", 1),
+        ("td3-tps", "target_policy_smoothing", False),
+    ]:
         cfg = resolve(method).to_dict()
         assert {k for k in td3 if td3[k] != cfg[k]} == {"method", field} and cfg[field] == value
     ddpg = resolve("ddpg")
     assert (ddpg.hidden, ddpg.actor_lr, ddpg.critic_lr, ddpg.critic_weight_decay, ddpg.tau, ddpg.batch_size) == (
-        (400, 300), 1e-4, 1e-3, 1e-2, 1e-3, 64)
+        (400, 300),
+        1e-4,
+        1e-3,
+        1e-2,
+        1e-3,
+        64,
+    )
     ours = resolve("ourddpg")
     assert (ours.hidden, ours.batch_size, ours.clipped_double_q, ours.policy_delay, ours.target_policy_smoothing) == (
-        (256, 256), 256, False, 1, False)
+        (256, 256),
+        256,
+        False,
+        1,
+        False,
+    )
 
 
 @pytest.mark.parametrize("weight_decay", [0.0, 1e-2])

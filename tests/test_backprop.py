@@ -2,11 +2,11 @@
 
 import pytest
 import torch
+from reference_td3 import ReferenceTD3
 
 from td3core import backprop
 from td3core.agent import Batch, TD3Agent
 from td3core.config import resolve
-from reference_td3 import ReferenceTD3
 
 OBS, ACT, B = 10, 2, 32
 SEEDS = [0, 5]
@@ -19,7 +19,11 @@ def agent_with(method="td3", hidden="24,16", precision="fp32", **over):
 def inputs(seed=0):
     g = torch.Generator().manual_seed(seed)
     k = len(SEEDS)
-    return torch.randn(k, B, OBS, generator=g), torch.rand(k, B, ACT, generator=g) * 2 - 1, torch.randn(k, B, 1, generator=g)
+    return (
+        torch.randn(k, B, OBS, generator=g),
+        torch.rand(k, B, ACT, generator=g) * 2 - 1,
+        torch.randn(k, B, 1, generator=g),
+    )
 
 
 @pytest.mark.parametrize("method", ["td3", "td3-cdq", "ddpg", "ourddpg"])
@@ -63,8 +67,9 @@ def test_first_head_action_gradient_matches_autograd(method):
     obs, act, _ = inputs(1)
     with torch.no_grad():
         q, ins = backprop.forward(agent._critic_q1, obs, act)
-        _, _, ga = backprop.critic_backward(agent._critic_q1, ins, torch.full_like(q, 1 / B), need_weights=False,
-                                            need_action=True)
+        _, _, ga = backprop.critic_backward(
+            agent._critic_q1, ins, torch.full_like(q, 1 / B), need_weights=False, need_action=True
+        )
     for k in range(len(SEEDS)):
         c = agent.member_critic(k)
         a = act[k].clone().requires_grad_(True)
@@ -87,7 +92,7 @@ def test_layer_views_and_bf16_shadows_follow_the_weights():
     other = agent_with(hidden="64,64", precision="bf16")
     agent.load_state_dict(other.state_dict())  # loading refreshes every shadow
     torch.testing.assert_close(agent._critic_target.mm_weights[1], other._critic_target.mm_weights[1])
-    torch.testing.assert_close(agent._critic_q1.mm_weights[1], other._critic.mm_weights[1][:len(SEEDS)])
+    torch.testing.assert_close(agent._critic_q1.mm_weights[1], other._critic.mm_weights[1][: len(SEEDS)])
 
 
 @pytest.mark.parametrize("method", ["td3", "td3-cdq", "td3-tps", "ourddpg", "ddpg"])
@@ -97,10 +102,15 @@ def test_fast_update_equals_straightforward_update(method):
     fast = agent_with(method, "64,48")
     refs = [ReferenceTD3(fast, k) for k in range(len(SEEDS))]
     g = torch.Generator().manual_seed(5)
-    for step in range(4):
+    for _ in range(4):
         n, k = 64, len(SEEDS)
-        b = Batch(torch.randn(k, n, OBS, generator=g), torch.rand(k, n, ACT, generator=g) * 2 - 1,
-                  torch.randn(k, n, 1, generator=g), torch.randn(k, n, OBS, generator=g), torch.ones(k, n, 1))
+        b = Batch(
+            torch.randn(k, n, OBS, generator=g),
+            torch.rand(k, n, ACT, generator=g) * 2 - 1,
+            torch.randn(k, n, 1, generator=g),
+            torch.randn(k, n, OBS, generator=g),
+            torch.ones(k, n, 1),
+        )
         # The references draw the smoothing noise each member is about to draw.
         noise = [torch.randn((n, ACT), generator=gen.clone_state()) for gen in fast.noise_gens]
         fast.update(b)
@@ -111,9 +121,9 @@ def test_fast_update_equals_straightforward_update(method):
         critic, critic_t, actor = fast.member_critic(k), fast.member_critic_target(k), fast.member_actor(k)
         for mine, theirs in ((critic, ref.critics), (critic_t, ref.critic_targets)):
             for h, net in enumerate(theirs):
-                for l, lin in enumerate(net.layers):
-                    torch.testing.assert_close(mine.weights[l][h].t(), lin.weight, **tol)
-                    torch.testing.assert_close(mine.biases[l][h, 0], lin.bias, **tol)
+                for layer, lin in enumerate(net.layers):
+                    torch.testing.assert_close(mine.weights[layer][h].t(), lin.weight, **tol)
+                    torch.testing.assert_close(mine.biases[layer][h, 0], lin.bias, **tol)
         for p, rp in zip(actor.parameters(), ref.actor.parameters()):
             torch.testing.assert_close(p, rp, **tol)
 

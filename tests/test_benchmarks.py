@@ -11,12 +11,34 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def test_train_speed_prints_a_side_by_side_table(tmp_path):
     out = subprocess.run(
-        [sys.executable, "benchmarks/train_speed.py", "--steps", "40", "--reps", "2", "--threads", "1",
-         "--impls", "ours,authors", "--members", "1,3", "--json", str(tmp_path / "m.json")],
-        cwd=ROOT, capture_output=True, text=True, timeout=900)
+        [
+            sys.executable,
+            "benchmarks/train_speed.py",
+            "--steps",
+            "40",
+            "--reps",
+            "2",
+            "--threads",
+            "1",
+            "--impls",
+            "ours,authors",
+            "--members",
+            "1,3",
+            "--json",
+            str(tmp_path / "m.json"),
+        ],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=900,
+    )
     assert out.returncode == 0, out.stderr[-2000:]
-    rows = {tuple(c[:4]): c for line in out.stdout.splitlines() if line.startswith(("| ours", "| authors"))
-            for c in [[x.strip() for x in line.split("|")[1:-1]]]}
+    rows = {
+        tuple(c[:4]): c
+        for line in out.stdout.splitlines()
+        if line.startswith(("| ours", "| authors"))
+        for c in [[x.strip() for x in line.split("|")[1:-1]]]
+    }
     ours = [("ours", p, k, "1") for p in ("fp32", "bf16") for k in ("1", "3")]
     assert set(rows) == {*ours, ("authors", "fp32", "1", "1")}
     for key in ours:

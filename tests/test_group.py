@@ -15,8 +15,20 @@ from td3core.config import resolve
 from td3core.runtime import configure_process
 from td3core.train import Group, RunOptions, seed_spec, train
 
-TINY = ["--hidden", "32,32", "--batch-size", "32", "--start-steps", "200", "--eval-every", "500",
-        "--eval-episodes", "2", "--log-every", "500"]
+TINY = [
+    "--hidden",
+    "32,32",
+    "--batch-size",
+    "32",
+    "--start-steps",
+    "200",
+    "--eval-every",
+    "500",
+    "--eval-episodes",
+    "2",
+    "--log-every",
+    "500",
+]
 RUN_FILES = ("evaluations.csv", "values.csv", "actor.pt", "critic.pt")
 
 
@@ -64,14 +76,30 @@ def test_a_member_computes_what_it_computes_alone_and_in_any_group(method):
             # differences, grown over 100 updates at lr 1e-3 to ~5e-6.
             torch.testing.assert_close(mine[key], single[key], rtol=1e-4, atol=2e-5)
             assert torch.equal(mine[key], third[key]), (name, key)
-        assert not torch.equal(*(getattr(pair.agent, name).member_state_dict(k)["weights.0" if "critic" in name
-                                                                              else "net.0.weight"] for k in (0, 1)))
+        assert not torch.equal(
+            *(
+                getattr(pair.agent, name).member_state_dict(k)["weights.0" if "critic" in name else "net.0.weight"]
+                for k in (0, 1)
+            )
+        )
     np.testing.assert_array_equal(pair.buffer.member(0)["obs"], other.buffer.member(0)["obs"])
 
 
 def test_group_writes_a_run_folder_per_member_and_is_deterministic(tmp_path):
-    args = ["--seeds", "0-1", "--total-steps", "1000", "--measure-every", "500", "--value-states", "200",
-            "--true-value-rollouts", "20", "--true-value-horizon", "60"]
+    args = [
+        "--seeds",
+        "0-1",
+        "--total-steps",
+        "1000",
+        "--measure-every",
+        "500",
+        "--value-states",
+        "200",
+        "--true-value-rollouts",
+        "20",
+        "--true-value-horizon",
+        "60",
+    ]
     cli(tmp_path / "a" / "seed{seed}", *args)
     cli(tmp_path / "b" / "seed{seed}", *args)
     for s in (0, 1):
@@ -89,8 +117,22 @@ def test_group_writes_a_run_folder_per_member_and_is_deterministic(tmp_path):
 
 
 def test_killed_group_resumes_to_the_same_files(tmp_path):
-    args = ["--seeds", "2,5", "--total-steps", "2500", "--checkpoint-every", "500", "--measure-every", "1000",
-            "--value-states", "500", "--true-value-rollouts", "30", "--true-value-horizon", "60"]
+    args = [
+        "--seeds",
+        "2,5",
+        "--total-steps",
+        "2500",
+        "--checkpoint-every",
+        "500",
+        "--measure-every",
+        "1000",
+        "--value-states",
+        "500",
+        "--true-value-rollouts",
+        "30",
+        "--true-value-horizon",
+        "60",
+    ]
     cli(tmp_path / "whole" / "s{seed}", *args)
     out = tmp_path / "killed"
     cmd = [sys.executable, "-m", "td3core", "train", "--out", str(out / "s{seed}"), *TINY, *args]
@@ -116,8 +158,18 @@ def test_a_diverged_member_stops_alone_and_the_others_are_untouched(tmp_path, mo
     """Member 1 diverges at step 1000: its folder is written then, marked diverged; member 0 goes on to the
     end with exactly the numbers of a group in which nothing diverged."""
     configure_process(1)
-    cfg = resolve("td3", {"hidden": "32,32", "batch_size": 32, "start_steps": 200, "total_steps": 2000,
-                          "eval_every": 500, "eval_episodes": 2, "checkpoint_every": 0})
+    cfg = resolve(
+        "td3",
+        {
+            "hidden": "32,32",
+            "batch_size": 32,
+            "start_steps": 200,
+            "total_steps": 2000,
+            "eval_every": 500,
+            "eval_episodes": 2,
+            "checkpoint_every": 0,
+        },
+    )
     train(cfg, [0, 1], RunOptions(out=tmp_path / "calm" / "seed{seed}"), log=lambda s: None)
     from td3core.agent import TD3Agent
 
@@ -137,8 +189,7 @@ def test_finished_members_are_not_retrained(tmp_path):
     """One run's files deleted, the group command again: only that run trains, and it gets its numbers back."""
     args = ["--seeds", "0-2", "--total-steps", "700"]
     cli(tmp_path / "seed{seed}", *args)
-    kept = {s: {f: (tmp_path / f"seed{s}" / f).stat().st_mtime_ns for f in (*RUN_FILES, "run.json")}
-            for s in (0, 2)}
+    kept = {s: {f: (tmp_path / f"seed{s}" / f).stat().st_mtime_ns for f in (*RUN_FILES, "run.json")} for s in (0, 2)}
     original = (tmp_path / "seed1" / "evaluations.csv").read_bytes()
     for f in (*RUN_FILES, "run.json", "timings.csv"):
         (tmp_path / "seed1" / f).unlink()
@@ -162,20 +213,32 @@ def test_a_finished_member_of_another_configuration_is_an_error_and_is_kept(tmp_
 
 def test_fixed_actor_group_fixes_each_members_own_actor(tmp_path):
     cli(tmp_path / "src" / "seed{seed}", "--seeds", "0-1", "--total-steps", "400")
-    cli(tmp_path / "fixed" / "seed{seed}", "--seeds", "0-1", "--total-steps", "600", "--tau", "1",
-        "--fixed-actor", str(tmp_path / "src" / "seed{seed}" / "actor.pt"))
+    cli(
+        tmp_path / "fixed" / "seed{seed}",
+        "--seeds",
+        "0-1",
+        "--total-steps",
+        "600",
+        "--tau",
+        "1",
+        "--fixed-actor",
+        str(tmp_path / "src" / "seed{seed}" / "actor.pt"),
+    )
     for s in (0, 1):
         assert same_files(tmp_path / "src" / f"seed{s}", tmp_path / "fixed" / f"seed{s}", ["actor.pt"])
         assert not same_files(tmp_path / "src" / f"seed{s}", tmp_path / "fixed" / f"seed{s}", ["critic.pt"])
 
 
-@pytest.mark.parametrize("args, names", [
-    (["--seeds", "0-2"], "{seed}"),  # a group needs one folder per run
-    (["--seeds", "3-1"], "seeds"),
-    (["--seeds", "a"], "seeds"),
-    (["--seeds", "1,1"], "seeds"),
-    (["--seeds", "0-1", "--seed", "0"], "seeds"),
-])
+@pytest.mark.parametrize(
+    "args, names",
+    [
+        (["--seeds", "0-2"], "{seed}"),  # a group needs one folder per run
+        (["--seeds", "3-1"], "seeds"),
+        (["--seeds", "a"], "seeds"),
+        (["--seeds", "1,1"], "seeds"),
+        (["--seeds", "0-1", "--seed", "0"], "seeds"),
+    ],
+)
 def test_bad_group_input_names_the_argument_and_writes_nothing(tmp_path, args, names):
     out = tmp_path / "out"
     p = cli(out, *args, check=False)
@@ -187,8 +250,16 @@ def test_group_value_measurement_equals_each_members_own():
     """One lock-step batch of every member's rollouts gives each member what it would measure alone."""
     from td3core.values import ValueMeter
 
-    cfg = resolve("td3", {"start_steps": 300, "total_steps": 1000, "value_states": 300, "true_value_rollouts": 20,
-                          "true_value_horizon": 40})
+    cfg = resolve(
+        "td3",
+        {
+            "start_steps": 300,
+            "total_steps": 1000,
+            "value_states": 300,
+            "true_value_rollouts": 20,
+            "true_value_horizon": 40,
+        },
+    )
     pair, alone = learn(cfg, [3, 4], 20), learn(cfg, [4], 20)
     rngs = lambda seeds: [np.random.default_rng([s, 320, 0x7D3]) for s in seeds]  # noqa: E731
     both = ValueMeter(pair.envs[0], 2, 20).measure(pair.agent, pair.buffer, cfg, rngs([3, 4]))

@@ -9,8 +9,20 @@ import time
 import pytest
 import torch
 
-TINY = ["--hidden", "32,32", "--batch-size", "32", "--start-steps", "200", "--eval-every", "500",
-        "--eval-episodes", "2", "--log-every", "500"]
+TINY = [
+    "--hidden",
+    "32,32",
+    "--batch-size",
+    "32",
+    "--start-steps",
+    "200",
+    "--eval-every",
+    "500",
+    "--eval-episodes",
+    "2",
+    "--log-every",
+    "500",
+]
 
 
 def run(out, *extra, check=True):
@@ -34,8 +46,22 @@ def test_same_arguments_give_identical_evaluations(tmp_path):
 
 
 def test_killed_run_resumes_to_the_same_evaluations(tmp_path):
-    args = ["--total-steps", "2500", "--checkpoint-every", "500", "--seed", "1", "--measure-every", "1000",
-            "--value-states", "500", "--true-value-rollouts", "50", "--true-value-horizon", "60"]
+    args = [
+        "--total-steps",
+        "2500",
+        "--checkpoint-every",
+        "500",
+        "--seed",
+        "1",
+        "--measure-every",
+        "1000",
+        "--value-states",
+        "500",
+        "--true-value-rollouts",
+        "50",
+        "--true-value-horizon",
+        "60",
+    ]
     run(tmp_path / "whole", *args)
 
     out = tmp_path / "killed"
@@ -64,8 +90,20 @@ def test_killed_run_resumes_to_the_same_evaluations(tmp_path):
 def _partial_checkpoint(tmp_path, *extra):
     """A run stopped right after its first checkpoint (SIGKILL once the file appears)."""
     out = tmp_path / "run"
-    cmd = [sys.executable, "-m", "td3core", "train", "--out", str(out), *TINY, "--total-steps", "100000",
-           "--checkpoint-every", "300", *extra]
+    cmd = [
+        sys.executable,
+        "-m",
+        "td3core",
+        "train",
+        "--out",
+        str(out),
+        *TINY,
+        "--total-steps",
+        "100000",
+        "--checkpoint-every",
+        "300",
+        *extra,
+    ]
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     while not (out / "checkpoint.pt").exists() and proc.poll() is None:
         time.sleep(0.05)
@@ -114,16 +152,19 @@ def test_fixed_actor_mode_trains_critic_only(tmp_path):
     assert not all(torch.equal(c0[k], c1[k]) for k in c0)
 
 
-@pytest.mark.parametrize("args, names", [
-    (["--method", "td4"], "method"),
-    (["--total-steps", "-1"], "total_steps"),
-    (["--tau", "0"], "tau"),
-    (["--tau", "1.5"], "tau"),
-    (["--policy-delay", "0"], "policy_delay"),
-    (["--config", "/no/such/file.yaml"], "/no/such/file.yaml"),
-    (["--hidden", "abc"], "hidden"),
-    (["--threads", "0"], "threads"),
-])
+@pytest.mark.parametrize(
+    "args, names",
+    [
+        (["--method", "td4"], "method"),
+        (["--total-steps", "-1"], "total_steps"),
+        (["--tau", "0"], "tau"),
+        (["--tau", "1.5"], "tau"),
+        (["--policy-delay", "0"], "policy_delay"),
+        (["--config", "/no/such/file.yaml"], "/no/such/file.yaml"),
+        (["--hidden", "abc"], "hidden"),
+        (["--threads", "0"], "threads"),
+    ],
+)
 def test_bad_input_names_the_argument_and_writes_nothing(tmp_path, args, names):
     out = tmp_path / "out"
     p = run(out, *args, check=False)

@@ -29,7 +29,7 @@ def test_true_value_of_a_resting_arm_is_the_closed_form_geometric_sum():
     dist = np.linalg.norm(tip - target, axis=1)
     gamma, horizon = 0.99, 400
     full, episode = discounted_returns(sim, zero_actor(), qpos, qvel, np.zeros((3, 2)), t0, gamma, horizon, 50, "cpu")
-    np.testing.assert_allclose(full, -dist * (1 - gamma ** horizon) / (1 - gamma), rtol=1e-4)
+    np.testing.assert_allclose(full, -dist * (1 - gamma**horizon) / (1 - gamma), rtol=1e-4)
     np.testing.assert_allclose(episode, -dist * (1 - gamma ** (50 - t0)) / (1 - gamma), rtol=1e-4)
 
 
@@ -43,8 +43,18 @@ def test_rollout_return_equals_stepping_the_environment_with_the_policy():
     actor = Actor(10, 2, (16, 16))
     first = np.array([0.3, 0.1])
     sim = LockstepReacher(env, 2)
-    full, episode = discounted_returns(sim, actor, np.tile(qpos, (2, 1)), np.tile(qvel, (2, 1)),
-                                       np.tile(first, (2, 1)), np.array([10, 10]), 0.99, 60, 50, "cpu")
+    full, episode = discounted_returns(
+        sim,
+        actor,
+        np.tile(qpos, (2, 1)),
+        np.tile(qvel, (2, 1)),
+        np.tile(first, (2, 1)),
+        np.array([10, 10]),
+        0.99,
+        60,
+        50,
+        "cpu",
+    )
     ret, ep_ret, w, a = 0.0, 0.0, 1.0, first
     for k in range(60):
         obs, r, _, _ = env.step(a)

@@ -108,6 +108,8 @@ def train_main(argv: list[str]) -> int:
         return _fail("fixed-actor: a group needs {seed} in --fixed-actor (each run fixes its own actor)")
     if args.threads < 1:
         return _fail(f"threads: must be >= 1, got {args.threads}")
+    if args.checkpoint is not None and cfg.checkpoint_every == 0:
+        return _fail("checkpoint: --checkpoint is given but --checkpoint-every is 0, so none would be written")
     if args.log_every < 1:
         return _fail(f"log-every: must be >= 1, got {args.log_every}")
 

@@ -192,6 +192,18 @@ def validate(cfg: TD3Config) -> TD3Config:
     return cfg
 
 
+def seed_spec(seeds: list[int]) -> str:
+    """[0, 1, 2, 5] -> '0-2,5': a group's seeds in file names, logs and --seeds."""
+    out, start = [], None
+    for i, s in enumerate(seeds):
+        if start is None:
+            start = s
+        if i + 1 == len(seeds) or seeds[i + 1] != s + 1:
+            out.append(str(start) if s == start else f"{start}-{s}")
+            start = None
+    return ",".join(out)
+
+
 def read_config_file(path: str | Path) -> dict[str, Any]:
     """A YAML or JSON mapping of TD3Config field names."""
     path = Path(path)

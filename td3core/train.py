@@ -15,6 +15,7 @@ evaluation sees the same 10 episodes, as in the authors' `eval_policy`).
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import json
 import math
 import platform
@@ -30,7 +31,7 @@ import torch
 from td3core import checkpoint as ckpt
 from td3core.agent import TD3Agent
 from td3core.buffer import ReplayBuffer
-from td3core.config import TD3Config
+from td3core.config import TD3Config, seed_spec
 from td3core.envs import Env
 from td3core.runtime import resolve_device
 
@@ -75,18 +76,6 @@ class RunOptions:
         parts = Path(self.out).parts
         base = Path(*parts[: next(i for i, p in enumerate(parts) if SEED in p)] or ["."])
         return base / f"checkpoint-seeds{seed_spec(seeds)}.pt"
-
-
-def seed_spec(seeds: list[int]) -> str:
-    """[0, 1, 2, 5] -> '0-2,5' (a group's name in file names and logs)."""
-    out, start = [], None
-    for i, s in enumerate(seeds):
-        if start is None:
-            start = s
-        if i + 1 == len(seeds) or seeds[i + 1] != s + 1:
-            out.append(str(start) if s == start else f"{start}-{s}")
-            start = None
-    return ",".join(out)
 
 
 def versions() -> dict[str, str]:
@@ -249,6 +238,10 @@ def write_outputs(out: Path, agent: TD3Agent, k: int, hist: History, info: dict)
     ckpt.atomic_write_text(out / "run.json", json.dumps(info, indent=2) + "\n")
 
 
+def file_sha256(path: Path) -> str:
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
 def config_differences(saved: dict, cfg: TD3Config, ignore=RESUMABLE_CHANGES) -> list[str]:
     now = cfg.to_dict()
     return [f"{k} (saved {saved.get(k)!r}, now {now[k]!r})" for k in now if k not in ignore and saved.get(k) != now[k]]
@@ -304,6 +297,8 @@ def finished_members(cfg: TD3Config, seeds: list[int], opts: RunOptions) -> list
         member_fixed = str(opts.member_fixed_actor(s)) if opts.fixed_actor else None
         if fixed != member_fixed:
             diffs.append(f"fixed_actor (saved {fixed!r}, now {member_fixed!r})")
+        elif fixed and info.get("fixed_actor_sha256") != file_sha256(opts.member_fixed_actor(s)):
+            continue  # the fixed actor has changed since: that run is stale and is trained again
         if diffs:
             raise ValueError(
                 f"out: {str(run_json.parent)!r} already holds a finished run made with other "
@@ -389,6 +384,8 @@ def train(cfg: TD3Config, seeds: list[int], opts: RunOptions, log: Callable[[str
             "threads": torch.get_num_threads(),
             "precision": cfg.precision,
             "fixed_actor": str(opts.member_fixed_actor(seed)) if opts.fixed_actor else None,
+            # What the fixed actor held: a run whose actor file has changed since is stale.
+            "fixed_actor_sha256": file_sha256(opts.member_fixed_actor(seed)) if opts.fixed_actor else None,
             # The process this run was trained in: its members (the seeds trained together), and the
             # group the command asked for (members already finished are not retrained).
             "group": {"seeds": group.seeds, "members": group.members, "requested_seeds": group_seeds},

@@ -11,9 +11,9 @@ import numpy as np
 import pytest
 import torch
 
-from td3core.config import resolve
+from td3core.config import resolve, seed_spec
 from td3core.runtime import configure_process
-from td3core.train import Group, RunOptions, seed_spec, train
+from td3core.train import Group, RunOptions, train
 
 TINY = [
     "--hidden",
@@ -213,20 +213,18 @@ def test_a_finished_member_of_another_configuration_is_an_error_and_is_kept(tmp_
 
 def test_fixed_actor_group_fixes_each_members_own_actor(tmp_path):
     cli(tmp_path / "src" / "seed{seed}", "--seeds", "0-1", "--total-steps", "400")
-    cli(
-        tmp_path / "fixed" / "seed{seed}",
-        "--seeds",
-        "0-1",
-        "--total-steps",
-        "600",
-        "--tau",
-        "1",
-        "--fixed-actor",
-        str(tmp_path / "src" / "seed{seed}" / "actor.pt"),
-    )
+    fixed = ["--seeds", "0-1", "--total-steps", "600", "--tau", "1"]
+    fixed += ["--fixed-actor", str(tmp_path / "src" / "seed{seed}" / "actor.pt")]
+    cli(tmp_path / "fixed" / "seed{seed}", *fixed)
     for s in (0, 1):
         assert same_files(tmp_path / "src" / f"seed{s}", tmp_path / "fixed" / f"seed{s}", ["actor.pt"])
         assert not same_files(tmp_path / "src" / f"seed{s}", tmp_path / "fixed" / f"seed{s}", ["critic.pt"])
+    # Seed 1's source actor changes (retrained longer): its critic-only run is stale and trains again.
+    cli(tmp_path / "longer", "--seed", "1", "--total-steps", "500")
+    (tmp_path / "src" / "seed1" / "actor.pt").write_bytes((tmp_path / "longer" / "actor.pt").read_bytes())
+    p = cli(tmp_path / "fixed" / "seed{seed}", *fixed)
+    assert "seeds 0: finished runs of this configuration found; not retrained" in p.stdout
+    assert same_files(tmp_path / "longer", tmp_path / "fixed" / "seed1", ["actor.pt"])
 
 
 @pytest.mark.parametrize(

@@ -407,7 +407,15 @@ def test_rule_all_builds_the_value_exhibits_and_fixed_policy_runs(tmp_path, scal
         assert target in rule_all, target
     cfg = study_grid.load_config(scale=scale)
     fixed = {r.dir for r in study_grid.study_runs(cfg, study_grid.load_presets(), kind="fixed_policy")}
-    planned = re.findall(r"python -m td3core train .*?--out (\S+) .*?--fixed-actor (\S+)", out)
+    from td3core.cli import parse_seeds
+
+    # Critic-only runs train in groups: --seeds S --out DIR/seed{seed} --fixed-actor SRC/seed{seed}/actor.pt
+    jobs = re.findall(r"python -m td3core train .*?--seeds (\S+) --out (\S+) .*?--fixed-actor (\S+)", out)
+    planned = [
+        (out.replace("{seed}", str(s)), actor.replace("{seed}", str(s)))
+        for seeds, out, actor in jobs
+        for s in parse_seeds(seeds)
+    ]
     assert {d for d, _ in planned} == fixed and len(planned) == len(fixed)
     # Each critic-only run is trained towards the final actor of the same seed's learning-curve run.
     src = {m.seed: m.run.dir for m in study_grid.experiment_members(cfg, "learning_curve", study_grid.load_presets())}

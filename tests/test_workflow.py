@@ -23,6 +23,7 @@ import yaml
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO / "workflow" / "scripts"))
 import study_grid  # noqa: E402
+import td3core.config  # noqa: E402
 
 FIGURES = [
     "fig7_learning_curve",
@@ -70,8 +71,17 @@ def snakemake(*args, workdir: Path, check=True, timeout=3600):
 
 
 def planned_train_dirs(dry_run_output: str) -> list[str]:
-    """The --out of every `python -m td3core train` a dry run would execute (printshellcmds)."""
-    return re.findall(r"python -m td3core train .*?--out (\S+)", dry_run_output)
+    """The run folders of every `python -m td3core train --seeds S --out DIR/seed{seed}` a dry run
+    would execute (printshellcmds): one group job trains several runs."""
+    from td3core.cli import parse_seeds
+
+    jobs = re.findall(r"python -m td3core train .*?--seeds (\S+) --out (\S+)", dry_run_output)
+    return [out.replace("{seed}", str(s)) for seeds, out in jobs for s in parse_seeds(seeds)]
+
+
+def train_jobs(rules: dict) -> dict:
+    """The training rules (one per group, train_<group>) among a dry run's planned rules."""
+    return {r: n for r, n in rules.items() if r.startswith("train_")}
 
 
 def planned_rules(dry_run_output: str) -> dict:
@@ -252,9 +262,10 @@ def test_paper_dry_run_schedules_each_run_once(tmp_path, presets):
     dirs = planned_train_dirs(out)
     assert len(dirs) == len(set(dirs)), "a run is scheduled twice"
     assert set(dirs) == train | fixed
-    rules = planned_rules(out)
-    assert rules["train"] == len(train)
-    assert rules.get("train_fixed_policy", 0) == len(fixed)
+    # One job per group: the seeds of one configuration together (10 at the paper scale).
+    groups = study_grid.study_groups(cfg, presets)
+    assert train_jobs(planned_rules(out)) == {g.rule_name: 1 for g in groups}
+    assert len(groups) < len(dirs) and {len(g.runs) for g in groups} <= {3, 10}
     assert not (tmp_path / "results").exists()
 
 
@@ -272,7 +283,7 @@ def test_invalid_config_stops_before_any_job(tmp_path, bad, needle):
     code, out = snakemake("--cores", "1", "--configfile", str(path), workdir=tmp_path / "wd", check=False)
     assert code != 0
     assert needle in out, out
-    assert "rule train" not in out and not (tmp_path / "wd" / "results").exists()
+    assert "rule train_" not in out and not (tmp_path / "wd" / "results").exists()
 
 
 # ----------------------------------------------------------------------------- smoke, end to end
@@ -386,7 +397,7 @@ def test_the_cost_is_said_before_the_first_job(smoke, presets):
     n = len(study_grid.study_runs(cfg, presets)) + len(study_grid.study_runs(cfg, presets, kind="fixed_policy"))
     said = out.index(f"td3-reacher: the study at scale smoke: {n} training runs")
     assert f"0 finished, {n} to train" in out and "wall on 2 parallel job(s)" in out
-    assert said < out.index("rule train:"), "the cost comes after the first job"
+    assert said < out.index("rule train_"), "the cost comes after the first job"
 
 
 @pytest.mark.slow
@@ -396,34 +407,38 @@ def test_smoke_second_invocation_has_nothing_to_do(smoke):
 
 
 @pytest.mark.slow
-def test_deleting_one_run_schedules_that_run_and_its_dependants(smoke, presets, tmp_path):
+def test_deleting_one_run_retrains_that_run_alone(smoke, presets):
+    """One run's files deleted: its group's job and the run's dependants are planned; when they run,
+    only that run trains (its group's job skips the finished member), no other run's file is touched,
+    and the run gets its numbers back."""
     cfg = smoke_study(smoke)
-    run = next(
-        m.run for m in study_grid.experiment_members(cfg, "ablations", presets) if m.method == "td3-cdq" and m.seed == 1
-    )
-    saved = tmp_path / "saved"
-    saved.mkdir()
+    group = next(g for g in study_grid.study_groups(cfg, presets) if g.runs[0].method == "td3-cdq")
+    run = group.runs[1]
+    original = (smoke / run.dir / "evaluations.csv").read_bytes()
+    others = {
+        p: p.stat().st_mtime_ns for p in (smoke / "results/runs").rglob("*") if p.is_file() and run.dir not in str(p)
+    }
+    assert any(group.runs[0].dir in str(p) for p in others)  # its companion in the group is watched too
     for f in study_grid.RUN_FILES:
-        os.replace(smoke / run.dir / f, saved / f)
-    try:
-        _, out = snakemake("-n", *smoke_config(smoke), workdir=smoke)
-        assert planned_train_dirs(out) == [run.dir]
-        rules = planned_rules(out)
-        # td3-cdq is in the ablations and the returns table, nowhere else.
-        assert rules == {
-            "train": 1,
-            "aggregate": 2,
-            "fig8_ablations": 1,
-            "table3_returns": 1,
-            "table3_extended": 1,
-            "poi_pairwise": 1,
-            "reference_comparison": 1,
-            "tables_hyperparameters": 1,
-            "all": 1,
-        }, out
-    finally:
-        for f in study_grid.RUN_FILES:
-            os.replace(saved / f, smoke / run.dir / f)
+        (smoke / run.dir / f).unlink()
+    _, out = snakemake("-n", *smoke_config(smoke), workdir=smoke)
+    rules = planned_rules(out)
+    assert train_jobs(rules) == {group.rule_name: 1}, out
+    # td3-cdq is in the ablations and the returns table, nowhere else.
+    assert {r: n for r, n in rules.items() if not r.startswith("train_")} == {
+        "aggregate": 2,
+        "fig8_ablations": 1,
+        "table3_returns": 1,
+        "table3_extended": 1,
+        "poi_pairwise": 1,
+        "reference_comparison": 1,
+        "tables_hyperparameters": 1,
+        "all": 1,
+    }, out
+    _, out = snakemake("--cores", "2", *smoke_config(smoke), workdir=smoke)
+    assert (smoke / run.dir / "evaluations.csv").read_bytes() == original
+    assert json.loads((smoke / run.dir / "run.json").read_text())["group"]["seeds"] == [run.seed]
+    assert {p: p.stat().st_mtime_ns for p in others} == others
     _, out = snakemake("-n", *smoke_config(smoke), workdir=smoke)
     assert "Nothing to be done" in out
 
@@ -440,7 +455,7 @@ def test_changing_plot_code_reruns_only_plots(smoke):
         plotting.write_bytes(original + b"\n# a change to the plotting code\n")
         _, out = snakemake("-n", *smoke_config(smoke), workdir=smoke)
         rules = planned_rules(out)
-        assert "train" not in rules and "aggregate" not in rules, out
+        assert not train_jobs(rules) and "aggregate" not in rules, out
         assert {"fig7_learning_curve", "fig8_ablations", "fig9_ddpg", "fig6_policy_delay"} <= set(rules), out
     finally:
         plotting.write_bytes(original)
@@ -452,6 +467,7 @@ def test_killed_run_resumes_from_its_checkpoint(tmp_path, presets):
     """Kill the workflow in the middle of a run; the rerun continues from the checkpoint."""
     cfg = study_grid.load_config(scale="smoke")
     run = next(m.run for m in study_grid.experiment_members(cfg, "learning_curve", presets))
+    group = next(g for g in study_grid.study_groups(cfg, presets) if run in g.runs)
     target = f"{run.dir}/run.json"
     cmd = [
         sys.executable,
@@ -468,7 +484,7 @@ def test_killed_run_resumes_from_its_checkpoint(tmp_path, presets):
         "scale=smoke",
     ]  # targets before --config (nargs=*)
     proc = subprocess.Popen(cmd, cwd=REPO, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
-    checkpoint = tmp_path / run.dir / "checkpoint.pt"
+    checkpoint = tmp_path / group.dir / f"checkpoint-seeds{td3core.config.seed_spec(group.seeds)}.pt"
     deadline = time.time() + 600
     while not checkpoint.exists() and proc.poll() is None and time.time() < deadline:
         time.sleep(0.2)

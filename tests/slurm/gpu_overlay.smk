@@ -1,5 +1,13 @@
 # Used by test_slurm.sh: with the slurm + slurm-gpu profiles on a cluster advertising (fake)
-# GPUs, the `train` job must be allocated gres/gpu and see CUDA_VISIBLE_DEVICES; other rules not.
+# GPUs, the `train` job must be allocated gres/gpu and see CUDA_VISIBLE_DEVICES. As in the
+# workflow, every rule but training is local (it runs on the submitting host, not as a job).
+
+
+localrules:
+    all,
+    summary,
+
+
 rule all:
     input:
         "out/summary.txt",

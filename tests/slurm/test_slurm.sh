@@ -4,14 +4,14 @@
 #
 #   bash tests/slurm/test_slurm.sh        (as root; installs the Debian packages if missing)
 #
-# 1. the smoke scale of one experiment (learning_curve: 2 training runs + their aggregation)
-#    runs as SLURM jobs; every training job is COMPLETED in sacct; every run's evaluations.csv
-#    and values.csv equal, byte for byte, those of a local run of the same config;
-# 2. the GPU overlay profile (workflow/profiles/slurm-gpu) on a node with a fake GPU: only the
-#    train rule's job is allocated gres/gpu=1 and sees CUDA_VISIBLE_DEVICES;
-# 3. preemption: with longer runs (3000 steps, checkpoint every 500), one training job is
-#    scancel'ed while RUNNING once its checkpoint exists; the workflow is rerun; that run
-#    resumed from its checkpoint (run.json resumed_from) and its evaluations.csv equals an
+# 1. the smoke scale of one experiment (learning_curve: 2 training runs, trained as one group,
+#    + their aggregation) runs as SLURM jobs; one training job per group, every one COMPLETED in
+#    sacct; every run's evaluations.csv and values.csv equal, byte for byte, those of a local run;
+# 2. the GPU overlay profile (workflow/profiles/slurm-gpu) on a node with a fake GPU: the train
+#    job is allocated gres/gpu=1 and sees CUDA_VISIBLE_DEVICES; a local rule is no SLURM job;
+# 3. preemption: with longer runs (3000 steps, checkpoint every 500), the group's training job is
+#    scancel'ed while RUNNING once its checkpoint exists; the workflow is rerun; the group
+#    resumed from its checkpoint (run.json resumed_from) and its runs' evaluations.csv equal an
 #    uninterrupted local run's.
 # The daemons are always stopped (trap), whatever happens. A few minutes on 2 cores.
 set -euo pipefail
@@ -105,9 +105,9 @@ in_dir() {
 train_jobs() {
   sacct -X -n -P -S "$START_TS" -o JobID,State,Comment | awk -F'|' '$3 ~ /^rule_train_/'
 }
-# run dir of a training job's comment: rule_train_wildcards_<method>_<tau>_<d>_<steps>_<seed>
-comment_dir() {
-  echo "$1" | sed -n 's/^rule_train_wildcards_\([^_]*\)_\([^_]*\)_\([^_]*\)_\([^_]*\)_\([^_]*\)$/results\/runs\/\1\/tau\2_d\3\/steps\4\/seed\5/p'
+# the folders holding the run folders of each group (a group's job trains the seeds of one configuration)
+group_dirs() {
+  (cd "$1" && find results/runs -name run.json -exec dirname {} \; | xargs -n1 dirname | sort -u)
 }
 same_files() { # same_files DIR_A DIR_B NAME...: every run's NAME equal byte for byte
   local a=$1 b=$2 n f count=0
@@ -157,18 +157,16 @@ in_dir "$WORK/slurm" "$WORK/1-slurm.log" "${SMK_SLURM[@]}" --config scale=smoke 
 grep -q "submitted with SLURM jobid" "$WORK/1-slurm.log" || fail "no job went through SLURM"
 
 RUN_JSONS=$(cd "$WORK/slurm" && find results/runs -name run.json | wc -l)
+GROUPS_DONE=$(group_dirs "$WORK/slurm" | wc -l)
 JOBS=$(train_jobs)
 echo "$JOBS" | sed 's/^/    sacct: /'
 N_TRAIN=$(echo "$JOBS" | grep -c . || true)
 N_DONE=$(echo "$JOBS" | awk -F'|' '$2 == "COMPLETED"' | grep -c . || true)
 [ "$N_TRAIN" -ge 1 ] || fail "no training job in sacct"
-[ "$N_TRAIN" = "$RUN_JSONS" ] || fail "$N_TRAIN training jobs in sacct for $RUN_JSONS runs"
+[ "$RUN_JSONS" -gt "$GROUPS_DONE" ] || fail "$RUN_JSONS runs in $GROUPS_DONE groups: no group of several runs"
+[ "$N_TRAIN" = "$GROUPS_DONE" ] || fail "$N_TRAIN training jobs in sacct for $GROUPS_DONE groups"
 [ "$N_DONE" = "$N_TRAIN" ] || fail "only $N_DONE of $N_TRAIN training jobs COMPLETED in sacct"
-while IFS='|' read -r id state comment; do
-  d=$(comment_dir "$comment")
-  [ -n "$d" ] && [ -s "$WORK/slurm/$d/run.json" ] || fail "job $id ($comment): no $d/run.json"
-done <<<"$JOBS"
-log "  $N_TRAIN training jobs COMPLETED in sacct, one per run"
+log "  $N_TRAIN training job(s) COMPLETED in sacct, one per group, for $RUN_JSONS runs"
 PASSED=$((PASSED + 1))
 
 # the GPU overlay (tiny rules, no training) in the background while the local run trains
@@ -192,12 +190,13 @@ GPU_PID=
 grep -qx 'train CUDA_VISIBLE_DEVICES=0' "$WORK/gpu/out/summary.txt" ||
   fail "the train job saw no GPU: $(cat "$WORK/gpu/out/summary.txt")"
 grep -qx 'summary CUDA_VISIBLE_DEVICES=none' "$WORK/gpu/out/summary.txt" ||
-  fail "a non-train job got a GPU: $(cat "$WORK/gpu/out/summary.txt")"
+  fail "a local rule saw a GPU: $(cat "$WORK/gpu/out/summary.txt")"
 TRES=$(sacct -X -n -P -S "$START_TS" -o Comment,AllocTRES | awk -F'|' '$1 == "rule_train" {print $2}')
 case $TRES in *gres/gpu=1*) ;; *) fail "train job's AllocTRES is '$TRES', without gres/gpu=1" ;; esac
-TRES=$(sacct -X -n -P -S "$START_TS" -o Comment,AllocTRES | awk -F'|' '$1 == "rule_summary" {print $2}')
-case $TRES in *gres/gpu*) fail "summary job's AllocTRES '$TRES' has a GPU" ;; esac
-log "  train: gres/gpu=1 and CUDA_VISIBLE_DEVICES=0; summary: no GPU"
+if sacct -X -n -P -S "$START_TS" -o Comment | grep -qx rule_summary; then
+  fail "the local rule summary went to SLURM"
+fi
+log "  train: gres/gpu=1 and CUDA_VISIBLE_DEVICES=0; the local rule: no SLURM job, no GPU"
 PASSED=$((PASSED + 1))
 
 # ------------------------------------------------ 3. a killed training job resumes on rerun
@@ -211,16 +210,15 @@ START_TS=$(date +%Y-%m-%dT%H:%M:%S)
   --configfile "$LONG" --config scale=smoke -- "$TARGET") >"$WORK/3-killed.log" 2>&1 &
 SMK_PID=$!
 
-KILLED_ID= KILLED_DIR=
+# learning_curve at the smoke scale is one group (td3, seeds 0-1): one training job, whose
+# checkpoint is the group's (checkpoint-seeds0-1.pt beside the run folders).
+KILLED_ID= KILLED_COMMENT= KILLED_DIR= CKPT=
 for ((i = 0; i < 600; i++)); do
-  while IFS='|' read -r id comment; do
-    [ -n "$id" ] || continue
-    d=$(comment_dir "$comment")
-    if [ -n "$d" ] && [ -f "$WORK/resume/$d/checkpoint.pt" ] && [ ! -f "$WORK/resume/$d/run.json" ]; then
-      KILLED_ID=$id KILLED_DIR=$d
-      break
-    fi
-  done < <(squeue -h -t RUNNING -o '%i|%k' | grep '|rule_train_' || true)
+  CKPT=$(cd "$WORK/resume" && find results/runs -name 'checkpoint-seeds*.pt' 2>/dev/null | head -1)
+  if [ -n "$CKPT" ] && [ ! -f "$WORK/resume/$(dirname "$CKPT")/seed0/run.json" ]; then
+    IFS='|' read -r KILLED_ID KILLED_COMMENT < <(squeue -h -t RUNNING -o '%i|%k' | grep '|rule_train_' | head -1) || true
+    KILLED_DIR=$(dirname "$CKPT")
+  fi
   [ -n "$KILLED_ID" ] && break
   kill -0 "$SMK_PID" 2>/dev/null || fail "snakemake ended before a training job could be killed"
   sleep 0.5
@@ -235,21 +233,21 @@ fi
 SMK_PID=
 STATE=$(sacct -X -n -P -j "$KILLED_ID" -o State | head -1)
 case $STATE in CANCELLED*) ;; *) fail "job $KILLED_ID is '$STATE' in sacct, not CANCELLED" ;; esac
-[ -f "$WORK/resume/$KILLED_DIR/checkpoint.pt" ] || fail "the checkpoint did not survive the kill"
-[ ! -f "$WORK/resume/$KILLED_DIR/run.json" ] || fail "the killed run has a run.json"
+[ -f "$WORK/resume/$CKPT" ] || fail "the checkpoint did not survive the kill"
+[ ! -f "$WORK/resume/$KILLED_DIR/seed0/run.json" ] || fail "the killed group has a run.json"
 log "  job $KILLED_ID $STATE in sacct; checkpoint kept, no run.json"
 
 in_dir "$WORK/resume" "$WORK/3-rerun.log" "${SMK_SLURM[@]}" --configfile "$LONG" \
   --config scale=smoke -- "$TARGET" || fail "the rerun on SLURM failed (log $WORK/3-rerun.log)"
 RESUMED=$("$VENV_BIN/python" -c 'import json,sys; print(json.load(open(sys.argv[1]))["resumed_from"])' \
-  "$WORK/resume/$KILLED_DIR/run.json")
+  "$WORK/resume/$KILLED_DIR/seed0/run.json")
 case $RESUMED in '' | None | null | *[!0-9]*) fail "run.json resumed_from is '$RESUMED', not a step" ;; esac
 [ "$RESUMED" -gt 0 ] && [ "$RESUMED" -lt 3000 ] || fail "resumed_from $RESUMED not inside the run"
-[ ! -f "$WORK/resume/$KILLED_DIR/checkpoint.pt" ] || fail "checkpoint left after the run finished"
+[ ! -f "$WORK/resume/$CKPT" ] || fail "checkpoint left after the group finished"
 JOBS=$(train_jobs)
 echo "$JOBS" | sed 's/^/    sacct: /'
 LAST=$(echo "$JOBS" | while IFS='|' read -r id st c; do
-  [ "$(comment_dir "$c")" = "$KILLED_DIR" ] && echo "$st"
+  [ "$c" = "$KILLED_COMMENT" ] && echo "$st"
 done | tail -1)
 [ "$LAST" = COMPLETED ] || fail "the resubmitted job of $KILLED_DIR is '$LAST' in sacct"
 log "  rerun: $KILLED_DIR resumed from step $RESUMED, its new job COMPLETED"
@@ -257,12 +255,14 @@ PASSED=$((PASSED + 1))
 
 log "   the same run uninterrupted, locally"
 in_dir "$WORK/resume-local" "$WORK/3-local.log" "${SMK_LOCAL[@]}" --configfile "$LONG" \
-  --config scale=smoke -- "$KILLED_DIR/evaluations.csv" ||
+  --config scale=smoke -- "$KILLED_DIR/seed0/evaluations.csv" ||
   fail "local snakemake failed (log $WORK/3-local.log)"
-cmp "$WORK/resume/$KILLED_DIR/evaluations.csv" "$WORK/resume-local/$KILLED_DIR/evaluations.csv" || {
-  diff "$WORK/resume/$KILLED_DIR/evaluations.csv" "$WORK/resume-local/$KILLED_DIR/evaluations.csv" | head
-  fail "the resumed run's evaluations.csv differs from the uninterrupted run's"
-}
-log "  resumed run's evaluations.csv identical to the uninterrupted run's"
+for s in seed0 seed1; do
+  cmp "$WORK/resume/$KILLED_DIR/$s/evaluations.csv" "$WORK/resume-local/$KILLED_DIR/$s/evaluations.csv" || {
+    diff "$WORK/resume/$KILLED_DIR/$s/evaluations.csv" "$WORK/resume-local/$KILLED_DIR/$s/evaluations.csv" | head
+    fail "the resumed group's $s/evaluations.csv differs from the uninterrupted group's"
+  }
+done
+log "  the resumed group's evaluations.csv (both runs) identical to the uninterrupted group's"
 PASSED=$((PASSED + 1))
 

@@ -41,6 +41,8 @@ MEMBERS = {
 }
 TRAIN_EXPERIMENTS = study_grid.experiment_names(config, kind="train")
 RUNS = study_grid.study_runs(config, PRESETS)
+# The training jobs: every enabled run (training and fixed-policy), grouped by configuration.
+GROUPS = study_grid.study_groups(config, PRESETS)
 
 # Shared code that figure/table rules list as input, so that changing it reruns only them.
 SCRIPTS = os.path.join(REPO, "workflow", "scripts")
@@ -65,9 +67,18 @@ def tables(experiment):
     return {kind: f"results/tables/{experiment}_{kind}.csv" for kind in ("evaluations", "values", "runs")}
 
 
-def train_runtime_min(steps):
-    """Scheduler hint: 1.5x the planning throughput, plus evaluation/measurement slack."""
-    return int(1.5 * steps / study_grid.DEFAULT_STEPS_PER_SECOND / 60) + 10
+def train_runtime_min(group):
+    """Scheduler hint for a group's job: its member-steps at 1/1.5 of the planning throughput per
+    member (a group is never slower per member than its runs alone), plus measurement slack."""
+    member_steps = len(group.runs) * group.runs[0].steps
+    return int(1.5 * member_steps / study_grid.DEFAULT_STEPS_PER_SECOND / 60) + 10
+
+
+def train_mem_mb(group):
+    """Scheduler hint: torch and the simulators, plus per member its replay buffer (164 bytes a
+    transition, capacity min(steps, 1e6)) and networks (benchmarks/memory.py measures it)."""
+    steps = min(group.runs[0].steps, 1_000_000)
+    return 1500 + len(group.runs) * (100 + steps * 164 // 2**20)
 
 
 def figure_files(name):
@@ -106,8 +117,7 @@ def final_targets():
     The run files are targets too: snakemake does not rebuild a deleted intermediate file while
     everything downstream is up to date, so a deleted run would otherwise never be retrained.
     """
-    runs = RUNS + study_grid.study_runs(config, PRESETS, kind="fixed_policy")
-    targets = [f for run in runs for f in run.files()]
+    targets = [f for group in GROUPS for f in group.files()]
     targets += [f for e in study_grid.experiment_names(config) for f in tables(e).values()]
     targets += [f for files, exps in EXHIBITS if any(map(enabled, exps)) for f in files]
     return targets
@@ -121,10 +131,27 @@ def announce_cost():
     print(study_cost.announcement(config, PRESETS, parallel), file=sys.stderr, flush=True)
 
 
-def train_extra_args(wildcards):
+def group_params(group):
+    """The command-line values of one group's job (simple values, so that snakemake tracks them)."""
+    run = group.runs[0]
+    fixed = f" --fixed-actor {group.fixed_actor}" if group.fixed_actor else ""
+    return {
+        "method": group.method,
+        "seeds": study_grid.td3core.config.seed_spec(group.seeds),
+        # Functions, so that snakemake does not read the {seed} of these paths as a wildcard.
+        "out": lambda wildcards, out=group.out: out,
+        "fixed_actor": lambda wildcards, fixed=fixed: fixed,
+        "steps": run.steps,
+        "tau": study_grid.fmt_float(run.tau),
+        "d": run.d,
+    }
+
+
+def train_extra_args():
     """Scale settings other than eval/measure period, as CLI options (None = preset default)."""
     m = SETTINGS["measurement"]
     opts = {
+        "--precision": SETTINGS["precision"],
         "--eval-episodes": SETTINGS["eval_episodes"],
         "--start-steps": SETTINGS["start_steps"],
         "--checkpoint-every": SETTINGS["checkpoint_every"],

@@ -1,48 +1,49 @@
-# Training: one job per run, named by its parameters (study_grid.Run.dir).
+# Training: one job per group, the runs of one configuration that differ only in seed
+# (study_grid.Group; at most scales.<scale>.group_seeds of them), trained in one process by
+# `python -m td3core train --seeds ...`. A run stays the unit of results: each member writes its
+# own folder (study_grid.Run.dir), and the outputs of a group's job are its members' files.
 #
-# Declared outputs are the run's final files, never its directory and never checkpoint.pt:
-# when a job is killed, snakemake deletes only these (incomplete) files, the checkpoint stays,
-# and the rerun (--rerun-incomplete, set in the default profile) resumes from it.
-
-RUN = "{method}/tau{tau}_d{d}/steps{steps}/seed{seed}"
-
-
-wildcard_constraints:
-    method="|".join(study_grid.METHOD_ORDER),
-    tau=r"[0-9.]+",
-    d=r"\d+",
-    steps=r"\d+",
-    seed=r"\d+",
+# One rule per group, generated below: a group's outputs are a list of concrete files, which a
+# wildcard pattern cannot express. Fixed-policy groups (critic-only runs towards the final actors
+# of a source experiment, Figure 4) are groups too, with their members' actors as input.
+#
+# Outputs are marked update(): snakemake does not delete them before the job runs. So when one
+# run's files are deleted, the group's job reruns and the command skips every member whose
+# folder already holds this configuration's finished run: only the deleted run trains, and no
+# other file is touched. (A finished run of other hyper-parameters is an error naming them, and
+# a run whose fixed actor has changed since is trained again.) Declared outputs are never the
+# group's checkpoint: when a job is killed, the rerun (--rerun-incomplete, in the default
+# profile) resumes from it.
 
 
-rule train:
-    output:
-        evaluations=f"results/runs/{RUN}/evaluations.csv",
-        values=f"results/runs/{RUN}/values.csv",
-        run_json=f"results/runs/{RUN}/run.json",
-        actor=f"results/runs/{RUN}/actor.pt",
-        critic=f"results/runs/{RUN}/critic.pt",
-    log:
-        f"results/logs/train/{RUN}.log",
-    benchmark:
-        f"results/benchmarks/train/{RUN}.tsv"
-    conda:
-        "../envs/td3.yaml"
-    threads: 1
-    resources:
-        runtime=lambda wildcards: train_runtime_min(int(wildcards.steps)),
-        # torch + replay buffer (capacity min(steps, 1e6)) with physics states.
-        mem_mb=lambda wildcards: 1500 + int(wildcards.steps) // 500,
-    params:
-        out=lambda wildcards, output: os.path.dirname(output.run_json),
-        eval_every=SETTINGS["eval_every"],
-        measure_every=SETTINGS["measurement"]["measure_every"],
-        extra=train_extra_args,
-        device=config["device"],
-    shell:
-        # >> keeps the log of an interrupted attempt above the resumed one.
-        "python -m td3core train --method {wildcards.method} --seed {wildcards.seed}"
-        " --out {params.out} --total-steps {wildcards.steps}"
-        " --tau {wildcards.tau} --policy-delay {wildcards.d}"
-        " --eval-every {params.eval_every} --measure-every {params.measure_every}"
-        " {params.extra} --threads {threads} --device {params.device} >> {log} 2>&1"
+for _group in GROUPS:
+
+    rule:
+        name:
+            _group.rule_name
+        input:
+            [f"{a.dir}/{f}" for a in _group.actors or () for f in ("actor.pt", "run.json")],
+        output:
+            [update(f) for f in _group.files()],
+        log:
+            f"results/logs/train/{_group.id}.log",
+        benchmark:
+            f"results/benchmarks/train/{_group.id}.tsv"
+        conda:
+            "../envs/td3.yaml"
+        threads: 1
+        resources:
+            runtime=train_runtime_min(_group),
+            mem_mb=train_mem_mb(_group),
+        params:
+            **group_params(_group),
+            eval_every=SETTINGS["eval_every"],
+            measure_every=SETTINGS["measurement"]["measure_every"],
+            extra=train_extra_args(),
+            device=config["device"],
+        shell:
+            "python -m td3core train --method {params.method} --seeds {params.seeds}"
+            " --out {params.out} --total-steps {params.steps}"
+            " --tau {params.tau} --policy-delay {params.d}{params.fixed_actor}"
+            " --eval-every {params.eval_every} --measure-every {params.measure_every}"
+            " {params.extra} --threads {threads} --device {params.device} > {log} 2>&1"

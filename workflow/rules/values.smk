@@ -1,7 +1,8 @@
 # Value-estimation exhibits (issue 4): the study's Figures 3-5, the d x tau grid and the value
 # findings table. Every training run measures its value estimate and true value
 # (scales.*.measurement in config.yaml), so these rules only read the aggregated tables; the
-# one exception is the fixed-policy experiment, whose critic-only runs are trained here.
+# one exception is the fixed-policy experiment, whose critic-only runs are trained as groups of
+# their own in train.smk (with the source runs' actors as input).
 #
 #   fig3_overestimation         overestimation        TD3 and OurDDPG, estimate vs true value
 #   fig4_target_fixed_policy    target_fixed_policy   critic-only, fixed TD3 actor, per tau
@@ -20,26 +21,6 @@ localrules:
     fig5_target_learned_policy,
     fig_delay_tau_grid,
     value_findings,
-
-
-use rule train as train_fixed_policy with:
-    # As rule train (same scale settings, measurement and shell), plus --fixed-actor: the actor
-    # (and its target) is the source run's final actor and never updates; only the critics learn.
-    input:
-        actor=lambda wildcards: f"{fixed_actor_run(wildcards)}/actor.pt",
-        source_run_json=lambda wildcards: f"{fixed_actor_run(wildcards)}/run.json",
-    output:
-        evaluations=f"results/runs/{FIXED_RUN}/evaluations.csv",
-        values=f"results/runs/{FIXED_RUN}/values.csv",
-        run_json=f"results/runs/{FIXED_RUN}/run.json",
-        actor=f"results/runs/{FIXED_RUN}/actor.pt",
-        critic=f"results/runs/{FIXED_RUN}/critic.pt",
-    log:
-        f"results/logs/train/{FIXED_RUN}.log",
-    benchmark:
-        f"results/benchmarks/train/{FIXED_RUN}.tsv"
-    params:
-        extra=fixed_policy_extra_args,
 
 
 rule fig3_overestimation:

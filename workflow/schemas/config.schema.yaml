@@ -33,6 +33,18 @@ $defs:
         minimum: 0
         default: null
       checkpoint_every: {type: integer, minimum: 0, default: 50000, description: "--checkpoint-every (0 = never)"}
+      group_seeds:
+        description: >
+          runs of one configuration that differ only in seed are trained together, at most this
+          many per job (one process, batched networks: td3core --seeds); 1 = one job per run
+        type: integer
+        minimum: 1
+        default: 10
+      precision:
+        description: "--precision of every training run: fp32, or bf16 (the wide products on bf16 operands)"
+        type: string
+        enum: [fp32, bf16]
+        default: fp32
       reference_steps:
         description: steps at which the reference comparison table compares with published curves
         type: array

@@ -3,12 +3,15 @@
     python workflow/scripts/study_cost.py --scale paper [--cores 2] [--per-experiment]
 
 Prints the number of training runs after de-duplication (a run shared by several figures counts
-once), the total environment steps and the estimated core-hours. Throughput: the measured
-steps_per_second of finished runs under results/runs/ (their run.json, total steps over total
-seconds, so evaluation and value measurement are included), else the documented default of
-study_grid.DEFAULT_STEPS_PER_SECOND (180 steps/s on one core). Each run uses one core, so the
-wall time on N cores is about core-hours / N (a lower bound: the last runs may not fill the cores).
-Critic-only runs of the fixed-policy experiment are counted at the full step cost (an upper bound).
+once), the groups they train in (one job, one process, one core each: the seeds of one
+configuration, at most scales.<scale>.group_seeds), the total environment steps and the estimated
+core-hours. Throughput, in member-steps per core-second: measured from finished runs under
+results/runs/ (their run.json: a group's K members share its process, so each counts its steps
+over its wall time / K; evaluation and value measurement included), else the documented default
+of study_grid.DEFAULT_STEPS_PER_SECOND (180 steps/s on one core, a single run's rate: groups are
+at least as fast per member). The wall time on N cores is the larger of core-hours / N and the
+longest group. Critic-only runs of the fixed-policy experiment are counted at the full step
+cost (an upper bound).
 """
 
 from __future__ import annotations
@@ -23,17 +26,18 @@ import study_grid  # noqa: E402
 
 
 def measured_throughput(results: Path):
-    """(steps per second, number of runs) from finished runs' run.json, or (None, 0)."""
+    """(member-steps per core-second, number of runs) from finished runs' run.json, or (None, 0)."""
     steps = seconds = 0.0
     n = 0
     for path in results.glob("runs/**/run.json"):
         try:
             info = json.loads(path.read_text())
             s, t = float(info["completed_steps"]), float(info["total_seconds"])
+            members = int((info.get("group") or {}).get("members", 1))  # runs sharing its process
         except (OSError, ValueError, KeyError, TypeError):
             continue
-        if s > 0 and t > 0:
-            steps, seconds, n = steps + s, seconds + t, n + 1
+        if s > 0 and t > 0 and members > 0:
+            steps, seconds, n = steps + s, seconds + t / members, n + 1
     return (steps / seconds, n) if n else (None, 0)
 
 
@@ -42,6 +46,7 @@ def cost(config: dict, presets: dict, scale: str) -> dict:
     fixed = study_grid.study_runs(config, presets, scale, kind="fixed_policy")
     cells = {n: study_grid.experiment_members(config, n, presets, scale) for n in study_grid.experiment_names(config)}
     return {
+        "groups": len(study_grid.study_groups(config, presets, scale)),
         "runs": len(train) + len(fixed),
         "train_runs": len(train),
         "fixed_policy_runs": len(fixed),
@@ -67,23 +72,24 @@ def throughput(results: Path, steps_per_second: float | None = None) -> tuple[fl
 def announcement(config: dict, presets: dict, parallel: int, results: Path = Path("results")) -> str:
     """What the workflow prints before its first job: scale, runs, estimated wall time.
 
-    Runs whose run.json exists are finished; the others are costed at their full step count, on
-    `parallel` jobs of one core each (the wall time is at least the longest single run).
+    Runs whose run.json exists are finished; the others are costed at their full step count, in
+    their groups, on `parallel` jobs of one core each (the wall time is at least the longest group).
     """
     scale = config["scale"]
-    runs = study_grid.study_runs(config, presets, scale, kind="train") + study_grid.study_runs(
-        config, presets, scale, kind="fixed_policy"
-    )
-    todo = [r.steps for r in runs if not Path(r.dir, "run.json").exists()]
+    groups = study_grid.study_groups(config, presets, scale)
+    runs = [r for g in groups for r in g.runs]
+    # Member-steps left per group: a group's job trains its unfinished members together.
+    todo = [sum(r.steps for r in g.runs if not Path(r.dir, "run.json").exists()) for g in groups]
+    n_todo = sum(not Path(r.dir, "run.json").exists() for r in runs)
     sps, source = throughput(results)
     parallel = max(1, int(parallel))
     wall_h = max(sum(todo) / parallel, max(todo, default=0)) / sps / 3600
     wall = f"{wall_h:,.1f} h" if wall_h >= 1 else f"{wall_h * 60:.0f} min"
     return (
-        f"td3-reacher: the study at scale {scale}: {len(runs)} training runs, {sum(r.steps for r in runs):,} "
-        f"environment steps; {len(runs) - len(todo)} finished, {len(todo)} to train: about "
-        f"{wall} wall on {parallel} parallel job(s) ({sum(todo) / sps / 3600:,.1f} core-hours at "
-        f"{sps:.0f} steps/s per core, {source}).\n"
+        f"td3-reacher: the study at scale {scale}: {len(runs)} training runs in {len(groups)} groups, "
+        f"{sum(r.steps for r in runs):,} environment steps; {len(runs) - n_todo} finished, {n_todo} to train: "
+        f"about {wall} wall on {parallel} parallel job(s) ({sum(todo) / sps / 3600:,.1f} core-hours at "
+        f"{sps:.0f} member-steps/s per core, {source}).\n"
         "td3-reacher: not the scale you meant? Stop now (Ctrl-C) and choose one with "
         "--config scale=paper|quick|smoke."
     )
@@ -117,10 +123,10 @@ def main(argv=None) -> int:
         f"scale {scale}: {c['runs']} runs after de-duplication "
         f"({c['cells']} experiment cells; {c['train_runs']} training runs"
         + (f" + {c['fixed_policy_runs']} fixed-policy critic runs" if c["fixed_policy_runs"] else "")
-        + ")"
+        + f"), trained in {c['groups']} groups (jobs)"
     )
     print(f"  environment steps: {c['steps']:,}")
-    print(f"  throughput: {sps:.0f} steps/s per core, {source}")
+    print(f"  throughput: {sps:.0f} member-steps/s per core, {source}")
     print(
         f"  estimated cost: {core_hours:,.1f} core-hours; about {core_hours / args.cores:,.1f} h "
         f"wall on {args.cores} cores"

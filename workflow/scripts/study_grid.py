@@ -155,6 +155,75 @@ def experiment_members(config: dict, name: str, presets: dict, scale: str | None
     return members
 
 
+@dataclass(frozen=True)
+class Group:
+    """Runs of one configuration that differ only in seed: one job, one process (`--seeds`).
+
+    A run stays the unit of results (its own folder, the same files); the group is the unit of
+    computation. Fixed-policy groups also name, per member, the run whose final actor it fixes.
+    """
+
+    runs: tuple[Run, ...]
+    actors: tuple[Run, ...] | None = None
+
+    @property
+    def seeds(self) -> list[int]:
+        return [r.seed for r in self.runs]
+
+    @property
+    def method(self) -> str:
+        """The method given to `python -m td3core train` (fixed-policy folders are named fixed-<method>)."""
+        return self.runs[0].method.removeprefix("fixed-")
+
+    @property
+    def dir(self) -> str:
+        """The folder holding the members' run folders (and, while it trains, the group's checkpoint)."""
+        return self.runs[0].dir.rsplit("/", 1)[0]
+
+    @property
+    def id(self) -> str:
+        """Below results/runs/, with the seeds: names the job's log and benchmark files."""
+        return f"{self.dir[len('results/runs/') :]}/seeds{td3core.config.seed_spec(self.seeds)}"
+
+    @property
+    def rule_name(self) -> str:
+        return "train_" + "".join(c if c.isalnum() else "_" for c in self.id)
+
+    @property
+    def out(self) -> str:
+        return f"{self.dir}/seed{{seed}}"
+
+    @property
+    def fixed_actor(self) -> str | None:
+        return f"{self.actors[0].dir.rsplit('/', 1)[0]}/seed{{seed}}/actor.pt" if self.actors else None
+
+    def files(self) -> list[str]:
+        return [f for r in self.runs for f in r.files()]
+
+
+def study_groups(config: dict, presets: dict, scale: str | None = None) -> list[Group]:
+    """Every enabled run (training and fixed-policy), grouped: runs that differ only in seed, at most
+    `scales.<scale>.group_seeds` per group, seeds in ascending order (group_seeds 1: one job per run)."""
+    scale = scale or config["scale"]
+    size = int(config["scales"][scale].get("group_seeds", 1))
+    by_config: dict[tuple, dict[int, tuple[Run, Run | None]]] = {}
+    for kind in ("train", "fixed_policy"):
+        for name in experiment_names(config, kind):
+            for m in experiment_members(config, name, presets, scale):
+                r, a = m.run, m.actor_from
+                # Members of a fixed-policy group fix actors of one source configuration.
+                key = (r.method, r.tau, r.d, r.steps, a.dir.rsplit("/", 1)[0] if a else None)
+                by_config.setdefault(key, {})[r.seed] = (r, a)
+    groups = []
+    for key in sorted(by_config, key=lambda k: tuple(map(str, k))):
+        members = [by_config[key][s] for s in sorted(by_config[key])]
+        for i in range(0, len(members), size):
+            chunk = members[i : i + size]
+            actors = tuple(a for _, a in chunk) if chunk[0][1] else None
+            groups.append(Group(tuple(r for r, _ in chunk), actors))
+    return groups
+
+
 def experiment_names(config: dict, kind: str | None = None, enabled_only: bool = True) -> list[str]:
     return [
         n

@@ -6,17 +6,20 @@ __use_yte__: true
 #             --config scale=quick device=cuda
 #
 # A later --profile replaces whole top-level keys of the earlier one, so this file repeats the
-# base profile's set-resources for `train` and adds the GPU request (sbatch --gres). All other
-# keys (executor, jobs, retries, default-resources, ...) come from workflow/profiles/slurm.
-# Only `train` gets a GPU: aggregation, figures and tables stay on CPU nodes.
+# base profile's default-resources and adds the GPU request (sbatch --gres). All other keys
+# (executor, jobs, retries, ...) come from workflow/profiles/slurm. Only training jobs go to
+# SLURM (every other rule is local), so only they get a GPU.
 #   TD3_SLURM_GRES           the GRES string (default gpu:1; e.g. gpu:a100:1 on typed sites)
 #   TD3_SLURM_GPU_PARTITION  partition of the GPU nodes (unset: TD3_SLURM_PARTITION / default)
 __definitions__:
   - import os
 
-set-resources:
-  train:
-    gres: ?os.environ.get("TD3_SLURM_GRES", "gpu:1")
-    cpus_per_task: 1
-    ?if os.environ.get("TD3_SLURM_GPU_PARTITION"):
-      slurm_partition: ?os.environ["TD3_SLURM_GPU_PARTITION"]
+default-resources:
+  runtime: 30
+  mem_mb: 2000
+  cpus_per_task: 1
+  gres: ?os.environ.get("TD3_SLURM_GRES", "gpu:1")
+  ?if os.environ.get("TD3_SLURM_ACCOUNT"):
+    slurm_account: ?os.environ["TD3_SLURM_ACCOUNT"]
+  ?if os.environ.get("TD3_SLURM_GPU_PARTITION") or os.environ.get("TD3_SLURM_PARTITION"):
+    slurm_partition: ?os.environ.get("TD3_SLURM_GPU_PARTITION") or os.environ["TD3_SLURM_PARTITION"]

@@ -20,7 +20,7 @@ __definitions__:
   - import os
 
 executor: slurm
-# jobs in the SLURM queue at once (one per training run); the local rules use --cores
+# jobs in the SLURM queue at once (one per training group); the local rules use --cores
 jobs: ?int(os.environ.get("TD3_SLURM_JOBS", "100"))
 # shared file systems may show a job's outputs on the submit host late
 latency-wait: 60
@@ -40,17 +40,16 @@ slurm-status-command: squeue
 # site's PreemptMode is REQUEUE); snakemake keeps waiting for it, and it resumes too
 slurm-requeue: true
 
+# Only training goes to SLURM: every other rule is a local rule (seconds each, on the submitting
+# host). The training rules are generated, one per group (train_<method>_..._seeds<a>_<b>), so
+# their site settings live here in default-resources rather than under set-resources.
 default-resources:
-  # minutes / MB per job; the train rule sets its own from the run's step count
+  # minutes / MB per job; each training rule sets its own from its group's size and step count
   runtime: 30
   mem_mb: 2000
+  # one torch thread per group (the rules' threads: 1)
   cpus_per_task: 1
   ?if os.environ.get("TD3_SLURM_ACCOUNT"):
     slurm_account: ?os.environ["TD3_SLURM_ACCOUNT"]
   ?if os.environ.get("TD3_SLURM_PARTITION"):
     slurm_partition: ?os.environ["TD3_SLURM_PARTITION"]
-
-set-resources:
-  train:
-    # one torch thread per run (the rule's threads: 1); runtime and mem_mb come from the rule
-    cpus_per_task: 1

@@ -18,11 +18,16 @@ device: cpu
 
 # Settings of every training run at each scale, so that one run serves every figure
 # (curves and value-estimate figures read the same run).
+#   group_seeds: the runs of one configuration that differ only in seed train together, this many
+#     at most per job (one process, batched networks; each still writes its own run folder);
+#     1 = one job per run. Default 10.
+#   precision: fp32 (default) or bf16 (the update's wide products on bf16 operands).
 scales:
   paper:
     eval_every: 5000          # study and TD3 paper: evaluate every 5000 steps, 10 episodes
     eval_episodes: 10
-    checkpoint_every: 50000   # a killed run resumes from its last checkpoint
+    checkpoint_every: 50000   # a killed group resumes from its last checkpoint
+    group_seeds: 10
     reference_steps: [100000, 200000, 500000]   # steps of the published-curve comparison table
     measurement:              # value estimate vs true value (study's Fig 3-5), in every run
       measure_every: 10000

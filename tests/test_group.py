@@ -10,34 +10,14 @@ import time
 import numpy as np
 import pytest
 import torch
+from train_cli import TINY
+from train_cli import train_cli as cli
 
 from td3core.config import resolve, seed_spec
 from td3core.runtime import configure_process
 from td3core.train import Group, RunOptions, train
 
-TINY = [
-    "--hidden",
-    "32,32",
-    "--batch-size",
-    "32",
-    "--start-steps",
-    "200",
-    "--eval-every",
-    "500",
-    "--eval-episodes",
-    "2",
-    "--log-every",
-    "500",
-]
 RUN_FILES = ("evaluations.csv", "values.csv", "actor.pt", "critic.pt")
-
-
-def cli(out, *extra, check=True):
-    cmd = [sys.executable, "-m", "td3core", "train", "--out", str(out), *TINY, *extra]
-    p = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
-    if check and p.returncode:
-        raise AssertionError(p.stdout + p.stderr)
-    return p
 
 
 def same_files(a, b, names=RUN_FILES) -> bool:

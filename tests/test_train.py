@@ -8,29 +8,8 @@ import time
 
 import pytest
 import torch
-
-TINY = [
-    "--hidden",
-    "32,32",
-    "--batch-size",
-    "32",
-    "--start-steps",
-    "200",
-    "--eval-every",
-    "500",
-    "--eval-episodes",
-    "2",
-    "--log-every",
-    "500",
-]
-
-
-def run(out, *extra, check=True):
-    cmd = [sys.executable, "-m", "td3core", "train", "--out", str(out), *TINY, *extra]
-    p = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
-    if check and p.returncode:
-        raise AssertionError(p.stdout + p.stderr)
-    return p
+from train_cli import TINY
+from train_cli import train_cli as run
 
 
 def test_same_arguments_give_identical_evaluations(tmp_path):

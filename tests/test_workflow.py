@@ -409,16 +409,17 @@ def test_smoke_second_invocation_has_nothing_to_do(smoke):
 @pytest.mark.slow
 def test_deleting_one_run_retrains_that_run_alone(smoke, presets):
     """One run's files deleted: its group's job and the run's dependants are planned; when they run,
-    only that run trains (its group's job skips the finished member), no other run's file is touched,
-    and the run gets its numbers back."""
+    only that run trains (its group's job skips the finished member: its files keep their bytes;
+    snakemake touches a finished job's outputs, so their times change), no other group's file is
+    touched, and the run gets its numbers back."""
     cfg = smoke_study(smoke)
     group = next(g for g in study_grid.study_groups(cfg, presets) if g.runs[0].method == "td3-cdq")
-    run = group.runs[1]
+    run, companion = group.runs[1], group.runs[0]
     original = (smoke / run.dir / "evaluations.csv").read_bytes()
-    others = {
-        p: p.stat().st_mtime_ns for p in (smoke / "results/runs").rglob("*") if p.is_file() and run.dir not in str(p)
-    }
-    assert any(group.runs[0].dir in str(p) for p in others)  # its companion in the group is watched too
+    files = [p for p in (smoke / "results/runs").rglob("*") if p.is_file() and run.dir not in str(p)]
+    others = {p: p.stat().st_mtime_ns for p in files if group.dir not in str(p)}
+    kept = {p: p.read_bytes() for p in files if companion.dir in str(p)}
+    assert others and kept
     for f in study_grid.RUN_FILES:
         (smoke / run.dir / f).unlink()
     _, out = snakemake("-n", *smoke_config(smoke), workdir=smoke)
@@ -439,6 +440,11 @@ def test_deleting_one_run_retrains_that_run_alone(smoke, presets):
     assert (smoke / run.dir / "evaluations.csv").read_bytes() == original
     assert json.loads((smoke / run.dir / "run.json").read_text())["group"]["seeds"] == [run.seed]
     assert {p: p.stat().st_mtime_ns for p in others} == others
+    assert {p: p.read_bytes() for p in kept} == kept
+    assert (
+        "seeds 0: finished runs of this configuration found; not retrained"
+        in (smoke / "results/logs/train" / f"{group.id}.log").read_text()
+    )
     _, out = snakemake("-n", *smoke_config(smoke), workdir=smoke)
     assert "Nothing to be done" in out
 

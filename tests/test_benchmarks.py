@@ -46,3 +46,38 @@ def test_train_speed_prints_a_side_by_side_table(tmp_path):
         assert float(cells[4]) > 0 and 0 < float(cells[5].rstrip("%")) <= 100
         assert re.fullmatch(r"\d+\.\d\dx \(\d+\.\d\d-\d+\.\d\d\)", cells[6]), cells[6]  # ratio (min-max)
     assert len(json.loads((tmp_path / "m.json").read_text())["ours/fp32/3/1"]) == 2
+
+
+def test_value_measurement_and_memory_print_their_tables():
+    out = subprocess.run(
+        [
+            sys.executable,
+            "benchmarks/value_measurement.py",
+            "--members",
+            "1,2",
+            "--states",
+            "200",
+            "--rollouts",
+            "10",
+            "--horizon",
+            "20",
+            "--reps",
+            "1",
+        ],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert out.returncode == 0, out.stderr[-2000:]
+    rows = [line.split("|")[1:-1] for line in out.stdout.splitlines() if re.match(r"\| \d+ \|", line)]
+    assert [int(r[0]) for r in rows] == [1, 2] and all(float(r[1]) > 0 for r in rows)
+    out = subprocess.run(
+        [sys.executable, "benchmarks/memory.py", "--members", "2", "--capacity", "5000"],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert "| buffer full (2 x 5,000 transitions) |" in out.stdout and "after saving a checkpoint" in out.stdout

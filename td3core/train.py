@@ -158,6 +158,8 @@ class Group:
     # --- one environment step of every member, and its update ------------------------------------
     def explore_actions(self) -> np.ndarray:
         env, cfg = self.envs[0], self.cfg
+        # A fixed actor acts (with exploration noise) from the first step: its critics learn its
+        # own value, so uniform random start actions would only fill the buffer with another policy.
         if self.step < cfg.start_steps and not self.fixed:
             return np.stack([r.uniform(-env.max_action, env.max_action, env.act_dim) for r in self.rngs])
         noise = np.stack([r.normal(0.0, env.max_action * cfg.expl_noise, env.act_dim) for r in self.rngs])

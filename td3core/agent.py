@@ -77,8 +77,9 @@ class TD3Agent:
         self.actor, self.actor_target = StackedActor(actors), StackedActor(actors)
         self.critic, self.critic_target = StackedCritic(critics), StackedCritic(critics)
         self.heads = self.critic.heads
-        self.actor_opt = FusedAdam(self.actor.params(), cfg.actor_lr)
-        self.critic_opt = FusedAdam(self.critic.params(), cfg.critic_lr, cfg.critic_weight_decay)
+        # Over the padded storages (networks.padded: a member's numbers never depend on its group).
+        self.actor_opt = FusedAdam(self.actor.flats(), cfg.actor_lr)
+        self.critic_opt = FusedAdam(self.critic.flats(), cfg.critic_lr, cfg.critic_weight_decay)
         # Batched views of the layers (and their bf16 shadows) that the update reuses every step.
         p = cfg.precision
         self._critic = backprop.critic_layers(self.critic, p)
@@ -91,10 +92,10 @@ class TD3Agent:
         self.actor_fp32 = backprop.actor_layers(self.actor)
         if self.device.type == "cpu":
             self._actor_np = [(w.numpy(), b.numpy()) for w, b in zip(self.actor.weights, self.actor.biases)]
-        self._critic_pair = (self.critic_target.params(), self.critic.params())
+        self._critic_pair = (self.critic_target.flats(), self.critic.flats())
         self._all_pairs = (
-            self.critic_target.params() + self.actor_target.params(),
-            self.critic.params() + self.actor.params(),
+            self.critic_target.flats() + self.actor_target.flats(),
+            self.critic.flats() + self.actor.flats(),
         )
         self.noise_gens = [torch.Generator(device=self.device).manual_seed(s) for s in self.seeds]
         self.critic_updates = 0
@@ -162,7 +163,7 @@ class TD3Agent:
         # Loss = sum over heads of each head's mean squared error to y (every critic regresses to y).
         grad_q = torch.sub(self._heads(q), y).mul_(2.0 / q.shape[1]).view(q.shape)
         w_grads, b_grads, _ = backprop.critic_backward(self._critic, inputs, grad_q)
-        self.critic_opt.step([g.view(p.shape) for g, p in zip([*w_grads, *b_grads], self.critic.params())])
+        self.critic_opt.step([*w_grads, *b_grads])
         backprop.refresh(self._critic)
         self.critic_updates += 1
         self._last_q = q

@@ -84,23 +84,47 @@ class Critic(nn.Module):
 # reference the tests compare the batched passes against.
 
 
+# Elementwise kernels (fused Adam, lerp) run a tensor's elements through a vector loop and its last
+# numel % width through a scalar one, and the two round some results differently (fused Adam:
+# 4 in 2000 elements). Which elements fall in the tail depends on how many members a tensor holds,
+# so a member's numbers would depend on its group. Every stacked parameter therefore lives in a
+# zero-padded storage of a multiple of PAD elements, and Adam and the soft updates run over the
+# whole padded storage (`flat`): no element is ever in a tail.
+PAD = 64
+
+
+def padded(t: torch.Tensor) -> torch.Tensor:
+    """A contiguous copy of t in a zero-padded storage of a multiple of PAD elements."""
+    n = t.numel()
+    storage = torch.zeros(-(-n // PAD) * PAD, dtype=t.dtype, device=t.device)
+    storage[:n] = t.reshape(-1)
+    return storage[:n].view(t.shape)
+
+
+def flat(t: torch.Tensor) -> torch.Tensor:
+    """The whole padded storage of a tensor made by `padded`, as one 1-D tensor."""
+    return torch.empty(0, dtype=t.dtype, device=t.device).set_(t.untyped_storage())
+
+
 class StackedActor:
     """K actors. Layer l: weight `weights[l]` (K, in, out) (nn.Linear's, transposed), bias `biases[l]` (K, 1, out)."""
 
     def __init__(self, actors: list[Actor]):
         layers = [[m for m in a.net if isinstance(m, nn.Linear)] for a in actors]
         self.weights = [
-            torch.stack([ls[i].weight.detach().t() for ls in layers]).contiguous() for i in range(len(layers[0]))
+            padded(torch.stack([ls[i].weight.detach().t() for ls in layers])) for i in range(len(layers[0]))
         ]
-        self.biases = [
-            torch.stack([ls[i].bias.detach()[None] for ls in layers]).contiguous() for i in range(len(layers[0]))
-        ]
+        self.biases = [padded(torch.stack([ls[i].bias.detach()[None] for ls in layers])) for i in range(len(layers[0]))]
         self.max_action = actors[0].max_action
         self.members = len(actors)
 
     def params(self) -> list[torch.Tensor]:
         """weight0, bias0, weight1, ...: the order of the gradients backprop returns."""
         return [t for wb in zip(self.weights, self.biases) for t in wb]
+
+    def flats(self) -> list[torch.Tensor]:
+        """params()' padded storages (what Adam and the soft updates run over)."""
+        return [flat(t) for t in self.params()]
 
     def member_state_dict(self, k: int) -> dict[str, torch.Tensor]:
         """Member k as an `Actor` state dict (the format of actor.pt)."""
@@ -129,15 +153,19 @@ class StackedCritic:
         self.heads, self.members = c0.n_heads, len(critics)
         self.action_layer, self.act_dim = c0.action_layer, c0.act_dim
         self.weights = [
-            torch.stack([c.weights[i].detach() for c in critics], dim=1).contiguous() for i in range(len(c0.weights))
+            padded(torch.stack([c.weights[i].detach() for c in critics], dim=1)) for i in range(len(c0.weights))
         ]
         self.biases = [
-            torch.stack([c.biases[i].detach() for c in critics], dim=1).contiguous() for i in range(len(c0.biases))
+            padded(torch.stack([c.biases[i].detach() for c in critics], dim=1)) for i in range(len(c0.biases))
         ]
 
     def params(self) -> list[torch.Tensor]:
         """weight0, weight1, ..., bias0, bias1, ...: the order of the gradients backprop returns."""
         return [*self.weights, *self.biases]
+
+    def flats(self) -> list[torch.Tensor]:
+        """params()' padded storages (what Adam and the soft updates run over)."""
+        return [flat(t) for t in self.params()]
 
     def member_state_dict(self, k: int) -> dict[str, torch.Tensor]:
         """Member k as a `Critic` state dict (the format of critic.pt)."""

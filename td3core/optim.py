@@ -17,8 +17,12 @@ class FusedAdam:
         self.params = params
         self.opt = torch.optim.Adam(params, lr=lr, weight_decay=weight_decay, fused=True)
         self._state = None  # (params, exp_avgs, exp_avg_sqs, steps), gathered after the first step
+        self._pads: dict[int, torch.Tensor] = {}  # zero-padded gradient buffers, per parameter
 
     def step(self, grads: list[torch.Tensor]) -> None:
+        """One Adam step; a gradient with fewer elements than its parameter (a padded storage,
+        td3core.networks.padded) is zero-padded, so the padding stays zero."""
+        grads = [self._shaped(i, g) for i, g in enumerate(grads)]
         if self._state is None:
             # The first step goes through torch, which creates the state tensors we then reuse.
             for p, g in zip(self.params, grads):
@@ -47,6 +51,16 @@ class FusedAdam:
             eps=group["eps"],
             maximize=False,
         )
+
+    def _shaped(self, i: int, g: torch.Tensor) -> torch.Tensor:
+        p = self.params[i]
+        if g.numel() == p.numel():
+            return g.view(p.shape)
+        buf = self._pads.get(i)
+        if buf is None:
+            buf = self._pads[i] = torch.zeros_like(p)
+        buf[: g.numel()].copy_(g.reshape(-1))
+        return buf
 
     def state_dict(self) -> dict:
         return self.opt.state_dict()

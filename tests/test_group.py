@@ -43,8 +43,9 @@ def learn(cfg, seeds, updates):
 
 @pytest.mark.parametrize("method", ["td3", "ddpg"])
 def test_a_member_computes_what_it_computes_alone_and_in_any_group(method):
-    """fp32, the first 100 updates: member 3 of {3, 4} equals the single run of seed 3 (to float
-    tolerance) and member 3 of {3, 5} (bit for bit): nothing of a member depends on its companions."""
+    """fp32, the first 100 updates: member 3 of {3, 4} equals the single run of seed 3 and member 3 of
+    {3, 5}, bit for bit: nothing of a member depends on its companions (the products are per member,
+    and Adam and the soft updates never put a member's element in a kernel's scalar tail)."""
     configure_process(1)
     cfg = resolve(method, {"start_steps": 100, "total_steps": 1000})
     pair, alone, other = learn(cfg, [3, 4], 100), learn(cfg, [3], 100), learn(cfg, [3, 5], 100)
@@ -52,9 +53,7 @@ def test_a_member_computes_what_it_computes_alone_and_in_any_group(method):
     for name in ("actor", "critic", "actor_target", "critic_target"):
         mine, single, third = (getattr(g.agent, name).member_state_dict(0) for g in (pair, alone, other))
         for key in mine:
-            # A lone DDPG-shaped member takes another MKL kernel (a batch of one matrix): last-bit
-            # differences, grown over 100 updates at lr 1e-3 to ~5e-6.
-            torch.testing.assert_close(mine[key], single[key], rtol=1e-4, atol=2e-5)
+            assert torch.equal(mine[key], single[key]), (name, key)
             assert torch.equal(mine[key], third[key]), (name, key)
         assert not torch.equal(
             *(
@@ -249,3 +248,14 @@ def test_group_value_measurement_equals_each_members_own():
 
 def test_seed_spec_names_a_group_compactly():
     assert seed_spec([0, 1, 2, 3]) == "0-3" and seed_spec([0, 2, 3, 7]) == "0,2-3,7" and seed_spec([5]) == "5"
+
+
+def test_a_member_of_ten_is_its_single_run_bit_for_bit():
+    """The paper scale's group size: 200 updates of member 0 in a group of 10 (bf16, the precision
+    whose shadows and casts add the most kernels) equal the single run of seed 0."""
+    configure_process(1)
+    cfg = resolve("td3", {"start_steps": 100, "total_steps": 1000, "precision": "bf16"})
+    ten, alone = learn(cfg, list(range(10)), 200), learn(cfg, [0], 200)
+    for name in ("actor", "critic", "critic_target"):
+        mine, single = (getattr(g.agent, name).member_state_dict(0) for g in (ten, alone))
+        assert all(torch.equal(mine[k], single[k]) for k in mine), name

@@ -28,6 +28,9 @@ scales:
     eval_episodes: 10
     checkpoint_every: 50000   # a killed group resumes from its last checkpoint
     group_seeds: 10
+    # bf16 groups learn as fp32 ones do (10 seeds x 50k, paired difference +0.11 [-0.09, +0.30],
+    # benchmarks/group_quality.py) and train 1.6x faster here: the paper scale's default.
+    precision: bf16
     reference_steps: [100000, 200000, 500000]   # steps of the published-curve comparison table
     measurement:              # value estimate vs true value (study's Fig 3-5), in every run
       measure_every: 10000

@@ -214,7 +214,7 @@ SMK_PID=$!
 # checkpoint is the group's (checkpoint-seeds0-1.pt beside the run folders).
 KILLED_ID= KILLED_COMMENT= KILLED_DIR= CKPT=
 for ((i = 0; i < 600; i++)); do
-  CKPT=$(cd "$WORK/resume" && find results/runs -name 'checkpoint-seeds*.pt' 2>/dev/null | head -1)
+  CKPT=$(cd "$WORK/resume" && find results/runs -name 'checkpoint-seeds*.pt' 2>/dev/null | head -1) || true
   if [ -n "$CKPT" ] && [ ! -f "$WORK/resume/$(dirname "$CKPT")/seed0/run.json" ]; then
     IFS='|' read -r KILLED_ID KILLED_COMMENT < <(squeue -h -t RUNNING -o '%i|%k' | grep '|rule_train_' | head -1) || true
     KILLED_DIR=$(dirname "$CKPT")

@@ -48,7 +48,11 @@ def _train_parser() -> argparse.ArgumentParser:
             metavar="X",
             help=f"{docs.get(name, '')} (default {FIELDS[name].default!r})".replace("%", "%%"),
         )
-    p.add_argument("--checkpoint", type=Path, help="checkpoint file (default OUT/checkpoint.pt)")
+    p.add_argument(
+        "--checkpoint",
+        type=Path,
+        help="checkpoint file (default OUT/checkpoint.pt; a group: checkpoint-seeds<seeds>.pt)",
+    )
     p.add_argument("--threads", type=int, default=1, help="torch threads (default 1)")
     p.add_argument("--device", default="auto", choices=["auto", "cpu", "cuda"])
     p.add_argument(

@@ -27,7 +27,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "workflow" / "scripts"))
 sys.path.insert(0, str(ROOT))
-from td3core.cli import parse_seeds  # noqa: E402
+from td3core.config import parse_seeds  # noqa: E402
 
 ARMS = ("single fp32", "group fp32", "group bf16")
 

@@ -13,7 +13,7 @@ import json
 import sys
 from pathlib import Path
 
-from td3core.config import FIELDS, METHODS, ConfigError, field_docs, read_config_file, resolve
+from td3core.config import FIELDS, METHODS, ConfigError, field_docs, parse_seeds, read_config_file, resolve
 
 # Hyper-parameters settable on the command line; the flag is the field name with dashes.
 HYPER_FLAGS = [f for f in FIELDS if f not in ("method", "seed", "env_id")]
@@ -68,23 +68,6 @@ def _train_parser() -> argparse.ArgumentParser:
 def _fail(message: str) -> int:
     print(f"error: {message}", file=sys.stderr)
     return 2
-
-
-def parse_seeds(spec: str) -> list[int]:
-    """'0-9' / '0,3,5-7' -> sorted distinct seeds, or ConfigError naming --seeds."""
-    seeds = []
-    try:
-        for part in spec.replace(" ", "").split(","):
-            lo, _, hi = part.partition("-")
-            a, b = int(lo), int(hi) if hi else int(lo)
-            if a < 0 or b < a:
-                raise ValueError(part)
-            seeds += range(a, b + 1)
-    except ValueError:
-        raise ConfigError(f"seeds: cannot read {spec!r}; write e.g. 0-9 or 0,3,5-7") from None
-    if len(set(seeds)) != len(seeds):
-        raise ConfigError(f"seeds: {spec!r} names a seed twice")
-    return sorted(seeds)
 
 
 def train_main(argv: list[str]) -> int:

@@ -193,7 +193,7 @@ def validate(cfg: TD3Config) -> TD3Config:
 
 
 def seed_spec(seeds: list[int]) -> str:
-    """[0, 1, 2, 5] -> '0-2,5': a group's seeds in file names, logs and --seeds."""
+    """[0, 1, 2, 5] -> '0-2,5': a group's seeds in file names, logs and --seeds (parse_seeds reads it back)."""
     out, start = [], None
     for i, s in enumerate(seeds):
         if start is None:
@@ -202,6 +202,23 @@ def seed_spec(seeds: list[int]) -> str:
             out.append(str(start) if s == start else f"{start}-{s}")
             start = None
     return ",".join(out)
+
+
+def parse_seeds(spec: str) -> list[int]:
+    """'0-9' / '0,3,5-7' -> sorted distinct seeds, or ConfigError naming --seeds."""
+    seeds = []
+    try:
+        for part in spec.replace(" ", "").split(","):
+            lo, _, hi = part.partition("-")
+            a, b = int(lo), int(hi) if hi else int(lo)
+            if a < 0 or b < a:
+                raise ValueError(part)
+            seeds += range(a, b + 1)
+    except ValueError:
+        raise ConfigError(f"seeds: cannot read {spec!r}; write e.g. 0-9 or 0,3,5-7") from None
+    if len(set(seeds)) != len(seeds):
+        raise ConfigError(f"seeds: {spec!r} names a seed twice")
+    return sorted(seeds)
 
 
 def read_config_file(path: str | Path) -> dict[str, Any]:

@@ -407,7 +407,7 @@ def test_rule_all_builds_the_value_exhibits_and_fixed_policy_runs(tmp_path, scal
         assert target in rule_all, target
     cfg = study_grid.load_config(scale=scale)
     fixed = {r.dir for r in study_grid.study_runs(cfg, study_grid.load_presets(), kind="fixed_policy")}
-    from td3core.cli import parse_seeds
+    from td3core.config import parse_seeds
 
     # Critic-only runs train in groups: --seeds S --out DIR/seed{seed} --fixed-actor SRC/seed{seed}/actor.pt
     jobs = re.findall(r"python -m td3core train .*?--seeds (\S+) --out (\S+) .*?--fixed-actor (\S+)", out)

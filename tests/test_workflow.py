@@ -73,7 +73,7 @@ def snakemake(*args, workdir: Path, check=True, timeout=3600):
 def planned_train_dirs(dry_run_output: str) -> list[str]:
     """The run folders of every `python -m td3core train --seeds S --out DIR/seed{seed}` a dry run
     would execute (printshellcmds): one group job trains several runs."""
-    from td3core.cli import parse_seeds
+    from td3core.config import parse_seeds
 
     jobs = re.findall(r"python -m td3core train .*?--seeds (\S+) --out (\S+)", dry_run_output)
     return [out.replace("{seed}", str(s)) for seeds, out in jobs for s in parse_seeds(seeds)]

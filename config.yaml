@@ -3,6 +3,8 @@
 #
 # Pick a scale on the command line:   snakemake --config scale=quick
 #   paper  the study's own scale (10 seeds x 500k steps); days on 2 cores, see docs/workflow.md
+#   verify the study's findings at 10 seeds and 30k steps, about 2 hours on 2 cores; its results
+#          ship in docs/results/verify/
 #   quick  every figure and table at reduced scale, about an hour on 2 cores
 #   smoke  a few thousand steps per run, the whole DAG in minutes (used by the tests)
 # Ask what a scale costs before running it:   python workflow/scripts/study_cost.py --scale paper
@@ -37,6 +39,18 @@ scales:
       value_states: 10000     # replay pairs averaged for the estimate (study: 10000)
       true_value_rollouts: 1000   # Monte Carlo rollouts for the true value (study: 1000)
       true_value_horizon: 500     # 0.99^500 = 0.0066: the tail is negligible
+  verify:                     # 10 seeds of every Table 3 method, sized to ~2 h on 2 cores
+    eval_every: 2500
+    eval_episodes: 10
+    checkpoint_every: 10000
+    group_seeds: 5            # 5-seed groups pack the two cores better than 10-seed ones
+    precision: bf16
+    reference_steps: [10000, 20000, 30000]
+    measurement:
+      measure_every: 10000
+      value_states: 10000
+      true_value_rollouts: 500
+      true_value_horizon: 500
   quick:
     eval_every: 2500
     eval_episodes: 10
@@ -65,47 +79,47 @@ scales:
 experiments:
   learning_curve:            # Fig 7: learning curve of TD3
     methods: [td3]
-    seeds: {paper: 10, quick: 3, smoke: 2}
-    steps: {paper: 500000, quick: 40000, smoke: 2000}
+    seeds: {paper: 10, verify: 10, quick: 3, smoke: 2}
+    steps: {paper: 500000, verify: 30000, quick: 40000, smoke: 2000}
   ablations:                 # Fig 8: TD3 against TD3 without CDQ, DP or TPS
     methods: [td3, td3-cdq, td3-dp, td3-tps]
-    seeds: {paper: 10, quick: 3, smoke: 2}
-    steps: {paper: 500000, quick: 40000, smoke: 2000}
+    seeds: {paper: 10, verify: 10, quick: 3, smoke: 2}
+    steps: {paper: 500000, verify: 30000, quick: 40000, smoke: 2000}
   ddpg_baseline:             # Fig 9: TD3 settings against DDPG (paper settings) and OurDDPG
     methods: [td3, ourddpg, ddpg]
-    seeds: {paper: 10, quick: 3, smoke: 2}
-    steps: {paper: 500000, quick: 40000, smoke: 2000}
+    seeds: {paper: 10, verify: 10, quick: 3, smoke: 2}
+    steps: {paper: 500000, verify: 30000, quick: 40000, smoke: 2000}
   policy_delay:              # Fig 6: TD3 with policy delay d in {1, 2, 4}
     methods: [td3]
     d: [1, 2, 4]
-    seeds: {paper: 10, quick: 3, smoke: 2}
-    steps: {paper: 500000, quick: 40000, smoke: 2000}
+    seeds: {paper: 10, verify: 10, quick: 3, smoke: 2}
+    steps: {paper: 500000, verify: 30000, quick: 40000, smoke: 2000}
   returns_table:             # Table 3 (and its extended columns, PoI figure, reference table)
     methods: [td3, td3-cdq, td3-dp, td3-tps, ddpg, ourddpg]
-    seeds: {paper: 10, quick: 3, smoke: 2}
-    steps: {paper: 500000, quick: 40000, smoke: 2000}
+    seeds: {paper: 10, verify: 10, quick: 3, smoke: 2}
+    steps: {paper: 500000, verify: 30000, quick: 40000, smoke: 2000}
 
   # Value-estimation experiments (issue 4; rules in workflow/rules/values.smk). Their runs are
   # ordinary training runs with the measurement above, so they share runs with the curves.
   overestimation:            # Fig 3: value estimate vs true value, TD3 and OurDDPG
     methods: [td3, ourddpg]
-    seeds: {paper: 10, quick: 3, smoke: 2}
-    steps: {paper: 500000, quick: 40000, smoke: 2000}
+    seeds: {paper: 10, verify: 10, quick: 3, smoke: 2}
+    steps: {paper: 500000, verify: 30000, quick: 40000, smoke: 2000}
   target_fixed_policy:       # Fig 4: critic-only training of a fixed actor, per tau
     kind: fixed_policy
     actor_from: learning_curve   # the final actor of this experiment's td3 run with the same seed
     methods: [td3]
     tau: [1, 0.1, 0.01, 0.005]
-    seeds: {paper: 3, quick: 2, smoke: 1}
-    steps: {paper: 500000, quick: 20000, smoke: 1000}
+    seeds: {paper: 3, verify: 2, quick: 2, smoke: 1}
+    steps: {paper: 500000, verify: 20000, quick: 20000, smoke: 1000}
   target_learned_policy:     # Fig 5: DDPG-style learner with tau in {1, 0.1, 0.01}
     methods: [ourddpg]
     tau: [1, 0.1, 0.01]
-    seeds: {paper: 10, quick: 2, smoke: 1}
-    steps: {paper: 200000, quick: 20000, smoke: 1000}
+    seeds: {paper: 10, verify: 3, quick: 2, smoke: 1}
+    steps: {paper: 200000, verify: 20000, quick: 20000, smoke: 1000}
   delay_tau_grid:            # new: d x tau heat maps; its own, smaller budget at paper scale
     methods: [td3]
     d: [1, 2, 4, 8]
     tau: [0.001, 0.005, 0.01, 0.1]
-    seeds: {paper: 3, quick: 1, smoke: 1}
-    steps: {paper: 200000, quick: 10000, smoke: 1000}
+    seeds: {paper: 3, verify: 1, quick: 1, smoke: 1}
+    steps: {paper: 200000, verify: 10000, quick: 10000, smoke: 1000}

@@ -356,10 +356,10 @@ def train(cfg: TD3Config, seeds: list[int], opts: RunOptions, log: Callable[[str
             group.histories[k].evaluations.append([group.step, float(np.mean(rs)), float(np.std(rs)), rs])
             group.histories[k].timings.append([group.step, elapsed()])
 
-    def measure(members: list[int]) -> None:
+    def measure(members: list[int], final: bool) -> None:
         # Their own random streams, so measuring never changes what training does.
         rngs = [np.random.default_rng([s, group.step, 0x7D3]) for s in group.seeds]
-        for k, kinds in enumerate(meter.measure(group.agent, group.buffer, cfg, rngs)):
+        for k, kinds in enumerate(meter.measure(group.agent, group.buffer, cfg, rngs, final)):
             if k in members:
                 group.histories[k].values += [[group.step, kind, v] for kind, v in kinds.items()]
 
@@ -427,7 +427,7 @@ def train(cfg: TD3Config, seeds: list[int], opts: RunOptions, log: Callable[[str
         if meter is not None and step % cfg.measure_every == 0:
             measure_members = [k for k in group.active() if k not in diverged]
             if measure_members:
-                measure(measure_members)
+                measure(measure_members, final=step == cfg.total_steps)
         if step % cfg.eval_every == 0 or step == cfg.total_steps:
             evaluate(group.active())
         elif diverged:  # a diverged run ends with an evaluation, as every run does

@@ -8,6 +8,14 @@
 Truncation is not terminal in the Bellman target, so the critic estimates an infinite-horizon value;
 the rollout ignores the 50-step time limit and runs until gamma**H is negligible (0.99**500 =
 0.0066). The same rollouts cut at the episode's own time limit give `true_value_episode`.
+
+At a run's final measurement two more rollout sets test why target policy smoothing lowers the
+estimate: the smoothed Bellman target, r + gamma * Q(s', clip(pi(s') + clip(eps))), has as its fixed
+point the value of the policy that acts with that noise. So from the same pairs:
+- `true_value_smoothed`: the return when every action after the buffered one is
+  clip(pi(s) + clip(N(0, policy_noise), +-noise_clip), +-max_action), the target's own action;
+- `true_value_ctrl`, `true_value_smoothed_ctrl`: the control-cost part (-|a|^2 terms) of each return,
+  so the gap between the two values splits into what the noise costs in torque and in distance.
 """
 
 from __future__ import annotations
@@ -19,7 +27,19 @@ from td3core import backprop
 from td3core.buffer import ReplayBuffer
 from td3core.envs import Env, LockstepReacher
 
+from typing import NamedTuple
+
 KINDS = ("estimate_q1", "estimate_min", "estimate_q1_paired", "estimate_min_paired", "true_value", "true_value_episode")
+# Measured at a run's final measurement only (each is another set of rollouts).
+FINAL_KINDS = ("true_value_ctrl", "true_value_smoothed", "true_value_smoothed_ctrl")
+
+
+class Returns(NamedTuple):
+    """Per rollout: discounted return over the horizon, the same cut at the time limit, its control-cost part."""
+
+    full: np.ndarray
+    episode: np.ndarray
+    control: np.ndarray
 
 
 @torch.no_grad()
@@ -47,28 +67,48 @@ def stacked_policy(agent):
 
 @torch.no_grad()
 def discounted_returns(
-    sim: LockstepReacher, actor, qpos, qvel, first_action, t0, discount: float, horizon: int, episode_steps: int, device
-) -> tuple[np.ndarray, np.ndarray]:
-    """Per rollout: the discounted return over `horizon` steps, and the same cut at the time limit.
+    sim: LockstepReacher,
+    actor,
+    qpos,
+    qvel,
+    first_action,
+    t0,
+    discount: float,
+    horizon: int,
+    episode_steps: int,
+    device,
+    noise: np.ndarray | None = None,
+    max_action: float = 1.0,
+) -> Returns:
+    """Rollout i starts in (qpos[i], qvel[i]) at episode step t0[i], takes first_action[i], then follows `actor`.
 
-    Rollout i starts in (qpos[i], qvel[i]) at episode step t0[i], takes first_action[i], then
-    follows `actor`. The time-limit cut keeps the episode's remaining episode_steps - t0[i] rewards.
+    The time-limit cut keeps the episode's remaining episode_steps - t0[i] rewards. With `noise`
+    (horizon, n, act_dim), the policy's action at step k is clip(actor(s) + noise[k], +-max_action).
     """
     sim.restore(qpos, qvel)
     remaining = episode_steps - np.asarray(t0)
-    full = np.zeros(sim.n)
-    episode = np.zeros(sim.n)
+    full, episode, control = np.zeros(sim.n), np.zeros(sim.n), np.zeros(sim.n)
     action = np.asarray(first_action, dtype=np.float64)
     weight = 1.0
     for k in range(horizon):
         obs, reward = sim.step(action)
         full += weight * reward
         episode += np.where(k < remaining, weight * reward, 0.0)
+        control -= weight * np.square(action).sum(axis=1)  # Reacher-v5's control cost (weight 1)
         weight *= discount
         if k + 1 < horizon:
             action = actor(torch.as_tensor(obs, dtype=torch.float32, device=device)).double().cpu().numpy()
             np.nan_to_num(action, copy=False)  # a diverged member's rollouts must not break the simulator
-    return full, episode
+            if noise is not None:
+                action = np.clip(action + noise[k + 1], -max_action, max_action)
+    return Returns(full, episode, control)
+
+
+def smoothing_noise(rngs: list[np.random.Generator], n: int, horizon: int, act_dim: int, cfg, max_action: float):
+    """Target smoothing's clipped Gaussian noise for n rollouts of each member: (horizon, K * n, act_dim)."""
+    c = cfg.noise_clip * max_action
+    draws = [np.clip(r.normal(0.0, cfg.policy_noise * max_action, (horizon, n, act_dim)), -c, c) for r in rngs]
+    return np.concatenate(draws, axis=1)
 
 
 class ValueMeter:
@@ -83,35 +123,53 @@ class ValueMeter:
         self.members, self.n = members, n_rollouts
         self.sim = LockstepReacher(env, members * n_rollouts)
 
-    def measure(self, agent, buffer: ReplayBuffer, cfg, rngs: list[np.random.Generator]) -> list[dict[str, float]]:
-        """One dict of KINDS per member; member k's replay pairs are drawn with rngs[k]."""
+    def measure(
+        self, agent, buffer: ReplayBuffer, cfg, rngs: list[np.random.Generator], final: bool = False
+    ) -> list[dict[str, float]]:
+        """One dict of KINDS per member (and FINAL_KINDS if final); member k's pairs are drawn with rngs[k]."""
         est = np.stack([buffer.sample_indices(r, cfg.value_states) for r in rngs])
         pairs = np.stack([buffer.sample_indices(r, cfg.true_value_rollouts) for r in rngs])
         rows = np.arange(self.members)[:, None]
         q1, qmin = critic_estimates(agent, buffer.obs[rows, est], buffer.action[rows, est])
         q1_p, qmin_p = critic_estimates(agent, buffer.obs[rows, pairs], buffer.action[rows, pairs])
         flat = lambda x: x[rows, pairs].reshape(self.members * self.n, *x.shape[2:])  # noqa: E731
-        full, episode = discounted_returns(
-            self.sim,
-            stacked_policy(agent),
-            flat(buffer.qpos),
-            flat(buffer.qvel),
-            flat(buffer.action),
-            flat(buffer.t),
-            cfg.discount,
-            cfg.true_value_horizon,
-            self.env.max_episode_steps,
-            agent.device,
-        )
-        full, episode = full.reshape(self.members, -1).mean(axis=1), episode.reshape(self.members, -1).mean(axis=1)
-        return [
+        per_member = lambda x: x.reshape(self.members, -1).mean(axis=1)  # noqa: E731
+
+        def rollouts(noise=None) -> Returns:
+            r = discounted_returns(
+                self.sim,
+                stacked_policy(agent),
+                flat(buffer.qpos),
+                flat(buffer.qvel),
+                flat(buffer.action),
+                flat(buffer.t),
+                cfg.discount,
+                cfg.true_value_horizon,
+                self.env.max_episode_steps,
+                agent.device,
+                noise,
+                self.env.max_action,
+            )
+            return Returns(*(per_member(x) for x in r))
+
+        plain = rollouts()
+        out = [
             {
                 "estimate_q1": float(q1[k]),
                 "estimate_min": float(qmin[k]),
                 "estimate_q1_paired": float(q1_p[k]),
                 "estimate_min_paired": float(qmin_p[k]),
-                "true_value": float(full[k]),
-                "true_value_episode": float(episode[k]),
+                "true_value": float(plain.full[k]),
+                "true_value_episode": float(plain.episode[k]),
             }
             for k in range(self.members)
         ]
+        if final:
+            act_dim = buffer.action.shape[-1]
+            noise = smoothing_noise(rngs, self.n, cfg.true_value_horizon, act_dim, cfg, self.env.max_action)
+            smoothed = rollouts(noise)
+            for k, d in enumerate(out):
+                d["true_value_ctrl"] = float(plain.control[k])
+                d["true_value_smoothed"] = float(smoothed.full[k])
+                d["true_value_smoothed_ctrl"] = float(smoothed.control[k])
+        return out

@@ -1,11 +1,12 @@
 """True-value measurement: lock-step Monte Carlo rollouts from replay states."""
 
 import numpy as np
+import pytest
 import torch
 
 from td3core.envs import Env, LockstepReacher
 from td3core.networks import Actor
-from td3core.values import discounted_returns
+from td3core.values import discounted_returns, smoothing_noise
 
 
 def zero_actor():
@@ -28,12 +29,18 @@ def test_true_value_of_a_resting_arm_is_the_closed_form_geometric_sum():
     target = np.array([0.1, -0.1]) + qpos[:, 2:] - env.model.qpos0[2:]
     dist = np.linalg.norm(tip - target, axis=1)
     gamma, horizon = 0.99, 400
-    full, episode = discounted_returns(sim, zero_actor(), qpos, qvel, np.zeros((3, 2)), t0, gamma, horizon, 50, "cpu")
+    full, episode, control = discounted_returns(
+        sim, zero_actor(), qpos, qvel, np.zeros((3, 2)), t0, gamma, horizon, 50, "cpu"
+    )
     np.testing.assert_allclose(full, -dist * (1 - gamma**horizon) / (1 - gamma), rtol=1e-4)
     np.testing.assert_allclose(episode, -dist * (1 - gamma ** (50 - t0)) / (1 - gamma), rtol=1e-4)
+    assert np.all(control == 0.0)  # zero torque costs nothing
 
 
-def test_rollout_return_equals_stepping_the_environment_with_the_policy():
+@pytest.mark.parametrize("smoothed", [False, True])
+def test_rollout_return_equals_stepping_the_environment_with_the_policy(smoothed):
+    """Against Env.step (rtol: the observation differs by ~1e-6, see LockstepReacher); with noise, the
+    policy acts as the smoothed target's action does."""
     env = Env()
     env.reset(seed=4)
     for _ in range(10):
@@ -42,8 +49,10 @@ def test_rollout_return_equals_stepping_the_environment_with_the_policy():
     torch.manual_seed(0)
     actor = Actor(10, 2, (16, 16))
     first = np.array([0.3, 0.1])
+    horizon = 60
+    noise = np.random.default_rng(1).normal(0, 0.4, (horizon, 2, 2)) if smoothed else None
     sim = LockstepReacher(env, 2)
-    full, episode = discounted_returns(
+    got = discounted_returns(
         sim,
         actor,
         np.tile(qpos, (2, 1)),
@@ -51,17 +60,36 @@ def test_rollout_return_equals_stepping_the_environment_with_the_policy():
         np.tile(first, (2, 1)),
         np.array([10, 10]),
         0.99,
-        60,
+        horizon,
         50,
         "cpu",
+        noise,
     )
-    ret, ep_ret, w, a = 0.0, 0.0, 1.0, first
-    for k in range(60):
+    ret, ep_ret, ctrl, w, a = 0.0, 0.0, 0.0, 1.0, first
+    for k in range(horizon):
         obs, r, _, _ = env.step(a)
         ret += w * r
         ep_ret += w * r if k < 40 else 0.0
+        ctrl -= w * np.square(a).sum()
         w *= 0.99
         with torch.no_grad():
             a = actor(torch.as_tensor(obs, dtype=torch.float32)).double().numpy()
-    np.testing.assert_allclose(full, ret, atol=1e-3)
-    np.testing.assert_allclose(episode, ep_ret, atol=1e-3)
+        if smoothed and k + 1 < horizon:
+            a = np.clip(a + noise[k + 1, 1], -1.0, 1.0)  # rollout 1's own noise
+    np.testing.assert_allclose(got.full[1], ret, rtol=1e-4)
+    np.testing.assert_allclose(got.episode[1], ep_ret, rtol=1e-4)
+    np.testing.assert_allclose(got.control[1], ctrl, rtol=1e-4)
+    assert (abs(got.full[0] - got.full[1]) > 1e-3) == smoothed  # each rollout draws its own noise
+
+
+def test_smoothing_noise_is_clipped_and_per_member():
+    from td3core.config import resolve
+
+    cfg = resolve("td3", {})
+    rngs = lambda: [np.random.default_rng(s) for s in (0, 1)]  # noqa: E731
+    noise = smoothing_noise(rngs(), 300, 50, 2, cfg, 1.0)
+    assert noise.shape == (50, 600, 2)
+    assert np.abs(noise).max() <= cfg.noise_clip and np.abs(noise).max() == cfg.noise_clip  # clipping bites
+    assert abs(noise.std() - cfg.policy_noise) < 0.01  # clipping at 2.5 sigma barely narrows it
+    alone = smoothing_noise([np.random.default_rng(1)], 300, 50, 2, cfg, 1.0)
+    np.testing.assert_array_equal(noise[:, 300:], alone)  # member 1's noise does not depend on member 0

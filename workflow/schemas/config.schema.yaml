@@ -15,9 +15,10 @@ $defs:
     description: an integer for each scale
     type: object
     additionalProperties: false
-    required: [paper, quick, smoke]
+    required: [paper, verify, quick, smoke]
     properties:
       paper: {type: integer, minimum: 1}
+      verify: {type: integer, minimum: 1}
       quick: {type: integer, minimum: 1}
       smoke: {type: integer, minimum: 1}
   scale_settings:
@@ -112,9 +113,9 @@ $defs:
 
 properties:
   scale:
-    description: scale preset, chosen with --config scale=paper|quick|smoke
+    description: scale preset, chosen with --config scale=paper|verify|quick|smoke
     type: string
-    enum: [paper, quick, smoke]
+    enum: [paper, verify, quick, smoke]
     default: paper
   device:
     description: passed to every training run as --device
@@ -127,6 +128,7 @@ properties:
     default: {}
     properties:
       paper: {$ref: "#/$defs/scale_settings", default: {}}
+      verify: {$ref: "#/$defs/scale_settings", default: {}}
       quick: {$ref: "#/$defs/scale_settings", default: {}}
       smoke: {$ref: "#/$defs/scale_settings", default: {}}
   experiments:

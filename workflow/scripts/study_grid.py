@@ -28,7 +28,7 @@ CONFIG = REPO / "config.yaml"
 
 # The study's methods, in display and naming order: td3core.config.METHODS is the one registry.
 METHOD_ORDER = tuple(td3core.config.METHODS)
-SCALES = ("paper", "quick", "smoke")
+SCALES = ("paper", "verify", "quick", "smoke")
 # Preset keys that label a run rather than change what it computes.
 LABEL_KEYS = {"method", "seed"}
 # The files a finished run writes (docs/run-contract.md); never the checkpoint.

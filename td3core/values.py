@@ -20,14 +20,14 @@ point the value of the policy that acts with that noise. So from the same pairs:
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 import torch
 
 from td3core import backprop
 from td3core.buffer import ReplayBuffer
 from td3core.envs import Env, LockstepReacher
-
-from typing import NamedTuple
 
 KINDS = ("estimate_q1", "estimate_min", "estimate_q1_paired", "estimate_min_paired", "true_value", "true_value_episode")
 # Measured at a run's final measurement only (each is another set of rollouts).

@@ -40,7 +40,7 @@ scales:
       true_value_rollouts: 1000   # Monte Carlo rollouts for the true value (study: 1000)
       true_value_horizon: 500     # 0.99^500 = 0.0066: the tail is negligible
   verify:                     # 10 seeds of every Table 3 method, sized to ~2 h on 2 cores
-    eval_every: 2500
+    eval_every: 1000          # the last 10 evaluations (final score) are the last third of a run
     eval_episodes: 10
     checkpoint_every: 10000
     group_seeds: 5            # 5-seed groups pack the two cores better than 10-seed ones

@@ -13,6 +13,7 @@ import signal
 import subprocess
 import sys
 import time
+from collections import Counter
 from pathlib import Path
 
 import numpy as np
@@ -34,6 +35,7 @@ FIGURES = [
     "fig3_overestimation",
     "fig4_target_fixed_policy",
     "fig5_target_learned_policy",
+    "fig_value_error_methods",
     "fig_delay_tau_grid",
 ]
 TABLES = [
@@ -44,6 +46,7 @@ TABLES = [
     "table2_architecture",
     "table_delay_tau_grid",
     "value_findings",
+    "table_value_error_methods",
 ]
 FIG1 = ["fig1_scene.png", "fig1_filmstrip.png", "fig1_reach.gif"]
 
@@ -267,6 +270,30 @@ def test_paper_dry_run_schedules_each_run_once(tmp_path, presets):
     assert train_jobs(planned_rules(out)) == {g.rule_name: 1 for g in groups}
     assert len(groups) < len(dirs) and {len(g.runs) for g in groups} <= {3, 10}
     assert not (tmp_path / "results").exists()
+
+
+def test_verify_dry_run_plans_ten_seeds_of_every_table3_method(tmp_path):
+    """The verify scale (docs/results/verify): what config.yaml asks for, de-duplicated by hand here."""
+    _, out = snakemake("-n", "--config", "scale=verify", workdir=tmp_path)
+    dirs = planned_train_dirs(out)
+    assert len(dirs) == len(set(dirs)) == 103
+    seeds = Counter(d.rsplit("/seed", 1)[0] for d in dirs)
+    # Table 3's six methods and Figure 6's d = 4: td3-dp is td3 at d = 1, Figure 3 reuses td3 and ourddpg.
+    ten = ["td3/tau0.005_d2", "td3/tau0.005_d1", "td3/tau0.005_d4", "td3-cdq/tau0.005_d2", "td3-tps/tau0.005_d2"]
+    ten += ["ourddpg/tau0.005_d1", "ddpg/tau0.001_d1"]
+    assert {c: n for c, n in seeds.items() if n == 10} == {f"results/runs/{c}/steps30000": 10 for c in ten}
+    # Reduced seeds: target networks with a learned (3) and a fixed policy (2), the d x tau grid (1).
+    learned = {f"results/runs/ourddpg/tau{t}_d1/steps20000": 3 for t in ("1", "0.1", "0.01")}
+    fixed = {f"results/runs/fixed-td3/tau{t}_d2/steps20000": 2 for t in ("1", "0.1", "0.01", "0.005")}
+    grid = {
+        f"results/runs/td3/tau{t}_d{d}/steps10000": 1 for t in ("0.001", "0.005", "0.01", "0.1") for d in (1, 2, 4, 8)
+    }
+    assert dict(seeds) == {**{f"results/runs/{c}/steps30000": 10 for c in ten}, **learned, **fixed, **grid}
+    # Groups of at most 5 seeds: two jobs per 10-seed configuration.
+    groups = re.findall(r"--seeds (\S+) --out results/runs/\S+/steps30000/", out)
+    assert sorted(groups) == sorted(["0-4", "5-9"] * len(ten))
+    assert len(train_jobs(planned_rules(out))) == 2 * len(ten) + len(learned) + len(fixed) + len(grid) == 37
+    assert "--total-steps 30000" in out and "--precision bf16" in out
 
 
 @pytest.mark.parametrize(

@@ -7,23 +7,43 @@ wildcard_constraints:
 
 
 # Seconds per experiment: on a cluster it runs on the submitting host, not as a job of its own.
-localrules:
-    aggregate,
+if TABLES_FROM:
 
+    localrules:
+        shipped_tables,
 
-rule aggregate:
-    input:
-        lambda wildcards: member_files(wildcards.experiment),
-    output:
-        evaluations="results/tables/{experiment}_evaluations.csv",
-        values="results/tables/{experiment}_values.csv",
-        runs="results/tables/{experiment}_runs.csv",
-    log:
-        "results/logs/aggregate/{experiment}.log",
-    conda:
-        "../envs/td3.yaml"
-    params:
-        # The experiment's cells: method as the figure names it, and the run serving it.
-        members=lambda wildcards: [m.row() for m in MEMBERS[wildcards.experiment]],
-    script:
-        "../scripts/aggregate_runs.py"
+    # The tidy tables come from a folder (config tables_from), e.g. the shipped
+    # docs/results/verify/tables: every exhibit rebuilds from them and nothing trains.
+    rule shipped_tables:
+        input:
+            os.path.join(TABLES_FROM, "{experiment}_{kind}.csv"),
+        output:
+            "results/tables/{experiment}_{kind}.csv",
+        log:
+            "results/logs/aggregate/{experiment}_{kind}.log",
+        wildcard_constraints:
+            kind="evaluations|values|runs",
+        shell:
+            "cp {input} {output} 2> {log}"
+
+else:
+
+    localrules:
+        aggregate,
+
+    rule aggregate:
+        input:
+            lambda wildcards: member_files(wildcards.experiment),
+        output:
+            evaluations="results/tables/{experiment}_evaluations.csv",
+            values="results/tables/{experiment}_values.csv",
+            runs="results/tables/{experiment}_runs.csv",
+        log:
+            "results/logs/aggregate/{experiment}.log",
+        conda:
+            "../envs/td3.yaml"
+        params:
+            # The experiment's cells: method as the figure names it, and the run serving it.
+            members=lambda wildcards: [m.row() for m in MEMBERS[wildcards.experiment]],
+        script:
+            "../scripts/aggregate_runs.py"

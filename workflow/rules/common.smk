@@ -32,6 +32,8 @@ shell.prefix(
 )
 
 SCALE = config["scale"]
+# Build the exhibits from shipped tidy tables instead of run folders (aggregate.smk), training nothing.
+TABLES_FROM = config["tables_from"]
 SETTINGS = config["scales"][SCALE]
 # One call to `python -m td3core presets` per parse; runs are de-duplicated against it.
 PRESETS = study_grid.load_presets()
@@ -89,6 +91,8 @@ def table_files(name):
     return [f"results/tables/{name}.{ext}" for ext in ("csv", "md")]
 
 
+# Figure 1: rendered from a run's actor (not from tables).
+RENDER_FILES = [f"results/figures/{f}" for f in ("fig1_scene.png", "fig1_filmstrip.png", "fig1_reach.gif")]
 # Every exhibit: its files, and the experiments it shows (built when any of them is enabled).
 EXHIBITS = [
     (figure_files("fig7_learning_curve"), ["learning_curve"]),
@@ -99,15 +103,13 @@ EXHIBITS = [
     (table_files("table3_returns") + table_files("table3_extended"), ["returns_table"]),
     (table_files("reference_comparison"), ["returns_table"]),
     (table_files("table1_hyperparameters") + table_files("table2_architecture"), ["returns_table"]),
-    (
-        [f"results/figures/{f}" for f in ("fig1_scene.png", "fig1_filmstrip.png", "fig1_reach.gif")],
-        ["learning_curve"],
-    ),
+    (RENDER_FILES, ["learning_curve"]),
     (figure_files("fig3_overestimation"), ["overestimation"]),
     (figure_files("fig4_target_fixed_policy"), ["target_fixed_policy"]),
     (figure_files("fig5_target_learned_policy"), ["target_learned_policy"]),
     (figure_files("fig_delay_tau_grid") + table_files("table_delay_tau_grid"), ["delay_tau_grid"]),
     (table_files("value_findings"), ["overestimation", "target_fixed_policy", "target_learned_policy"]),
+    (figure_files("fig_value_error_methods") + table_files("table_value_error_methods"), ["returns_table"]),
 ]
 
 
@@ -117,6 +119,9 @@ def final_targets():
     The run files are targets too: snakemake does not rebuild a deleted intermediate file while
     everything downstream is up to date, so a deleted run would otherwise never be retrained.
     """
+    if TABLES_FROM:  # no runs: neither their files nor the renders of their actors
+        exhibits = [(files, exps) for files, exps in EXHIBITS if files != RENDER_FILES]
+        return [f for files, exps in exhibits if any(map(enabled, exps)) for f in files]
     targets = [f for group in GROUPS for f in group.files()]
     targets += [f for e in study_grid.experiment_names(config) for f in tables(e).values()]
     targets += [f for files, exps in EXHIBITS if any(map(enabled, exps)) for f in files]
@@ -125,8 +130,8 @@ def final_targets():
 
 def announce_cost():
     """Print the scale, the runs and their estimated wall time (study_cost.announcement)."""
-    if workflow.remote_exec or workflow.subprocess_exec:
-        return  # a job of a cluster run, not the invocation the user started
+    if workflow.remote_exec or workflow.subprocess_exec or TABLES_FROM:
+        return  # a job of a cluster run, not the invocation the user started; or nothing trains
     parallel = workflow.cores if workflow.local_exec else workflow.nodes
     print(study_cost.announcement(config, PRESETS, parallel), file=sys.stderr, flush=True)
 

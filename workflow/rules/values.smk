@@ -9,6 +9,8 @@
 #   fig5_target_learned_policy  target_learned_policy OurDDPG per tau, divergence marked
 #   fig_delay_tau_grid          delay_tau_grid        heat maps + results/tables/table_delay_tau_grid
 #   value_findings              the three above       results/tables/value_findings.{csv,md}
+#   value_error_methods         returns_table         every Table 3 method's value error, and what
+#                                                     target smoothing's noise explains of it
 
 
 include: "values_common.smk"
@@ -21,6 +23,7 @@ localrules:
     fig5_target_learned_policy,
     fig_delay_tau_grid,
     value_findings,
+    value_error_methods,
 
 
 rule fig3_overestimation:
@@ -107,3 +110,23 @@ rule value_findings:
         "../envs/td3.yaml"
     script:
         "../scripts/table_value_findings.py"
+
+
+rule value_error_methods:
+    input:
+        **value_tables("returns_table"),
+        code=VALUE_TABLE_CODE + [os.path.join(SCRIPTS, "plotting.py")],
+    output:
+        **figure("fig_value_error_methods", "Value estimates"),
+        csv=report(
+            "results/tables/table_value_error_methods.csv",
+            caption="../report/table_value_error_methods.rst",
+            category="Value estimates",
+        ),
+        md="results/tables/table_value_error_methods.md",
+    log:
+        "results/logs/figures/fig_value_error_methods.log",
+    conda:
+        "../envs/td3.yaml"
+    script:
+        "../scripts/fig_value_error_methods.py"

@@ -117,6 +117,13 @@ properties:
     type: string
     enum: [paper, verify, quick, smoke]
     default: paper
+  tables_from:
+    description: >
+      a folder of tidy tables ({experiment}_{evaluations,values,runs}.csv, e.g.
+      docs/results/verify/tables): build every figure and table from them instead of from run
+      folders, training nothing (Figure 1's renders need the runs' actors and are skipped)
+    type: [string, "null"]
+    default: null
   device:
     description: passed to every training run as --device
     type: string

@@ -162,6 +162,22 @@ def iqm_ci(x, confidence: float = 0.95, n_resamples: int = 10000, seed: int = 0)
     return point, float(lo), float(hi)
 
 
+def mean_ci(x, confidence: float = 0.95, n_resamples: int = 10000, seed: int = 0):
+    """Mean over seeds with a bootstrap CI (BCa with percentile fallback); NaN bounds below two values.
+
+    Returns (mean, lo, hi); non-finite values are dropped first.
+    """
+    x = _as_1d(x)
+    x = x[np.isfinite(x)]
+    if x.size == 0:
+        return float("nan"), float("nan"), float("nan")
+    point = float(x.mean())
+    if x.size < 2:
+        return point, float("nan"), float("nan")
+    lo, hi = _bootstrap((x,), _mean_stat, confidence=confidence, n_resamples=n_resamples, seed=seed)
+    return point, float(lo), float(hi)
+
+
 # ----------------------------------------------------------------------------- PoI
 
 

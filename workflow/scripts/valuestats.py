@@ -3,7 +3,8 @@
 Inputs are the tidy tables written by aggregate_runs.py:
   values: experiment, method, run_method, tau, d, steps, seed, step, kind, value
           (kinds from docs/run-contract.md: estimate_q1, estimate_min, estimate_q1_paired,
-          estimate_min_paired, true_value, true_value_episode);
+          estimate_min_paired, true_value, true_value_episode; at a run's final measurement also
+          true_value_ctrl, true_value_smoothed, true_value_smoothed_ctrl);
   runs:   one row per run with run.json flattened (diverged, diverged_step, completed_steps, ...);
   evaluations: ..., step, mean_return.
 
@@ -26,6 +27,9 @@ import studystats
 ESTIMATE = "estimate_min_paired"  # clipped double Q (min over heads); = Q1 for one critic
 ESTIMATE_Q1 = "estimate_q1_paired"
 TRUE = "true_value"
+# Final measurement only: the value of the policy acting with target smoothing's noise (the fixed
+# point of the smoothed target), and the control-cost parts of both values.
+SMOOTHED, CTRL, SMOOTHED_CTRL = "true_value_smoothed", "true_value_ctrl", "true_value_smoothed_ctrl"
 # Group keys of a run cell (experiment x method x tau x d).
 CELL = ["experiment", "method", "tau", "d"]
 # Final return of a run: mean of its evaluations in the last FINAL_FRACTION of its own steps.
@@ -125,6 +129,49 @@ def findings(values: pd.DataFrame, runs: pd.DataFrame) -> pd.DataFrame:
                 "n_diverged": int(cell["diverged"].sum()),
             }
         )
+    return pd.DataFrame(rows)
+
+
+# The decomposition's columns: name -> how a seed's value is computed from its final measurement.
+DECOMPOSITION = {
+    # what the critic gets wrong
+    "bias": lambda w: w[ESTIMATE] - w[TRUE],
+    # what taking min(Q1, Q2) instead of Q1 adds on the same pairs (0 for a single critic)
+    "cdq_min": lambda w: w[ESTIMATE] - w[ESTIMATE_Q1],
+    # what the smoothing noise costs the policy: the smoothed target's fixed point minus the true value
+    "smoothing_gap": lambda w: w[SMOOTHED] - w[TRUE],
+    "smoothing_gap_ctrl": lambda w: w[SMOOTHED_CTRL] - w[CTRL],  # its -|a|^2 part
+    "smoothing_gap_dist": lambda w: (w[SMOOTHED] - w[SMOOTHED_CTRL]) - (w[TRUE] - w[CTRL]),  # its distance part
+    # what the smoothed policy's value leaves unexplained
+    "residual": lambda w: w[ESTIMATE] - w[SMOOTHED],
+}
+
+
+def smoothing_decomposition(values: pd.DataFrame, runs: pd.DataFrame) -> pd.DataFrame:
+    """Per cell at each seed's final measurement: the value error and what target smoothing explains of it.
+
+    If the smoothed target's fixed point is the value of the noisy policy, a method with smoothing
+    and one critic (TD3-CDQ) has bias = smoothing_gap (residual ~ 0), and TD3's residual is what
+    clipped double Q adds. For each DECOMPOSITION column: mean over seeds and a 95% bootstrap CI
+    (_lo, _hi). n_seeds: runs of the cell; n_measured: seeds with all final kinds finite.
+    """
+    last = last_measurements(values)
+    kinds = (ESTIMATE, ESTIMATE_Q1, TRUE, SMOOTHED, CTRL, SMOOTHED_CTRL)
+    for kind in kinds:
+        last[kind] = last[kind].astype(float) if kind in last else np.nan
+    last = last[np.isfinite(last[list(kinds)]).all(axis=1)]
+    rows = []
+    for key, cell in divergence(runs).groupby(CELL, sort=False, dropna=False):
+        m = last.merge(pd.DataFrame([dict(zip(CELL, key))]), on=CELL)
+        row = {**dict(zip(CELL, key)), "step": int(m["step"].max()) if len(m) else np.nan}
+        row["estimate"], row["true_value"], row["true_value_smoothed"] = (
+            m[k].mean() for k in (ESTIMATE, TRUE, SMOOTHED)
+        )
+        for name, f in DECOMPOSITION.items():
+            row[name], row[f"{name}_lo"], row[f"{name}_hi"] = studystats.mean_ci(f(m) if len(m) else [])
+        row["n_seeds"], row["n_measured"] = int(cell["seed"].nunique()), int(len(m))
+        row["n_diverged"] = int(cell["diverged"].sum())
+        rows.append(row)
     return pd.DataFrame(rows)
 
 

@@ -1,0 +1,137 @@
+"""Shipped results (docs/results/verify): the tidy tables rebuild every shipped figure and table,
+and the value-error exhibit's decomposition checked by hand."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+from PIL import Image
+
+import fig_value_error_methods
+import plotting
+import ship_results
+import valuestats
+
+REPO = Path(__file__).resolve().parents[1]
+SHIPPED = REPO / "docs" / "results" / "verify"
+TIDY = ("_evaluations.csv", "_values.csv", "_runs.csv")
+RENDERS = {"fig1_scene.png", "fig1_filmstrip.png"}  # drawn from a run's actor, not from tables
+
+
+def png_content(path: Path):
+    """Pixels and what the figure drew (plotting.DRAWN_KEY): equal files draw equal figures."""
+    with Image.open(path) as im:
+        return np.asarray(im.convert("RGBA")), im.text.get(plotting.DRAWN_KEY)
+
+
+def test_shipped_tables_rebuild_the_shipped_exhibits(tmp_path):
+    """`snakemake --config scale=verify tables_from=docs/results/verify/tables` trains nothing and
+    gives back every shipped table byte for byte and every shipped figure pixel for pixel."""
+    tables = SHIPPED / "tables"
+    assert tables.is_dir(), f"{tables}: nothing shipped"
+    cmd = [sys.executable, "-m", "snakemake", "-s", str(REPO / "Snakefile"), "--directory", str(tmp_path)]
+    cmd += ["--cores", "2", "--config", "scale=verify", f"tables_from={tables}"]
+    env = {**os.environ, "PATH": f"{Path(sys.executable).parent}:{os.environ['PATH']}"}
+    p = subprocess.run(cmd, cwd=REPO, capture_output=True, text=True, timeout=1800, env=env)
+    out = p.stdout + p.stderr
+    assert p.returncode == 0, out[-4000:]
+    assert "td3core train" not in out and not (tmp_path / "results" / "runs").exists()
+    built = tmp_path / "results"
+    shipped_tables = {f.name for f in tables.iterdir() if not f.name.endswith(TIDY)}
+    assert shipped_tables == {f.name for f in (built / "tables").iterdir() if not f.name.endswith(TIDY)}
+    for name in sorted(shipped_tables):
+        assert (built / "tables" / name).read_bytes() == (tables / name).read_bytes(), name
+    figures = {f.name for f in (SHIPPED / "figures").glob("*.png")}
+    assert figures - RENDERS == {f.name for f in (built / "figures").glob("*.png")}
+    for name in sorted(figures - RENDERS):
+        (got_px, got_drawn), (want_px, want_drawn) = (
+            png_content(built / "figures" / name),
+            png_content(SHIPPED / "figures" / name),
+        )
+        assert got_drawn == want_drawn, name
+        assert got_px.shape == want_px.shape and np.array_equal(got_px, want_px), name
+
+
+def test_provenance_agrees_with_the_shipped_runs():
+    info = json.loads((SHIPPED / "provenance.json").read_text())
+    assert info["scale"] == "verify" and info["wall_seconds"] > 0
+    assert ship_results.cost(SHIPPED / "tables") == {k: info[k] for k in ship_results.cost(SHIPPED / "tables")}
+    runs = pd.concat([pd.read_csv(p) for p in (SHIPPED / "tables").glob("*_runs.csv")]).drop_duplicates("run_dir")
+    assert info["runs"] == len(runs) == 103  # every run of the verify scale (test_workflow's dry run)
+
+
+def test_ship_copies_exhibits_and_tables_but_no_run_files(tmp_path):
+    results = tmp_path / "results"
+    for f in ("figures/a.png", "figures/a.pdf", "figures/fig1_reach.gif", "tables/t.csv", "tables/t.md"):
+        (results / f).parent.mkdir(parents=True, exist_ok=True)
+        (results / f).write_text(f)
+    (results / "runs/td3/seed0").mkdir(parents=True)
+    (results / "runs/td3/seed0/actor.pt").write_text("weights")
+    dest = tmp_path / "dest"
+    (dest / "figures").mkdir(parents=True)
+    (dest / "figures" / "stale.png").write_text("from an older run")
+    written = ship_results.ship(results, dest)
+    assert sorted(str(f.relative_to(dest)) for f in written) == ["figures/a.png", "tables/t.csv", "tables/t.md"]
+    assert not (dest / "figures" / "stale.png").exists() and not (dest / "runs").exists()
+
+
+# ----------------------------------------------------------------------------- value error exhibit
+
+
+def final_rows(method, seed, estimate, q1, true, smoothed, ctrl, smoothed_ctrl, step=3000):
+    kinds = {
+        valuestats.ESTIMATE: estimate,
+        valuestats.ESTIMATE_Q1: q1,
+        valuestats.TRUE: true,
+        valuestats.SMOOTHED: smoothed,
+        valuestats.CTRL: ctrl,
+        valuestats.SMOOTHED_CTRL: smoothed_ctrl,
+    }
+    ids = dict(experiment="returns_table", method=method, run_method=method, tau=0.005, d=2, steps=step, seed=seed)
+    # An earlier measurement without the final kinds: the decomposition reads the last one.
+    early = [dict(ids, step=step // 2, kind=valuestats.TRUE, value=-100.0)]
+    return early + [dict(ids, step=step, kind=k, value=v) for k, v in kinds.items()]
+
+
+def test_smoothing_decomposition_by_hand():
+    rows = []
+    for seed in range(4):
+        # td3-cdq: its estimate is the smoothed policy's value (residual 0), 1.5 of its 2.0 gap is control cost.
+        rows += final_rows("td3-cdq", seed, -12.0 - seed, -12.0 - seed, -10.0 - seed, -12.0 - seed, -3.0, -4.5)
+        # td3: min(Q1, Q2) sits 0.5 below Q1 and below the smoothed value.
+        rows += final_rows("td3", seed, -12.5, -12.0, -10.0, -12.0, -3.0, -4.5)
+    values = pd.DataFrame(rows)
+    runs = pd.DataFrame(
+        [
+            {
+                "experiment": "returns_table",
+                "method": m,
+                "tau": 0.005,
+                "d": 2,
+                "seed": s,
+                "steps": 3000,
+                "diverged": False,
+                "config.target_policy_smoothing": True,
+                "config.clipped_double_q": m == "td3",
+            }
+            for m in ("td3-cdq", "td3")
+            for s in range(4)
+        ]
+    )
+    t = fig_value_error_methods.table(values, runs).set_index("method")
+    cdq, td3 = t.loc["td3-cdq"], t.loc["td3"]
+    assert cdq["bias"] == pytest.approx(-2.0) and cdq["smoothing_gap"] == pytest.approx(-2.0)
+    assert cdq["smoothing_gap_ctrl"] == pytest.approx(-1.5) and cdq["smoothing_gap_dist"] == pytest.approx(-0.5)
+    assert cdq["residual"] == pytest.approx(0.0) and cdq["cdq_min"] == 0.0
+    assert td3["bias"] == pytest.approx(-2.5) and td3["residual"] == pytest.approx(-0.5)
+    assert td3["cdq_min"] == pytest.approx(-0.5) and td3["n_measured"] == 4
+    assert bool(td3["clipped_double_q"]) and not bool(cdq["clipped_double_q"])
+    text = "\n".join(fig_value_error_methods.readings(t.reset_index()))
+    assert "TD3-CDQ: bias -2.00" in text and "100% of the bias" in text

@@ -1,0 +1,169 @@
+"""Value error of every Table 3 method at its final measurement, and how much target smoothing explains.
+
+Per method (returns_table's runs), each seed at its final measurement:
+- bias = estimate (min(Q1, Q2), Q for one critic) - true value, on identical replay pairs;
+- smoothing_gap = value of the policy acting with target smoothing's noise - true value: the
+  smoothed target's fixed point lies this far below the true value, whether the method smooths or not;
+  split into its control-cost part (smoothing_gap_ctrl, the -|a|^2 terms) and distance part;
+- residual = estimate - smoothed policy's value: what smoothing leaves unexplained;
+- cdq_min = min(Q1, Q2) - Q1: what clipped double Q's minimum adds on the same pairs.
+Means over seeds with 95% bootstrap CIs (valuestats.smoothing_decomposition).
+"""
+
+import sys
+
+import numpy as np
+import pandas as pd
+
+# isort: off
+import plotting
+import matplotlib.pyplot as plt
+# isort: on
+
+import comparison_tables
+import valuestats
+
+SMOOTHING_COLUMN = "config.target_policy_smoothing"  # run.json's config, flattened by aggregate_runs.py
+CDQ_COLUMN = "config.clipped_double_q"
+COLUMNS = ["method", "target_policy_smoothing", "clipped_double_q", "step", "estimate", "true_value"]
+COLUMNS += ["true_value_smoothed"]
+for name in valuestats.DECOMPOSITION:
+    COLUMNS += [name, f"{name}_lo", f"{name}_hi"]
+COLUMNS += ["n_seeds", "n_measured", "n_diverged"]
+
+
+def flag(runs: pd.DataFrame, column: str) -> dict:
+    """{method: its runs' boolean config flag} (one value per method, else an error naming it)."""
+    if column not in runs.columns:
+        raise ValueError(f"runs table lacks column {column!r}")
+    out = {}
+    for method, f in runs[column].astype(str).str.lower().groupby(runs["method"], sort=False):
+        if set(f) - {"true", "false"} or f.nunique() != 1:
+            raise ValueError(f"method {method!r}: {column} is {sorted(set(f))}, not one true/false value")
+        out[method] = f.iloc[0] == "true"
+    return out
+
+
+def table(values: pd.DataFrame, runs: pd.DataFrame) -> pd.DataFrame:
+    t = valuestats.smoothing_decomposition(values, runs)
+    if t.empty:
+        return pd.DataFrame(columns=COLUMNS)
+    t["target_policy_smoothing"] = t["method"].map(flag(runs, SMOOTHING_COLUMN))
+    t["clipped_double_q"] = t["method"].map(flag(runs, CDQ_COLUMN))
+    return t[COLUMNS]
+
+
+def ci(row, name: str) -> str:
+    v, lo, hi = row[name], row[f"{name}_lo"], row[f"{name}_hi"]
+    if not np.isfinite(v):
+        return ""
+    return f"{v:+.2f} [{lo:+.2f}, {hi:+.2f}]" if np.isfinite(lo) else f"{v:+.2f}"
+
+
+def readings(t: pd.DataFrame) -> list[str]:
+    """What the numbers say about the smoothing explanation, one line each (mechanical, with numbers)."""
+    rows = {r["method"]: r for _, r in t.iterrows()}
+    out = []
+    for m, r in rows.items():
+        if not r["target_policy_smoothing"] or not np.isfinite(r["bias"]):
+            continue
+        share = r["smoothing_gap"] / r["bias"] if r["bias"] < 0 else float("nan")
+        text = f"{plotting.METHOD_SHORT.get(m, m)}: bias {ci(r, 'bias')};"
+        text += f" the smoothing noise costs {ci(r, 'smoothing_gap')}"
+        text += f" ({ci(r, 'smoothing_gap_ctrl')} of it control cost)"
+        if np.isfinite(share):
+            text += f", {share:.0%} of the bias"
+        text += f"; residual {ci(r, 'residual')}"
+        if np.isfinite(r["residual_lo"]):
+            text += " (CI contains 0)" if r["residual_lo"] <= 0 <= r["residual_hi"] else " (CI excludes 0)"
+        out.append(text + ".")
+    if "td3" in rows and "td3-tps" in rows:
+        a, b = rows["td3"], rows["td3-tps"]
+        out.append(
+            f"Removing smoothing (TD3 → TD3-TPS) moves the bias by {b['bias'] - a['bias']:+.2f};"
+            f" TD3's smoothing gap predicts {-a['smoothing_gap']:+.2f}."
+        )
+    return out
+
+
+def write_tables(t: pd.DataFrame, csv: str, md: str, scale: str = "") -> None:
+    t.to_csv(csv, index=False)
+    show = pd.DataFrame(
+        {
+            "method": [plotting.METHOD_SHORT.get(m, m) for m in t["method"]],
+            "smoothing": t["target_policy_smoothing"].map({True: "yes", False: "no"}),
+            "CDQ": t["clipped_double_q"].map({True: "yes", False: "no"}),
+            "estimate": t["estimate"],
+            "true value": t["true_value"],
+            "bias [95% CI]": [ci(r, "bias") for _, r in t.iterrows()],
+            "smoothing gap [95% CI]": [ci(r, "smoothing_gap") for _, r in t.iterrows()],
+            "of it control cost": [ci(r, "smoothing_gap_ctrl") for _, r in t.iterrows()],
+            "residual = estimate − smoothed value": [ci(r, "residual") for _, r in t.iterrows()],
+            "min(Q1,Q2) − Q1": [ci(r, "cdq_min") for _, r in t.iterrows()],
+            "seeds": [f"{a}/{b}" for a, b in zip(t["n_measured"], t["n_seeds"])],
+        }
+    )
+    lines = [
+        f"# Value error of every method at its final measurement{f' (scale {scale})' if scale else ''}",
+        "",
+        "bias = estimate − true value on identical replay pairs (estimate: min(Q1, Q2), Q for one critic);"
+        " smoothing gap = value of the policy acting with target smoothing's clipped noise − true value"
+        " (the fixed point of the smoothed target lies there); residual = estimate − that smoothed value."
+        " Means over seeds, 95% bootstrap CI; seeds = measured/trained.",
+        "",
+        comparison_tables.to_markdown(show, float_format="{:.2f}").rstrip("\n"),
+        "",
+        "## What target smoothing explains",
+        "",
+    ]
+    lines += [f"- {r}" for r in readings(t)]
+    with open(md, "w", encoding="utf-8") as fh:
+        fh.write("\n".join(lines) + "\n")
+
+
+def make_figure(values: pd.DataFrame, t: pd.DataFrame, png: str, pdf: str | None = None) -> None:
+    fig, axes = plt.subplots(1, 2, figsize=(11.0, 4.2), constrained_layout=True)
+    x = np.arange(len(t))
+    names = [plotting.METHOD_SHORT.get(m, m) for m in t["method"]]
+    last = valuestats.last_measurements(values)
+    ax = axes[0]
+    for i, r in enumerate(t.itertuples()):
+        color = plotting.METHOD_COLORS.get(r.method)
+        seeds = last[last["method"] == r.method]
+        per_seed = (seeds[valuestats.ESTIMATE] - seeds[valuestats.TRUE]).astype(float)
+        ax.scatter(np.full(len(per_seed), i) + 0.18, per_seed, s=9, color=color, alpha=0.5, lw=0)
+        if np.isfinite(r.bias_lo):
+            ax.errorbar(i, r.bias, yerr=[[r.bias - r.bias_lo], [r.bias_hi - r.bias]], fmt="o", color=color, capsize=4)
+        else:
+            ax.plot(i, r.bias, "o", color=color)
+    ax.axhline(0, color="black", lw=0.8)
+    ax.set_xticks(x, names)
+    ax.set_ylabel("estimate − true value (final measurement)")
+    ax.set_title("Value error per method: mean, 95% CI, seeds")
+    ax = axes[1]
+    series = [
+        ("bias", "o", "estimate − true value"),
+        ("smoothing_gap", "v", "smoothed-policy value − true value"),
+        ("residual", "D", "estimate − smoothed-policy value"),
+    ]
+    for j, (name, marker, label) in enumerate(series):
+        off = (j - 1) * 0.22
+        lo, hi = t[f"{name}_lo"].to_numpy(float), t[f"{name}_hi"].to_numpy(float)
+        v = t[name].to_numpy(float)
+        err = np.where(np.isfinite(lo), [v - lo, hi - v], 0.0)
+        ax.errorbar(x + off, v, yerr=err, fmt=marker, capsize=3, label=label, mfc="white" if j == 2 else None)
+    ax.axhline(0, color="black", lw=0.8)
+    ax.set_xticks(x, names)
+    ax.set_ylabel("value difference")
+    ax.set_title("What target smoothing's noise explains")
+    ax.legend(fontsize=7, loc="best")
+    plotting.save(fig, png, pdf)
+
+
+if __name__ == "__main__":
+    sys.stderr = open(snakemake.log[0], "w")  # noqa: F821 (snakemake script)
+    i, o = snakemake.input, snakemake.output  # noqa: F821
+    values, runs = pd.read_csv(i.values), pd.read_csv(i.runs)
+    t = table(values, runs)
+    write_tables(t, o.csv, o.md, snakemake.config.get("scale", ""))  # noqa: F821
+    make_figure(values, t, o.png, o.pdf)

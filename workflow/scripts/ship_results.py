@@ -1,0 +1,103 @@
+"""Copy a finished scale's exhibits and tidy tables into the repository, with where they came from.
+
+    python workflow/scripts/ship_results.py --results results --dest docs/results/verify --wall-s 6000
+
+Ships every figure as PNG (PDFs and Figure 1's GIF are left out: they only repeat the PNGs),
+every table as Markdown and CSV, and the tidy per-experiment tables that rebuild them all
+(snakemake --config tables_from=DEST/tables). Run folders, weights and checkpoints are never
+copied. DEST/provenance.json records the commit, the machine and the cost: core-hours from the
+runs' own run.json (a group's K members share one process, so each counts total_seconds / K).
+"""
+
+import argparse
+import json
+import os
+import platform
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pandas as pd
+
+
+def cpu_model() -> str:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or "unknown"
+
+
+def git_commit(repo: Path) -> str:
+    try:
+        out = subprocess.run(["git", "-C", str(repo), "rev-parse", "HEAD"], capture_output=True, text=True, check=True)
+        dirty = subprocess.run(
+            ["git", "-C", str(repo), "status", "--porcelain", "--untracked-files=no"], capture_output=True, text=True
+        )
+        return out.stdout.strip() + ("-dirty" if dirty.stdout.strip() else "")
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
+
+
+def cost(tables: Path) -> dict:
+    """Distinct runs, member-steps and core-hours over every experiment's runs table."""
+    runs = pd.concat([pd.read_csv(p) for p in sorted(tables.glob("*_runs.csv"))], ignore_index=True)
+    runs = runs.drop_duplicates("run_dir")
+    members = runs.get("group.members", pd.Series(1, index=runs.index)).fillna(1).astype(float)
+    core_s = (runs["total_seconds"].astype(float) / members).sum()
+    return {
+        "runs": int(len(runs)),
+        "member_steps": int(runs["completed_steps"].sum()),
+        "core_hours": round(core_s / 3600, 2),
+        "member_steps_per_core_second": round(runs["completed_steps"].sum() / core_s, 1),
+        "diverged_runs": int(runs["diverged"].astype(str).str.lower().eq("true").sum()),
+    }
+
+
+def ship(results: Path, dest: Path) -> list[Path]:
+    """Copy exhibits and tidy tables; return the files written. DEST's old figures/tables go first."""
+    written = []
+    for sub, patterns in (("figures", ["*.png"]), ("tables", ["*.csv", "*.md"])):
+        out = dest / sub
+        if out.exists():
+            shutil.rmtree(out)
+        out.mkdir(parents=True)
+        for pattern in patterns:
+            for f in sorted((results / sub).glob(pattern)):
+                shutil.copyfile(f, out / f.name)
+                written.append(out / f.name)
+    return written
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--results", type=Path, default=Path("results"), help="the finished scale's results/ folder")
+    p.add_argument("--dest", type=Path, required=True, help="e.g. docs/results/verify")
+    p.add_argument("--scale", default="verify")
+    p.add_argument("--command", default="bash workflow/setup.sh && .venv/bin/snakemake --cores 2 --config scale=verify")
+    p.add_argument("--wall-s", type=float, required=True, help="wall-clock seconds of the command")
+    a = p.parse_args(argv)
+    for sub in ("figures", "tables"):
+        if not (a.results / sub).is_dir():
+            sys.exit(f"--results {a.results}: no {sub}/ folder; run the scale first")
+    written = ship(a.results, a.dest)
+    repo = a.results.resolve().parent
+    info = {
+        "scale": a.scale,
+        "command": a.command,
+        "commit": git_commit(repo),
+        "machine": {"cpu": cpu_model(), "cores": os.cpu_count(), "system": platform.platform()},
+        "wall_seconds": round(a.wall_s),
+        **cost(a.dest / "tables"),
+    }
+    (a.dest / "provenance.json").write_text(json.dumps(info, indent=2) + "\n")
+    size = sum(f.stat().st_size for f in written)
+    print(f"shipped {len(written)} files ({size / 2**20:.1f} MiB) to {a.dest}; provenance: {json.dumps(info)}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

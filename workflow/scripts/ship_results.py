@@ -79,6 +79,7 @@ def main(argv=None) -> int:
     p.add_argument("--scale", default="verify")
     p.add_argument("--command", default="bash workflow/setup.sh && .venv/bin/snakemake --cores 2 --config scale=verify")
     p.add_argument("--wall-s", type=float, required=True, help="wall-clock seconds of the command")
+    p.add_argument("--trained-commit", help="the commit the runs trained at, if the exhibits were built at a later one")
     a = p.parse_args(argv)
     for sub in ("figures", "tables"):
         if not (a.results / sub).is_dir():
@@ -88,7 +89,8 @@ def main(argv=None) -> int:
     info = {
         "scale": a.scale,
         "command": a.command,
-        "commit": git_commit(repo),
+        "commit": git_commit(repo),  # the exhibits' (and, unless trained_commit says otherwise, the runs')
+        "trained_commit": a.trained_commit or git_commit(repo),
         "machine": {"cpu": cpu_model(), "cores": os.cpu_count(), "system": platform.platform()},
         "wall_seconds": round(a.wall_s),
         **cost(a.dest / "tables"),

@@ -2,6 +2,7 @@
 
 python -m td3core train --method td3 --seed 0 --out DIR [--tau X] [--policy-delay D] ...
 python -m td3core train --method td3 --seeds 0-9 --out DIR/seed{seed} ...   # a group: 10 runs, one process
+python -m td3core train --env-id Hopper-v5 ...   # any gymnasium MuJoCo task (default Reacher-v5)
 python -m td3core presets            # every method's resolved hyper-parameters, as JSON
 python -m td3core render ...          # scene image and policy filmstrip (td3core.render)
 """
@@ -16,7 +17,7 @@ from pathlib import Path
 from td3core.config import FIELDS, METHODS, ConfigError, field_docs, parse_seeds, read_config_file, resolve
 
 # Hyper-parameters settable on the command line; the flag is the field name with dashes.
-HYPER_FLAGS = [f for f in FIELDS if f not in ("method", "seed", "env_id")]
+HYPER_FLAGS = [f for f in FIELDS if f not in ("method", "seed")]
 
 
 def _train_parser() -> argparse.ArgumentParser:

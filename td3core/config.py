@@ -27,11 +27,11 @@ class TD3Config:
     seed: int = 0
     """Seeds torch, numpy and the training environment; the evaluation environment gets seed + 100."""
     env_id: str = "Reacher-v5"
-    """Gymnasium MuJoCo task."""
+    """Gymnasium MuJoCo task (any id gymnasium registers, e.g. Hopper-v5); its protocol defaults: TASK_DEFAULTS."""
     total_steps: int = 1_000_000
     """Environment steps of training."""
     start_steps: int = 1000
-    """Uniform random actions before the policy acts and updates begin (the authors' 1e3 on Reacher)."""
+    """Uniform random actions before the policy acts and updates begin (per task: TASK_DEFAULTS)."""
     eval_every: int = 5000
     """Evaluate every this many steps (and once before training)."""
     eval_episodes: int = 10
@@ -111,6 +111,19 @@ METHODS: dict[str, dict[str, Any]] = {
         "batch_size": 64,
     },
 }
+
+
+# The TD3 authors' protocol differs by task (their run_experiments.sh): 1e3 uniform random start
+# steps on Reacher and the inverted pendulums, 25e3 on every other (locomotion) task. Applied over
+# the TD3 defaults, under the method preset and any explicit setting (--start-steps still wins).
+SHORT_START_TASKS = ("Reacher", "InvertedPendulum", "InvertedDoublePendulum")
+LOCOMOTION_START_STEPS = 25_000
+
+
+def task_defaults(env_id: str) -> dict[str, Any]:
+    """The protocol settings of one task: {'start_steps': ...}."""
+    family = env_id.split("-v")[0]
+    return {"start_steps": 1000 if family in SHORT_START_TASKS else LOCOMOTION_START_STEPS}
 
 
 def _coerce(name: str, value: Any) -> Any:
@@ -245,12 +258,13 @@ def read_config_file(path: str | Path) -> dict[str, Any]:
 
 
 def resolve(method: str = "td3", overrides: dict[str, Any] | None = None) -> TD3Config:
-    """The method's preset, then the overrides (from a file or the command line), validated."""
+    """The task's protocol defaults, the method's preset, then the overrides (file or command line), validated."""
     overrides = dict(overrides or {})
     method = overrides.pop("method", method)
     if method not in METHODS:
         raise ConfigError(f"method: unknown method {method!r}; choose one of {', '.join(METHODS)}")
-    values: dict[str, Any] = {"method": method, **METHODS[method]}
+    env_id = str(overrides.get("env_id") or FIELDS["env_id"].default)
+    values: dict[str, Any] = {"method": method, **task_defaults(env_id), **METHODS[method]}
     for name, value in overrides.items():
         if name not in FIELDS:
             raise ConfigError(f"{name}: unknown hyper-parameter")

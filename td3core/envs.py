@@ -22,7 +22,13 @@ class Env:
     """One MuJoCo task with explicit termination, truncation and state access."""
 
     def __init__(self, env_id: str = "Reacher-v5", **kwargs):
-        wrapped = gym.make(env_id, disable_env_checker=True, **kwargs)
+        try:
+            wrapped = gym.make(env_id, disable_env_checker=True, **kwargs)
+        except gym.error.Error as e:
+            raise ValueError(f"env_id: {env_id!r} is not a gymnasium task ({e})") from None
+        if not hasattr(wrapped.unwrapped, "model") or wrapped.spec.max_episode_steps is None:
+            raise ValueError(f"env_id: {env_id!r} is not a MuJoCo task with a time limit (td3core steps MuJoCo tasks)")
+        self.env_id = env_id
         self.max_episode_steps = wrapped.spec.max_episode_steps
         self.env = wrapped.unwrapped
         self.model = self.env.model
@@ -34,7 +40,8 @@ class Env:
         # Reacher's step done here with the same MuJoCo calls and formulas as ReacherEnv.step, without
         # its per-call Python (name lookups, info dict): 75 -> 30 us. tests/test_env_buffer.py checks
         # observations and rewards equal gymnasium's bit for bit. Other tasks go through gymnasium.
-        self._fast_reacher = type(self.env).__name__ == "ReacherEnv" and self.env.render_mode is None
+        self.is_reacher = type(self.env).__name__ == "ReacherEnv"
+        self._fast_reacher = self.is_reacher and self.env.render_mode is None
         if self._fast_reacher:
             self._tip, self._target = self.model.body("fingertip").id, self.model.body("target").id
             self._w_dist, self._w_ctrl = self.env._reward_dist_weight, self.env._reward_control_weight
@@ -120,6 +127,8 @@ class LockstepReacher:
         )
         self.qpos0 = self.model.qpos0.copy()  # joint reference positions (the target's slides have ref != 0)
         self.state = np.zeros((n, mujoco.mj_stateSize(self.model, _PHYSICS)))
+        self.w_dist, self.ctrl_weight = env.env._reward_dist_weight, env.env._reward_control_weight
+        self.steps_taken = 0  # copy-steps simulated so far
 
     def restore(self, qpos: np.ndarray, qvel: np.ndarray) -> None:
         """Put copy i into the state (qpos[i], qvel[i]), as `MujocoEnv.set_state` does."""
@@ -135,8 +144,9 @@ class LockstepReacher:
         tip_y = self.base[1] + self.link1 * np.sin(a1) + self.link2 * np.sin(a12)
         return np.stack([tip_x - (self.target[0] + q[:, 2]), tip_y - (self.target[1] + q[:, 3])], axis=1)
 
-    def step(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Apply actions (n, act_dim) for one environment step; return observations and rewards."""
+    def step(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Apply actions (n, act_dim) for one environment step; observations, rewards, terminated (never)."""
+        self.steps_taken += self.n
         control = np.repeat(np.asarray(actions, np.float64)[:, None, :], self.frame_skip, axis=1)
         states, _ = rollout.rollout(self.model, self.data, self.state, control)
         self.state[:] = states[:, -1]
@@ -144,5 +154,37 @@ class LockstepReacher:
         qvel = self.state[:, 1 + self.nq : 1 + self.nq + self.nv]
         vec = self.fingertip_minus_target(qpos)
         obs = np.concatenate([np.cos(qpos[:, :2]), np.sin(qpos[:, :2]), qpos[:, 2:], qvel[:, :2], vec], axis=1)
-        reward = -np.linalg.norm(vec, axis=1) - np.square(actions).sum(axis=1)
-        return obs, reward
+        reward = -np.linalg.norm(vec, axis=1) * self.w_dist - np.square(actions).sum(axis=1) * self.ctrl_weight
+        return obs, reward, np.zeros(self.n, bool)
+
+
+class LockstepTask:
+    """n copies of any gymnasium MuJoCo task for Monte Carlo rollouts, each stepped by the task's own
+    `step`: its reward and its termination (Hopper and Walker2d end when they fall). A copy that has
+    terminated is not stepped again and returns reward 0. Python-bound (one `step` per copy); Reacher
+    has the C-batched LockstepReacher.
+    """
+
+    def __init__(self, env: Env, n: int):
+        self.envs = [gym.make(env.env_id, disable_env_checker=True).unwrapped for _ in range(n)]
+        self.n, self.obs_dim = n, env.obs_dim
+        self.alive = np.ones(n, bool)
+        self.steps_taken = 0  # copy-steps simulated so far (the cost: benchmarks/value_measurement.py)
+        # The task's control cost per unit |a|^2 (NaN where the task has no such weight).
+        self.ctrl_weight = float(getattr(env.env, "_ctrl_cost_weight", np.nan))
+
+    def restore(self, qpos: np.ndarray, qvel: np.ndarray) -> None:
+        """Put copy i into the state (qpos[i], qvel[i]) (`MujocoEnv.set_state`); every copy is alive again."""
+        for e, p, v in zip(self.envs, qpos, qvel):
+            e.set_state(p, v)
+        self.alive[:] = True
+
+    def step(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """One step of every live copy; observations, rewards (0 once terminated), terminated (ever)."""
+        obs, reward = np.zeros((self.n, self.obs_dim)), np.zeros(self.n)
+        live = np.flatnonzero(self.alive)
+        for i in live:
+            obs[i], reward[i], terminated, _, _ = self.envs[i].step(np.asarray(actions[i], np.float64))
+            self.alive[i] = not terminated
+        self.steps_taken += len(live)
+        return obs, reward, ~self.alive

@@ -27,7 +27,7 @@ import torch
 
 from td3core import backprop
 from td3core.buffer import ReplayBuffer
-from td3core.envs import Env, LockstepReacher
+from td3core.envs import Env, LockstepReacher, LockstepTask
 
 KINDS = ("estimate_q1", "estimate_min", "estimate_q1_paired", "estimate_min_paired", "true_value", "true_value_episode")
 # Measured at a run's final measurement only (each is another set of rollouts).
@@ -67,7 +67,7 @@ def stacked_policy(agent):
 
 @torch.no_grad()
 def discounted_returns(
-    sim: LockstepReacher,
+    sim: LockstepReacher | LockstepTask,
     actor,
     qpos,
     qvel,
@@ -82,20 +82,24 @@ def discounted_returns(
 ) -> Returns:
     """Rollout i starts in (qpos[i], qvel[i]) at episode step t0[i], takes first_action[i], then follows `actor`.
 
-    The time-limit cut keeps the episode's remaining episode_steps - t0[i] rewards. With `noise`
-    (horizon, n, act_dim), the policy's action at step k is clip(actor(s) + noise[k], +-max_action).
+    The time-limit cut keeps the episode's remaining episode_steps - t0[i] rewards; a true
+    termination ends the rollout (the reward of its last step counts). With `noise` (horizon, n,
+    act_dim), the policy's action at step k is clip(actor(s) + noise[k], +-max_action).
     """
     sim.restore(qpos, qvel)
     remaining = episode_steps - np.asarray(t0)
     full, episode, control = np.zeros(sim.n), np.zeros(sim.n), np.zeros(sim.n)
     action = np.asarray(first_action, dtype=np.float64)
-    weight = 1.0
+    weight, alive = 1.0, np.ones(sim.n, bool)
     for k in range(horizon):
-        obs, reward = sim.step(action)
+        obs, reward, terminated = sim.step(action)
         full += weight * reward
         episode += np.where(k < remaining, weight * reward, 0.0)
-        control -= weight * np.square(action).sum(axis=1)  # Reacher-v5's control cost (weight 1)
+        control -= np.where(alive, weight * sim.ctrl_weight * np.square(action).sum(axis=1), 0.0)
+        alive &= ~terminated
         weight *= discount
+        if not alive.any():
+            break
         if k + 1 < horizon:
             action = actor(torch.as_tensor(obs, dtype=torch.float32, device=device)).double().cpu().numpy()
             np.nan_to_num(action, copy=False)  # a diverged member's rollouts must not break the simulator
@@ -114,14 +118,17 @@ def smoothing_noise(rngs: list[np.random.Generator], n: int, horizon: int, act_d
 class ValueMeter:
     """Measures estimate and true value of every member; the lock-step simulators are made once and reused.
 
-    All members' rollouts run as one lock-step batch (K * n simulator copies, one batched policy
-    forward per time step), so a group pays the Python and dispatch cost of one measurement.
+    On Reacher all members' rollouts run as one lock-step batch (K * n simulator copies in C, one
+    batched policy forward per time step), so a group pays the Python and dispatch cost of one
+    measurement. Any other task steps n copies of its gymnasium environment (its own reward and
+    termination), member after member, each with its own actor.
     """
 
     def __init__(self, env: Env, members: int, n_rollouts: int):
         self.env = env
         self.members, self.n = members, n_rollouts
-        self.sim = LockstepReacher(env, members * n_rollouts)
+        self.lockstep = env.is_reacher
+        self.sim = LockstepReacher(env, members * n_rollouts) if self.lockstep else LockstepTask(env, n_rollouts)
 
     def measure(
         self, agent, buffer: ReplayBuffer, cfg, rngs: list[np.random.Generator], final: bool = False
@@ -135,14 +142,11 @@ class ValueMeter:
         flat = lambda x: x[rows, pairs].reshape(self.members * self.n, *x.shape[2:])  # noqa: E731
         per_member = lambda x: x.reshape(self.members, -1).mean(axis=1)  # noqa: E731
 
-        def rollouts(noise=None) -> Returns:
-            r = discounted_returns(
+        def run(policy, starts, noise) -> Returns:
+            return discounted_returns(
                 self.sim,
-                stacked_policy(agent),
-                flat(buffer.qpos),
-                flat(buffer.qvel),
-                flat(buffer.action),
-                flat(buffer.t),
+                policy,
+                *starts,
                 cfg.discount,
                 cfg.true_value_horizon,
                 self.env.max_episode_steps,
@@ -150,6 +154,18 @@ class ValueMeter:
                 noise,
                 self.env.max_action,
             )
+
+        def rollouts(noise=None) -> Returns:
+            starts = [flat(buffer.qpos), flat(buffer.qvel), flat(buffer.action), flat(buffer.t)]
+            if self.lockstep:
+                r = run(stacked_policy(agent), starts, noise)
+            else:
+                parts = []
+                for k in range(self.members):
+                    mine = slice(k * self.n, (k + 1) * self.n)
+                    actor = agent.member_actor(k)
+                    parts.append(run(actor, [s[mine] for s in starts], None if noise is None else noise[:, mine]))
+                r = Returns(*(np.concatenate(x) for x in zip(*parts)))
             return Returns(*(per_member(x) for x in r))
 
         plain = rollouts()

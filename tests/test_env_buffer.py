@@ -104,7 +104,8 @@ def test_lockstep_rollout_matches_a_fresh_environment_stepped_from_that_state():
     for _ in range(50):
         a = rng.uniform(-1, 1, 2)
         obs, r, _, _ = fresh.step(a)
-        obs_b, r_b = sim.step(np.tile(a, (4, 1)))
+        obs_b, r_b, terminated = sim.step(np.tile(a, (4, 1)))
+        assert not terminated.any()
         # Joint angles, target and velocities agree to 1e-6; the fingertip vector to the RK4
         # last-stage difference described in LockstepReacher (so a looser bound there).
         np.testing.assert_allclose(obs_b[:, :8], np.tile(obs[:8], (4, 1)), atol=1e-5)

@@ -1,7 +1,11 @@
-"""Pictures of Reacher-v5 with MuJoCo's own offscreen renderer: the scene, and a trained policy.
+"""Pictures of a MuJoCo task with MuJoCo's own offscreen renderer: the scene, and a trained policy.
 
     python -m td3core render --out-scene scene.png --actor RUN/actor.pt \
-        --out-filmstrip strip.png [--gif reach.gif] [--seed S] [--frames N]
+        --out-filmstrip strip.png [--gif reach.gif] [--seed S] [--frames N] [--env-id ID]
+
+The task is the run's (config.env_id in the run.json beside actor.pt), else --env-id (default
+Reacher-v5). Reacher is filmed from above with the fingertip's distance to the target; any other
+task with a camera tracking its root body and the return so far.
 
 Without a display, pick an offscreen OpenGL backend with MUJOCO_GL: `egl` (Debian packages
 libegl1 + libegl-mesa0, software rendering through Mesa's llvmpipe when there is no GPU) or
@@ -28,7 +32,17 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0, help="episode seed (target position), default 0")
     p.add_argument("--frames", type=int, default=8, help="frames in the filmstrip, default 8")
     p.add_argument("--size", type=int, default=320, help="frame width and height in pixels")
+    p.add_argument("--env-id", default=None, help="the task when no run.json names it (default Reacher-v5)")
     return p
+
+
+def _run_config(actor_path: Path | None) -> dict:
+    run_json = actor_path.parent / "run.json" if actor_path else None
+    return json.loads(run_json.read_text())["config"] if run_json and run_json.exists() else {}
+
+
+# GIF frames at most: a 1000-step locomotion episode is subsampled to keep the file small.
+GIF_FRAMES = 200
 
 
 def _camera(mujoco, elevation: float, distance: float = 0.62):
@@ -41,15 +55,25 @@ def _camera(mujoco, elevation: float, distance: float = 0.62):
     return cam
 
 
+def _tracking_camera(mujoco, env):
+    """A side view following the task's root body (a walker's torso) at the task's own default
+    distance and elevation (gymnasium's default_cam_config)."""
+    config = getattr(getattr(env.env, "mujoco_renderer", None), "default_cam_config", None) or {}
+    cam = mujoco.MjvCamera()
+    cam.type = mujoco.mjtCamera.mjCAMERA_TRACKING
+    cam.trackbodyid = 1
+    cam.distance = float(config.get("distance", 0.4 * env.model.stat.extent))
+    cam.azimuth = 90.0
+    cam.elevation = float(config.get("elevation", -20.0))
+    return cam
+
+
 def _load_actor(actor_path: Path, obs_dim: int, act_dim: int, max_action: float):
     import torch
 
     from td3core.networks import Actor
 
-    run_json = actor_path.parent / "run.json"
-    hidden = (256, 256)
-    if run_json.exists():
-        hidden = tuple(int(h) for h in json.loads(run_json.read_text())["config"]["hidden"])
+    hidden = tuple(int(h) for h in _run_config(actor_path).get("hidden", (256, 256)))
     actor = Actor(obs_dim, act_dim, hidden, max_action)
     actor.load_state_dict(torch.load(actor_path, weights_only=True, map_location="cpu"))
     actor.eval()
@@ -82,8 +106,17 @@ def main(argv: list[str] | None = None) -> int:
 
     from td3core.envs import Env
 
-    env = Env("Reacher-v5")
-    # The arena is 0.4 x 0.4 m; enlarge the offscreen buffer if asked for big frames.
+    run_env = _run_config(args.actor).get("env_id")
+    if run_env and args.env_id and run_env != args.env_id:
+        print(f"error: env-id: {args.env_id!r}, but the actor's run trained on {run_env!r}", file=sys.stderr)
+        return 2
+    try:
+        env = Env(run_env or args.env_id or "Reacher-v5")
+    except ValueError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    reacher = env.is_reacher
+    # The Reacher arena is 0.4 x 0.4 m; enlarge the offscreen buffer if asked for big frames.
     env.model.vis.global_.offwidth = max(env.model.vis.global_.offwidth, args.size)
     env.model.vis.global_.offheight = max(env.model.vis.global_.offheight, args.size)
     renderer = mujoco.Renderer(env.model, args.size, args.size)
@@ -94,21 +127,25 @@ def main(argv: list[str] | None = None) -> int:
 
     obs = env.reset(seed=args.seed)
     args.out_scene.parent.mkdir(parents=True, exist_ok=True)
-    frame(_camera(mujoco, elevation=-50.0, distance=1.0)).save(args.out_scene)
+    scene = _camera(mujoco, elevation=-50.0, distance=1.0) if reacher else _tracking_camera(mujoco, env)
+    frame(scene).save(args.out_scene)
     print(f"scene -> {args.out_scene}")
 
     if args.actor:
         actor, torch = _load_actor(args.actor, env.obs_dim, env.act_dim, env.max_action)
-        top = _camera(mujoco, elevation=-90.0, distance=0.8)
+        top = _camera(mujoco, elevation=-90.0, distance=0.8) if reacher else _tracking_camera(mujoco, env)
         frames, texts = [], []
 
         def distance() -> float:
             tip = env.env.get_body_com("fingertip") - env.env.get_body_com("target")
             return float(np.linalg.norm(tip[:2]))
 
+        def caption() -> str:
+            return f"t={t} d={distance():.3f}" if reacher else f"t={t} return={ret:.1f}"
+
         ret, t = 0.0, 0
         frames.append(frame(top))
-        texts.append(f"t={t} d={distance():.3f}")
+        texts.append(caption())
         done = False
         while not done:
             with torch.no_grad():
@@ -118,8 +155,9 @@ def main(argv: list[str] | None = None) -> int:
             t += 1
             done = terminated or truncated
             frames.append(frame(top))
-            texts.append(f"t={t} d={distance():.3f}")
-        print(f"episode: {t} steps, return {ret:.2f}, final distance {distance():.3f} m")
+            texts.append(caption())
+        end = f", final distance {distance():.3f} m" if reacher else (", fell" if terminated else "")
+        print(f"episode: {t} steps, return {ret:.2f}{end}")
         if args.out_filmstrip:
             picks = np.unique(np.linspace(0, len(frames) - 1, args.frames).round().astype(int))
             strip = Image.new("RGB", (args.size * len(picks), args.size), "white")
@@ -129,7 +167,8 @@ def main(argv: list[str] | None = None) -> int:
             strip.save(args.out_filmstrip)
             print(f"filmstrip ({len(picks)} frames) -> {args.out_filmstrip}")
         if args.gif:
-            annotated = [_annotate(f, s) for f, s in zip(frames, texts)]
+            every = -(-len(frames) // GIF_FRAMES)  # ceil: Reacher's 51 frames all stay
+            annotated = [_annotate(f, s) for f, s in list(zip(frames, texts))[::every]]
             args.gif.parent.mkdir(parents=True, exist_ok=True)
             annotated[0].save(args.gif, save_all=True, append_images=annotated[1:], duration=80, loop=0)
             print(f"gif ({len(annotated)} frames) -> {args.gif}")

@@ -2,6 +2,8 @@
 training loop, and true-value rollouts that follow the task's own reward and termination."""
 
 import json
+import subprocess
+import sys
 
 import gymnasium as gym
 import numpy as np
@@ -127,18 +129,40 @@ def test_task_rollouts_equal_stepping_gymnasium_reward_for_reward(noisy):
     assert fell >= 1, "the untrained policy should make Hopper fall within the horizon"
 
 
-def test_a_hopper_run_measures_its_values_through_the_training_loop(tmp_path):
-    out = tmp_path / "hopper"
+@pytest.fixture(scope="module")
+def hopper_run(tmp_path_factory):
+    """Two tiny Hopper-v5 runs in one group, measuring their values."""
+    out = tmp_path_factory.mktemp("hopper")
     args = ["--env-id", "Hopper-v5", "--seeds", "0-1", "--total-steps", "600", "--start-steps", "300"]
     args += ["--measure-every", "300", "--value-states", "100", "--true-value-rollouts", "8"]
     args += ["--true-value-horizon", "60"]
     train_cli(str(out) + "/seed{seed}", *args)
+    return out
+
+
+def test_a_hopper_run_measures_its_values_through_the_training_loop(hopper_run):
     for seed in (0, 1):
-        info = json.loads((out / f"seed{seed}" / "run.json").read_text())
+        info = json.loads((hopper_run / f"seed{seed}" / "run.json").read_text())
         assert info["config"]["env_id"] == "Hopper-v5" and info["config"]["start_steps"] == 300
-        v = pd.read_csv(out / f"seed{seed}" / "values.csv")
+        v = pd.read_csv(hopper_run / f"seed{seed}" / "values.csv")
         final = v[v["step"] == 600].set_index("kind")["value"]
         assert {"true_value", "estimate_min_paired", "true_value_smoothed", "true_value_ctrl"} <= set(final.index)
         assert np.isfinite(final).all()
         # Hopper's reward is +1 per healthy step plus forward speed minus control: a short positive value.
         assert 0 < final["true_value"] < 60
+
+
+def test_rendering_films_the_runs_own_task(hopper_run, tmp_path):
+    from PIL import Image
+
+    actor = hopper_run / "seed0" / "actor.pt"
+    cmd = [sys.executable, "-m", "td3core", "render", "--actor", str(actor), "--frames", "4", "--size", "96"]
+    cmd += ["--out-scene", str(tmp_path / "scene.png"), "--out-filmstrip", str(tmp_path / "strip.png")]
+    p = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    assert p.returncode == 0, p.stderr
+    assert "episode:" in p.stdout and "final distance" not in p.stdout  # Hopper's caption, not Reacher's
+    with Image.open(tmp_path / "strip.png") as im:
+        assert im.size == (4 * 96, 96)
+        assert len(np.unique(np.asarray(im.convert("L")))) > 10  # a picture, not a blank frame
+    p = subprocess.run([*cmd, "--env-id", "Walker2d-v5"], capture_output=True, text=True, timeout=300)
+    assert p.returncode != 0 and "trained on 'Hopper-v5'" in p.stderr

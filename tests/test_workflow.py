@@ -296,12 +296,72 @@ def test_verify_dry_run_plans_ten_seeds_of_every_table3_method(tmp_path):
     assert "--total-steps 30000" in out and "--precision bf16" in out
 
 
+def dry_run_jobs(out: str) -> dict:
+    """{output file of a job: its shell command or rule} from a dry run with printshellcmds."""
+    jobs = {}
+    for block in out.split("\n\n"):
+        outputs = re.search(r"^\s+output: (.+)$", block, flags=re.M)
+        command = re.search(r"^Shell command: (python -m td3core .+)$", block, flags=re.M)
+        rule = re.search(r"^(?:local)?rule (\w+):", block, flags=re.M)
+        if outputs and rule:
+            for f in outputs.group(1).split(", "):
+                jobs[f.removesuffix(" (update)")] = command.group(1) if command else rule.group(1)
+    return jobs
+
+
+def test_a_task_added_to_experiments_adds_its_runs_and_exhibits_and_changes_nothing_of_reacher(tmp_path):
+    """envs: [Reacher-v5] (the default) plans exactly the jobs it planned before tasks were a dimension;
+    adding Hopper-v5 and Walker2d-v5 adds their runs and exhibits under their own folders."""
+    _, plain = snakemake("-n", "--config", "scale=quick", workdir=tmp_path / "plain")
+    overlay = tmp_path / "tasks.yaml"
+    envs = {"envs": ["Reacher-v5", "Hopper-v5", "Walker2d-v5"]}
+    overlay.write_text(yaml.safe_dump({"experiments": {"learning_curve": envs, "overestimation": envs}}))
+    config = ["--configfile", str(REPO / "config.yaml"), str(overlay), "--config", "scale=quick"]
+    _, tasks = snakemake("-n", *config, workdir=tmp_path / "tasks")
+    before, after = dry_run_jobs(plain), dry_run_jobs(tasks)
+    assert sum(c.startswith("python -m td3core train") for c in before.values()) > 100  # the parse found them
+    assert all("Hopper" not in f and "Walker" not in f for f in before)
+    assert all("--env-id" not in c for c in before.values())
+    # Every job of before is planned again, with the same command.
+    assert {f: c for f, c in after.items() if f in before} == before
+    new = set(after) - set(before)
+    assert new and all("/Hopper-v5/" in f or "/Walker2d-v5/" in f for f in new), sorted(new)[:5]
+    for task in ("Hopper-v5", "Walker2d-v5"):
+        runs = [c for f, c in after.items() if f.startswith(f"results/runs/{task}/") and f.endswith("run.json")]
+        assert runs and all(f"--env-id {task}" in c for c in runs)
+        for exhibit in ("fig7_learning_curve.png", "fig3_overestimation.png", "fig1_filmstrip.png"):
+            assert f"results/figures/{task}/{exhibit}" in after
+        assert f"results/tables/{task}/value_findings.md" in after
+        assert f"results/figures/{task}/fig8_ablations.png" not in after  # not an experiment of the task
+    hopper = [f for f in new if f.startswith("results/runs/Hopper-v5/") and f.endswith("/run.json")]
+    assert len(hopper) == 2 * 3  # td3 (learning curve and Figure 3 share it) and ourddpg, 3 seeds each
+
+
+@pytest.mark.slow
+def test_a_hopper_experiment_runs_end_to_end_with_its_own_titles_and_no_reacher_curves(tmp_path):
+    import plotting
+
+    overlay = tmp_path / "hopper.yaml"
+    overlay.write_text(yaml.safe_dump({"experiments": {"learning_curve": {"envs": ["Reacher-v5", "Hopper-v5"]}}}))
+    config = ["--configfile", str(REPO / "config.yaml"), str(overlay), "--config", "scale=smoke"]
+    targets = [f"results/figures/Hopper-v5/{f}" for f in ("fig7_learning_curve.png", "fig1_filmstrip.png")]
+    snakemake("--cores", "2", *config, "--", *targets, workdir=tmp_path / "wd")
+    wd = tmp_path / "wd"
+    drawn = plotting.read_drawn(wd / targets[0])
+    assert drawn[0]["title"] == "Learning curve of TD3 on Hopper-v5"
+    assert not [e for e in drawn[0]["legend"] if "published" in e]  # Reacher's published curves stay off
+    ev = pd.read_csv(wd / "results/tables/Hopper-v5/learning_curve_evaluations.csv")
+    assert set(ev["env"]) == {"Hopper-v5"} and ev["seed"].nunique() == 2
+    assert not (wd / "results/runs/td3").exists()  # nothing of Reacher was asked for, nothing trained
+
+
 @pytest.mark.parametrize(
     "bad, needle",
     [
         ({"colour": "red"}, "colour"),
         ({"experiments": {"ablations": {"seeds": {"paper": "ten"}}}}, "experiments.ablations.seeds.paper"),
         ({"experiments": {"ablations": {"methods": ["td3", "td4"]}}}, "unknown method 'td4'"),
+        ({"experiments": {"ablations": {"envs": ["Hoper-v5"]}}}, "experiments.ablations.envs[0]: unknown task 'Hoper-v5'"),
     ],
 )
 def test_invalid_config_stops_before_any_job(tmp_path, bad, needle):

@@ -16,11 +16,11 @@ if TABLES_FROM:
     # docs/results/verify/tables: every exhibit rebuilds from them and nothing trains.
     rule shipped_tables:
         input:
-            os.path.join(TABLES_FROM, "{experiment}_{kind}.csv"),
+            os.path.join(TABLES_FROM, "{envdir}{experiment}_{kind}.csv"),
         output:
-            "results/tables/{experiment}_{kind}.csv",
+            "results/tables/{envdir}{experiment}_{kind}.csv",
         log:
-            "results/logs/aggregate/{experiment}_{kind}.log",
+            "results/logs/aggregate/{envdir}{experiment}_{kind}.log",
         wildcard_constraints:
             kind="evaluations|values|runs",
         shell:
@@ -33,17 +33,17 @@ else:
 
     rule aggregate:
         input:
-            lambda wildcards: member_files(wildcards.experiment),
+            lambda wildcards: member_files(wildcards.experiment, env_of(wildcards)),
         output:
-            evaluations="results/tables/{experiment}_evaluations.csv",
-            values="results/tables/{experiment}_values.csv",
-            runs="results/tables/{experiment}_runs.csv",
+            evaluations="results/tables/{envdir}{experiment}_evaluations.csv",
+            values="results/tables/{envdir}{experiment}_values.csv",
+            runs="results/tables/{envdir}{experiment}_runs.csv",
         log:
-            "results/logs/aggregate/{experiment}.log",
+            "results/logs/aggregate/{envdir}{experiment}.log",
         conda:
             "../envs/td3.yaml"
         params:
             # The experiment's cells: method as the figure names it, and the run serving it.
-            members=lambda wildcards: [m.row() for m in MEMBERS[wildcards.experiment]],
+            members=lambda wildcards: [m.row() for m in MEMBERS[wildcards.experiment] if m.env == env_of(wildcards)],
         script:
             "../scripts/aggregate_runs.py"

@@ -1,6 +1,7 @@
 # Shared helpers: config validation, the experiment grid and the list of final targets.
 import glob
 import os
+import re
 import shlex
 import sys
 
@@ -53,20 +54,43 @@ TABLE_CODE = [os.path.join(SCRIPTS, f) for f in ("studystats.py", "comparison_ta
 REFERENCE_DIR = os.path.join(REPO, "workflow", "resources", "reference")
 REFERENCE_CSVS = sorted(glob.glob(os.path.join(REFERENCE_DIR, "*.csv")))
 
+# Tasks: every table and exhibit rule has an {envdir} wildcard, '' for the study's task (today's
+# paths) and 'Hopper-v5/' for another (study_grid.envdir); TASKS are those of any experiment.
+TASKS = sorted({env for name in MEMBERS for env in study_grid.experiment_envs(config, name)})
 
-def enabled(experiment):
-    """Whether `rule all` builds this experiment (of any kind) and its exhibits."""
-    return experiment in study_grid.experiment_names(config)
+
+wildcard_constraints:
+    envdir="(" + "|".join(re.escape(study_grid.envdir(env)) for env in TASKS) + ")",
 
 
-def member_files(experiment, files=("evaluations.csv", "values.csv", "run.json")):
-    """The run files an experiment's aggregation reads (only its own runs: targeted rebuilds)."""
-    runs = dict.fromkeys(m.run for m in MEMBERS[experiment])
+def env_of(wildcards):
+    """The task of a job whose outputs carry {envdir}."""
+    return study_grid.env_of_dir(wildcards.envdir)
+
+
+def enabled(experiment, env=None):
+    """Whether `rule all` builds this experiment (of any kind) and its exhibits (on task env)."""
+    if experiment not in study_grid.experiment_names(config):
+        return False
+    return env is None or env in study_grid.experiment_envs(config, experiment)
+
+
+def member_files(experiment, env, files=("evaluations.csv", "values.csv", "run.json")):
+    """The run files an experiment's aggregation on one task reads (only its own runs: targeted rebuilds)."""
+    runs = dict.fromkeys(m.run for m in MEMBERS[experiment] if m.env == env)
     return [f"{run.dir}/{f}" for run in runs for f in files]
 
 
-def tables(experiment):
-    return {kind: f"results/tables/{experiment}_{kind}.csv" for kind in ("evaluations", "values", "runs")}
+def tables(experiment, env=None):
+    """An experiment's tidy tables on task env (default: the job's {envdir} wildcard)."""
+    folder = "{envdir}" if env is None else study_grid.envdir(env)
+    return {kind: f"results/tables/{folder}{experiment}_{kind}.csv" for kind in ("evaluations", "values", "runs")}
+
+
+def references_for(env):
+    """The published curves of one task (any version of it: Reacher-v1 and -v2 for Reacher-v5)."""
+    family = env.split("-v")[0].lower()
+    return [f for f in REFERENCE_CSVS if f"_{family}_v" in os.path.basename(f)]
 
 
 def train_runtime_min(group):
@@ -83,23 +107,24 @@ def train_mem_mb(group):
     return 1500 + len(group.runs) * (100 + steps * 164 // 2**20)
 
 
+# Exhibit files as templates of {envdir} (expanded per task by final_targets).
 def figure_files(name):
-    return [f"results/figures/{name}.{ext}" for ext in ("png", "pdf")]
+    return [f"results/figures/{{envdir}}{name}.{ext}" for ext in ("png", "pdf")]
 
 
 def table_files(name):
-    return [f"results/tables/{name}.{ext}" for ext in ("csv", "md")]
+    return [f"results/tables/{{envdir}}{name}.{ext}" for ext in ("csv", "md")]
 
 
 # Figure 1: rendered from a run's actor (not from tables).
-RENDER_FILES = [f"results/figures/{f}" for f in ("fig1_scene.png", "fig1_filmstrip.png", "fig1_reach.gif")]
+RENDER_FILES = [f"results/figures/{{envdir}}{f}" for f in ("fig1_scene.png", "fig1_filmstrip.png", "fig1_reach.gif")]
 # Every exhibit: its files, and the experiments it shows (built when any of them is enabled).
 EXHIBITS = [
     (figure_files("fig7_learning_curve"), ["learning_curve"]),
     (figure_files("fig8_ablations"), ["ablations"]),
     (figure_files("fig9_ddpg"), ["ddpg_baseline"]),
     (figure_files("fig6_policy_delay"), ["policy_delay"]),
-    (figure_files("poi_pairwise") + ["results/tables/poi_pairwise.csv"], ["returns_table"]),
+    (figure_files("poi_pairwise") + ["results/tables/{envdir}poi_pairwise.csv"], ["returns_table"]),
     (table_files("table3_returns") + table_files("table3_extended"), ["returns_table"]),
     (table_files("reference_comparison"), ["returns_table"]),
     (table_files("table1_hyperparameters") + table_files("table2_architecture"), ["returns_table"]),
@@ -119,13 +144,24 @@ def final_targets():
     The run files are targets too: snakemake does not rebuild a deleted intermediate file while
     everything downstream is up to date, so a deleted run would otherwise never be retrained.
     """
-    if TABLES_FROM:  # no runs: neither their files nor the renders of their actors
-        exhibits = [(files, exps) for files, exps in EXHIBITS if files != RENDER_FILES]
-        return [f for files, exps in exhibits if any(map(enabled, exps)) for f in files]
+    exhibits = [
+        f.format(envdir=study_grid.envdir(env))
+        for files, exps in EXHIBITS
+        if not (TABLES_FROM and files == RENDER_FILES)  # no runs: no actors to film
+        for env in TASKS
+        if any(enabled(e, env) for e in exps)
+        for f in files
+    ]
+    if TABLES_FROM:  # nothing trains: the exhibits alone
+        return exhibits
     targets = [f for group in GROUPS for f in group.files()]
-    targets += [f for e in study_grid.experiment_names(config) for f in tables(e).values()]
-    targets += [f for files, exps in EXHIBITS if any(map(enabled, exps)) for f in files]
-    return targets
+    targets += [
+        f
+        for e in study_grid.experiment_names(config)
+        for env in study_grid.experiment_envs(config, e)
+        for f in tables(e, env).values()
+    ]
+    return targets + exhibits
 
 
 def announce_cost():
@@ -152,10 +188,12 @@ def group_params(group):
     }
 
 
-def train_extra_args():
-    """Scale settings other than eval/measure period, as CLI options (None = preset default)."""
+def train_extra_args(group):
+    """Scale settings other than eval/measure period, as CLI options (None = preset default), and the
+    task unless it is the study's (so that the study's commands stay as they were)."""
     m = SETTINGS["measurement"]
     opts = {
+        "--env-id": None if group.env == study_grid.DEFAULT_ENV else group.env,
         "--precision": SETTINGS["precision"],
         "--eval-episodes": SETTINGS["eval_episodes"],
         "--start-steps": SETTINGS["start_steps"],
@@ -170,24 +208,24 @@ def train_extra_args():
 def curve_figure_rule_input(experiment):
     return {
         "evaluations": tables(experiment)["evaluations"],
-        "references": REFERENCE_CSVS,
+        "references": lambda wildcards: references_for(env_of(wildcards)),
         "code": PLOT_CODE,
     }
 
 
 def figure(name, category, subcategory=None):
-    """PNG (in the report, caption workflow/report/<name>.rst) and PDF of one figure."""
+    """PNG (in the report, caption workflow/report/<name>.rst) and PDF of one figure, per task."""
     return {
         "png": report(
-            f"results/figures/{name}.png",
+            f"results/figures/{{envdir}}{name}.png",
             caption=f"../report/{name}.rst",
             category=category,
             subcategory=subcategory,
         ),
-        "pdf": f"results/figures/{name}.pdf",
+        "pdf": f"results/figures/{{envdir}}{name}.pdf",
     }
 
 
-def render_run():
-    """The run whose final actor is filmed: the learning curve's first TD3 seed."""
-    return next(m.run for m in MEMBERS["learning_curve"] if m.method == "td3")
+def render_run(env):
+    """The run whose final actor is filmed: the learning curve's first TD3 seed on the task."""
+    return next(m.run for m in MEMBERS["learning_curve"] if m.method == "td3" and m.env == env)

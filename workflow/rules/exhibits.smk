@@ -11,26 +11,26 @@ localrules:
 
 rule fig1_render:
     input:
-        actor=lambda wildcards: f"{render_run().dir}/actor.pt",
-        run_json=lambda wildcards: f"{render_run().dir}/run.json",
+        actor=lambda wildcards: f"{render_run(env_of(wildcards)).dir}/actor.pt",
+        run_json=lambda wildcards: f"{render_run(env_of(wildcards)).dir}/run.json",
     output:
         scene=report(
-            "results/figures/fig1_scene.png",
+            "results/figures/{envdir}fig1_scene.png",
             caption="../report/fig1_scene.rst",
             category="Environment",
         ),
         filmstrip=report(
-            "results/figures/fig1_filmstrip.png",
+            "results/figures/{envdir}fig1_filmstrip.png",
             caption="../report/fig1_filmstrip.rst",
             category="Environment",
         ),
         gif=report(
-            "results/figures/fig1_reach.gif",
+            "results/figures/{envdir}fig1_reach.gif",
             caption="../report/fig1_reach.rst",
             category="Environment",
         ),
     log:
-        "results/logs/figures/fig1_render.log",
+        "results/logs/figures/{envdir}fig1_render.log",
     conda:
         "../envs/td3.yaml"
     threads: 1
@@ -50,19 +50,19 @@ rule tables_hyperparameters:
         runs=tables("returns_table")["runs"],
     output:
         table1_csv=report(
-            "results/tables/table1_hyperparameters.csv",
+            "results/tables/{envdir}table1_hyperparameters.csv",
             caption="../report/table1_hyperparameters.rst",
             category="Tables",
         ),
-        table1_md="results/tables/table1_hyperparameters.md",
+        table1_md="results/tables/{envdir}table1_hyperparameters.md",
         table2_csv=report(
-            "results/tables/table2_architecture.csv",
+            "results/tables/{envdir}table2_architecture.csv",
             caption="../report/table2_architecture.rst",
             category="Tables",
         ),
-        table2_md="results/tables/table2_architecture.md",
+        table2_md="results/tables/{envdir}table2_architecture.md",
     log:
-        "results/logs/tables/tables_hyperparameters.log",
+        "results/logs/tables/{envdir}tables_hyperparameters.log",
     conda:
         "../envs/td3.yaml"
     script:

@@ -21,7 +21,7 @@ rule fig7_learning_curve:
     output:
         **figure("fig7_learning_curve", "Learning curves"),
     log:
-        "results/logs/figures/fig7_learning_curve.log",
+        "results/logs/figures/{envdir}fig7_learning_curve.log",
     conda:
         "../envs/td3.yaml"
     script:
@@ -34,7 +34,7 @@ rule fig8_ablations:
     output:
         **figure("fig8_ablations", "Learning curves"),
     log:
-        "results/logs/figures/fig8_ablations.log",
+        "results/logs/figures/{envdir}fig8_ablations.log",
     conda:
         "../envs/td3.yaml"
     script:
@@ -47,7 +47,7 @@ rule fig9_ddpg:
     output:
         **figure("fig9_ddpg", "Learning curves"),
     log:
-        "results/logs/figures/fig9_ddpg.log",
+        "results/logs/figures/{envdir}fig9_ddpg.log",
     conda:
         "../envs/td3.yaml"
     script:
@@ -60,7 +60,7 @@ rule fig6_policy_delay:
     output:
         **figure("fig6_policy_delay", "Learning curves"),
     log:
-        "results/logs/figures/fig6_policy_delay.log",
+        "results/logs/figures/{envdir}fig6_policy_delay.log",
     conda:
         "../envs/td3.yaml"
     script:
@@ -73,13 +73,13 @@ rule table3_returns:
         code=TABLE_CODE,
     output:
         csv=report(
-            "results/tables/table3_returns.csv",
+            "results/tables/{envdir}table3_returns.csv",
             caption="../report/table3_returns.rst",
             category="Tables",
         ),
-        md="results/tables/table3_returns.md",
+        md="results/tables/{envdir}table3_returns.md",
     log:
-        "results/logs/tables/table3_returns.log",
+        "results/logs/tables/{envdir}table3_returns.log",
     conda:
         "../envs/td3.yaml"
     params:
@@ -94,13 +94,13 @@ rule table3_extended:
         code=TABLE_CODE,
     output:
         csv=report(
-            "results/tables/table3_extended.csv",
+            "results/tables/{envdir}table3_extended.csv",
             caption="../report/table3_extended.rst",
             category="Tables",
         ),
-        md="results/tables/table3_extended.md",
+        md="results/tables/{envdir}table3_extended.md",
     log:
-        "results/logs/tables/table3_extended.log",
+        "results/logs/tables/{envdir}table3_extended.log",
     conda:
         "../envs/td3.yaml"
     params:
@@ -116,12 +116,12 @@ rule poi_pairwise:
     output:
         **figure("poi_pairwise", "Comparisons"),
         csv=report(
-            "results/tables/poi_pairwise.csv",
+            "results/tables/{envdir}poi_pairwise.csv",
             caption="../report/poi_pairwise_table.rst",
             category="Comparisons",
         ),
     log:
-        "results/logs/figures/poi_pairwise.log",
+        "results/logs/figures/{envdir}poi_pairwise.log",
     conda:
         "../envs/td3.yaml"
     script:
@@ -131,17 +131,17 @@ rule poi_pairwise:
 rule reference_comparison:
     input:
         evaluations=tables("returns_table")["evaluations"],
-        references=REFERENCE_CSVS,
+        references=lambda wildcards: references_for(env_of(wildcards)),
         code=TABLE_CODE,
     output:
         csv=report(
-            "results/tables/reference_comparison.csv",
+            "results/tables/{envdir}reference_comparison.csv",
             caption="../report/reference_comparison.rst",
             category="Comparisons",
         ),
-        md="results/tables/reference_comparison.md",
+        md="results/tables/{envdir}reference_comparison.md",
     log:
-        "results/logs/tables/reference_comparison.log",
+        "results/logs/tables/{envdir}reference_comparison.log",
     conda:
         "../envs/td3.yaml"
     params:

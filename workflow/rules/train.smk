@@ -39,7 +39,7 @@ for _group in GROUPS:
             **group_params(_group),
             eval_every=SETTINGS["eval_every"],
             measure_every=SETTINGS["measurement"]["measure_every"],
-            extra=train_extra_args(),
+            extra=train_extra_args(_group),
             device=config["device"],
         shell:
             "python -m td3core train --method {params.method} --seeds {params.seeds}"

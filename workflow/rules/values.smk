@@ -33,7 +33,7 @@ rule fig3_overestimation:
     output:
         **figure("fig3_overestimation", "Value estimates"),
     log:
-        "results/logs/figures/fig3_overestimation.log",
+        "results/logs/figures/{envdir}fig3_overestimation.log",
     conda:
         "../envs/td3.yaml"
     script:
@@ -47,7 +47,7 @@ rule fig4_target_fixed_policy:
     output:
         **figure("fig4_target_fixed_policy", "Value estimates"),
     log:
-        "results/logs/figures/fig4_target_fixed_policy.log",
+        "results/logs/figures/{envdir}fig4_target_fixed_policy.log",
     conda:
         "../envs/td3.yaml"
     script:
@@ -61,7 +61,7 @@ rule fig5_target_learned_policy:
     output:
         **figure("fig5_target_learned_policy", "Value estimates"),
     log:
-        "results/logs/figures/fig5_target_learned_policy.log",
+        "results/logs/figures/{envdir}fig5_target_learned_policy.log",
     conda:
         "../envs/td3.yaml"
     script:
@@ -75,37 +75,33 @@ rule fig_delay_tau_grid:
     output:
         **figure("fig_delay_tau_grid", "Value estimates"),
         csv=report(
-            "results/tables/table_delay_tau_grid.csv",
+            "results/tables/{envdir}table_delay_tau_grid.csv",
             caption="../report/table_delay_tau_grid.rst",
             category="Value estimates",
         ),
-        md="results/tables/table_delay_tau_grid.md",
+        md="results/tables/{envdir}table_delay_tau_grid.md",
     log:
-        "results/logs/figures/fig_delay_tau_grid.log",
+        "results/logs/figures/{envdir}fig_delay_tau_grid.log",
     conda:
         "../envs/td3.yaml"
     script:
         "../scripts/fig_delay_tau_grid.py"
 
 
-# Experiments summarised by the findings table (those enabled).
-FINDINGS_EXPERIMENTS = [e for e in ("overestimation", "target_fixed_policy", "target_learned_policy") if enabled(e)]
-
-
 rule value_findings:
     input:
-        values=[tables(e)["values"] for e in FINDINGS_EXPERIMENTS],
-        runs=[tables(e)["runs"] for e in FINDINGS_EXPERIMENTS],
+        values=lambda wildcards: [tables(e, env_of(wildcards))["values"] for e in findings_experiments(wildcards)],
+        runs=lambda wildcards: [tables(e, env_of(wildcards))["runs"] for e in findings_experiments(wildcards)],
         code=VALUE_TABLE_CODE,
     output:
         csv=report(
-            "results/tables/value_findings.csv",
+            "results/tables/{envdir}value_findings.csv",
             caption="../report/value_findings.rst",
             category="Value estimates",
         ),
-        md="results/tables/value_findings.md",
+        md="results/tables/{envdir}value_findings.md",
     log:
-        "results/logs/tables/value_findings.log",
+        "results/logs/tables/{envdir}value_findings.log",
     conda:
         "../envs/td3.yaml"
     script:
@@ -119,13 +115,13 @@ rule value_error_methods:
     output:
         **figure("fig_value_error_methods", "Value estimates"),
         csv=report(
-            "results/tables/table_value_error_methods.csv",
+            "results/tables/{envdir}table_value_error_methods.csv",
             caption="../report/table_value_error_methods.rst",
             category="Value estimates",
         ),
-        md="results/tables/table_value_error_methods.md",
+        md="results/tables/{envdir}table_value_error_methods.md",
     log:
-        "results/logs/figures/fig_value_error_methods.log",
+        "results/logs/figures/{envdir}fig_value_error_methods.log",
     conda:
         "../envs/td3.yaml"
     script:

@@ -86,6 +86,15 @@ $defs:
         type: array
         minItems: 1
         items: {$ref: "#/$defs/method"}
+      envs:
+        description: >
+          gymnasium MuJoCo tasks (python -m td3core train --env-id); the study's Reacher-v5 keeps
+          today's paths, any other task's runs, tables and figures live under a folder named after it
+        type: array
+        minItems: 1
+        uniqueItems: true
+        default: [Reacher-v5]
+        items: {type: string}
       tau:
         description: target update rates; "default" = the method's preset
         type: array

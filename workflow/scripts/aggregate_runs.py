@@ -1,5 +1,6 @@
 """Tidy tables of one experiment from its run folders (the only script that reads run folders).
 
+One experiment on one task (its runs with that env; the tables live in results/tables/<envdir>).
 Outputs (one row per ...):
   evaluations: experiment x method x seed x evaluation step, with the run's parameters;
   values:      ... x measurement step x estimate kind (values.csv rows);
@@ -14,7 +15,7 @@ from pathlib import Path
 
 import pandas as pd
 
-ID_COLUMNS = ["experiment", "method", "run_method", "tau", "d", "steps", "seed"]
+ID_COLUMNS = ["experiment", "env", "method", "run_method", "tau", "d", "steps", "seed"]
 
 
 def flatten_run_json(info: dict) -> dict:

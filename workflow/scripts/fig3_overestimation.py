@@ -1,7 +1,7 @@
 """Figure 3: value estimate vs true value over training, TD3 (clipped double Q) and OurDDPG.
 
 Panels: one per method with its estimates over value_states replay pairs and its true value
-(Monte Carlo, gamma = 0.99, horizon true_value_horizon; the 50-step-episode truncation of the same
+(Monte Carlo, gamma = 0.99, horizon true_value_horizon; the truncation at the episode's time limit of the same
 rollouts thin and dotted), then the bias estimate - true value on the identical pairs
 (estimate_*_paired vs true_value) of every method. Mean over seeds, 95% bootstrap band.
 """
@@ -51,7 +51,7 @@ def make_figure(values: pd.DataFrame, runs: pd.DataFrame, png: str, pdf: str | N
             ax,
             v,
             "true_value_episode",
-            "true value cut at the 50-step episode",
+            "true value cut at the episode's time limit",
             vp.TRUE_COLOR,
             ls=":",
             lw=1.0,

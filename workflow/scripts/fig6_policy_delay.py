@@ -9,10 +9,11 @@ import references
 
 sys.stderr = open(snakemake.log[0], "w")  # noqa: F821 (snakemake script)
 ev = pd.read_csv(snakemake.input.evaluations)  # noqa: F821
+task = plotting.task_of(snakemake.output.png)  # noqa: F821
 refs = references.load_references(snakemake.input.references)  # noqa: F821
 groups = []
 for d in sorted(ev["d"].unique()):
     note = " (no delay)" if d == 1 else " (TD3 default)" if d == 2 else ""
     groups.append((f"d = {d}{note}", plotting.DELAY_COLORS.get(int(d)), ev["d"] == d))
-fig, ax = plotting.curve_figure(ev, groups, "TD3 policy delay d on Reacher-v5", refs, ("td3",))
+fig, ax = plotting.curve_figure(ev, groups, f"TD3 policy delay d on {task}", refs, ("td3",))
 plotting.save(fig, snakemake.output.png, snakemake.output.pdf)  # noqa: F821

@@ -66,7 +66,12 @@ def load_reference(path) -> pd.DataFrame:
 def load_references(source=DEFAULT_DIR) -> pd.DataFrame:
     """Load and concatenate reference CSVs, sorted by name (for determinism): every *.csv in a
     directory, or a list of files (a rule's declared input: the workflow passes those)."""
-    files = sorted(Path(source).glob("*.csv")) if isinstance(source, (str, Path)) else sorted(map(Path, source))
+    if not isinstance(source, (str, Path)):  # a rule's input: a task may have no published curves
+        files = sorted(map(Path, source))
+        if not files:
+            return pd.DataFrame({c: pd.Series(dtype=object if c in TEXT_COLUMNS else float) for c in REFERENCE_COLUMNS})
+        return pd.concat([load_reference(f) for f in files], ignore_index=True)
+    files = sorted(Path(source).glob("*.csv"))
     if not files:
         raise ValueError(f"no reference CSVs in {source}")
     return pd.concat([load_reference(f) for f in files], ignore_index=True)

@@ -28,6 +28,10 @@ CONFIG = REPO / "config.yaml"
 
 # The study's methods, in display and naming order: td3core.config.METHODS is the one registry.
 METHOD_ORDER = tuple(td3core.config.METHODS)
+# The study's task. Its runs, tables and figures keep the paths they had before tasks were a
+# dimension (results/runs/td3/..., results/figures/fig7_learning_curve.png); any other task's
+# live one folder down (results/runs/Hopper-v5/td3/..., results/figures/Hopper-v5/...).
+DEFAULT_ENV = td3core.config.FIELDS["env_id"].default
 SCALES = ("paper", "verify", "quick", "smoke")
 # Preset keys that label a run rather than change what it computes.
 LABEL_KEYS = {"method", "seed"}
@@ -46,9 +50,29 @@ class ConfigError(ValueError):
 
 
 @functools.cache
-def load_presets() -> dict:
-    """{method: resolved hyper-parameters}, as `python -m td3core presets` prints them (cached)."""
-    return td3core.config.presets()
+def load_presets(env: str = DEFAULT_ENV) -> dict:
+    """{method: resolved hyper-parameters on task `env`}, as `python -m td3core presets` prints them for
+    Reacher (cached). Tasks differ in their protocol defaults (td3core.config.task_defaults)."""
+    if env == DEFAULT_ENV:
+        return td3core.config.presets()
+    return {m: td3core.config.resolve(m, {"env_id": env}).to_dict() for m in td3core.config.METHODS}
+
+
+def envdir(env: str) -> str:
+    """The task's folder below results/runs|tables|figures: '' for the study's task, else 'Hopper-v5/'."""
+    return "" if env == DEFAULT_ENV else f"{env}/"
+
+
+def env_of_dir(folder: str) -> str:
+    """envdir's inverse: '' -> DEFAULT_ENV, 'Hopper-v5/' -> 'Hopper-v5'."""
+    return folder.rstrip("/") or DEFAULT_ENV
+
+
+def task_of_path(path) -> str:
+    """The task an exhibit shows, from its folder: results/figures/Hopper-v5/x.png -> Hopper-v5; the
+    study's task's exhibits sit in results/figures/ and results/tables/ themselves."""
+    folder = Path(path).parent.name
+    return DEFAULT_ENV if folder in ("figures", "tables") else folder
 
 
 def fmt_float(x: float) -> str:
@@ -81,10 +105,12 @@ class Run:
     d: int
     steps: int
     seed: int
+    env: str = DEFAULT_ENV
 
     @property
     def dir(self) -> str:
-        return f"results/runs/{self.method}/tau{fmt_float(self.tau)}_d{self.d}/steps{self.steps}/seed{self.seed}"
+        cell = f"{self.method}/tau{fmt_float(self.tau)}_d{self.d}/steps{self.steps}/seed{self.seed}"
+        return f"results/runs/{envdir(self.env)}{cell}"
 
     @property
     def id(self) -> str:
@@ -108,10 +134,15 @@ class Member:
     run: Run  # canonical run (e.g. td3, d = 1)
     actor_from: Run | None = None  # fixed_policy experiments: the run whose actor is fixed
 
+    @property
+    def env(self) -> str:
+        return self.run.env
+
     def row(self) -> dict:
         """A flat dict for tables (and for Snakemake params, which must be simple values)."""
         return {
             "experiment": self.experiment,
+            "env": self.env,
             "method": self.method,
             "run_method": self.run.method,
             "tau": self.tau,
@@ -122,36 +153,48 @@ class Member:
         }
 
 
-def canonical_run(presets: dict, method: str, tau, d, steps: int, seed: int) -> Run:
-    """The run serving (method, tau, d, steps, seed): named by the first equal method."""
+def canonical_run(presets: dict, method: str, tau, d, steps: int, seed: int, env: str = DEFAULT_ENV) -> Run:
+    """The run serving (method, tau, d, steps, seed) on `env` (presets: that task's), named by the first
+    equal method."""
     target = resolve(presets, method, tau, d, steps)
     for name in METHOD_ORDER:
         if resolve(presets, name, target["tau"], target["policy_delay"], steps) == target:
-            return Run(name, float(target["tau"]), int(target["policy_delay"]), int(steps), int(seed))
+            return Run(name, float(target["tau"]), int(target["policy_delay"]), int(steps), int(seed), env)
     raise AssertionError("unreachable: a method always equals itself")  # pragma: no cover
 
 
+def experiment_envs(config: dict, name: str) -> list[str]:
+    """The tasks of experiment `name` (default: the study's task alone)."""
+    return list(config["experiments"][name].get("envs") or [DEFAULT_ENV])
+
+
 def experiment_members(config: dict, name: str, presets: dict, scale: str | None = None) -> list[Member]:
-    """Every cell of experiment `name` at `scale` (default: config['scale']), in grid order."""
+    """Every cell of experiment `name` at `scale` (default: config['scale']), in grid order, task by task.
+
+    `presets` are the study task's; other tasks' come from load_presets(env).
+    """
     scale = scale or config["scale"]
     exp = config["experiments"][name]
     steps, n_seeds = int(exp["steps"][scale]), int(exp["seeds"][scale])
     members = []
-    for method in exp["methods"]:
-        for tau in exp.get("tau", ["default"]):
-            for d in exp.get("d", ["default"]):
-                for seed in range(n_seeds):
-                    if exp.get("kind", "train") == "fixed_policy":
-                        # Critic-only runs: trained by workflow/rules/values.smk, so they get their
-                        # own folder; the fixed actor is the source experiment's first method.
-                        src = experiment_members(config, exp["actor_from"], presets, scale)
-                        actor = next(m.run for m in src if m.seed == seed)
-                        cfg = resolve(presets, method, tau, d, steps)
-                        run = Run(f"fixed-{method}", float(cfg["tau"]), int(cfg["policy_delay"]), steps, seed)
-                        members.append(Member(name, method, run.tau, run.d, steps, seed, run, actor))
-                    else:
-                        run = canonical_run(presets, method, tau, d, steps, seed)
-                        members.append(Member(name, method, run.tau, run.d, steps, seed, run))
+    for env in experiment_envs(config, name):
+        task_presets = presets if env == DEFAULT_ENV else load_presets(env)
+        for method in exp["methods"]:
+            for tau in exp.get("tau", ["default"]):
+                for d in exp.get("d", ["default"]):
+                    for seed in range(n_seeds):
+                        if exp.get("kind", "train") == "fixed_policy":
+                            # Critic-only runs: trained by workflow/rules/values.smk, so they get their
+                            # own folder; the fixed actor is the source experiment's first method.
+                            src = experiment_members(config, exp["actor_from"], presets, scale)
+                            actor = next(m.run for m in src if m.seed == seed and m.env == env)
+                            cfg = resolve(task_presets, method, tau, d, steps)
+                            tau_, d_ = float(cfg["tau"]), int(cfg["policy_delay"])
+                            run = Run(f"fixed-{method}", tau_, d_, steps, seed, env)
+                            members.append(Member(name, method, run.tau, run.d, steps, seed, run, actor))
+                        else:
+                            run = canonical_run(task_presets, method, tau, d, steps, seed, env)
+                            members.append(Member(name, method, run.tau, run.d, steps, seed, run))
     return members
 
 
@@ -174,6 +217,10 @@ class Group:
     def method(self) -> str:
         """The method given to `python -m td3core train` (fixed-policy folders are named fixed-<method>)."""
         return self.runs[0].method.removeprefix("fixed-")
+
+    @property
+    def env(self) -> str:
+        return self.runs[0].env
 
     @property
     def dir(self) -> str:
@@ -212,7 +259,7 @@ def study_groups(config: dict, presets: dict, scale: str | None = None) -> list[
             for m in experiment_members(config, name, presets, scale):
                 r, a = m.run, m.actor_from
                 # Members of a fixed-policy group fix actors of one source configuration.
-                key = (r.method, r.tau, r.d, r.steps, a.dir.rsplit("/", 1)[0] if a else None)
+                key = (r.method, r.tau, r.d, r.steps, a.dir.rsplit("/", 1)[0] if a else None, r.env)
                 by_config.setdefault(key, {})[r.seed] = (r, a)
     groups = []
     for key in sorted(by_config, key=lambda k: tuple(map(str, k))):
@@ -288,6 +335,10 @@ def check_config(config: dict, schema_path: Path = SCHEMA) -> None:
                 )
         if not isinstance(exp, dict):
             continue
+        envs = exp.get("envs")
+        for i, env in enumerate(envs if isinstance(envs, list) else []):
+            if isinstance(env, str) and env not in _registered_tasks():
+                problems.append(f"experiments.{name}.envs[{i}]: unknown task {env!r} (not registered in gymnasium)")
         if exp.get("kind") != "fixed_policy":
             if "actor_from" in exp:  # would be ignored
                 problems.append(f"experiments.{name}.actor_from: only for kind: fixed_policy")
@@ -296,6 +347,10 @@ def check_config(config: dict, schema_path: Path = SCHEMA) -> None:
         if src not in exps:
             problems.append(f"experiments.{name}.actor_from: {src!r} is not an experiment")
             continue
+        src_envs = exps[src].get("envs") or [DEFAULT_ENV] if isinstance(exps[src], dict) else []
+        for env in envs or [DEFAULT_ENV]:
+            if env not in src_envs:
+                problems.append(f"experiments.{name}.envs: {env!r} is not a task of actor_from {src!r}")
         # Each seed's actor comes from the same seed of the source (its first method).
         seeds, src_seeds = exp.get("seeds"), exps[src].get("seeds") if isinstance(exps[src], dict) else None
         if isinstance(seeds, dict) and isinstance(src_seeds, dict):
@@ -308,6 +363,13 @@ def check_config(config: dict, schema_path: Path = SCHEMA) -> None:
                     )
     if problems:
         raise ConfigError("invalid config:\n  " + "\n  ".join(problems))
+
+
+@functools.cache
+def _registered_tasks() -> frozenset:
+    import gymnasium
+
+    return frozenset(gymnasium.envs.registry)
 
 
 def _describe(option: dict) -> str:

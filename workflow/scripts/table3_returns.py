@@ -10,6 +10,7 @@ import sys
 import pandas as pd
 
 import comparison_tables
+import study_grid
 
 # The study's own Table 3 (Reacher-v2, 10 seeds x 0.5M steps), for comparison; OurDDPG absent.
 STUDY_TABLE3 = {"td3": -6.4, "td3-cdq": -9.1, "td3-dp": -9.0, "td3-tps": -9.1, "ddpg": -7.0}
@@ -19,10 +20,10 @@ def pm(mean, std):
     return f"{mean:.2f} ± {std:.2f}"
 
 
-def table3(ev: pd.DataFrame, extended: bool) -> tuple[pd.DataFrame, pd.DataFrame]:
-    """(numeric table for CSV, display table for Markdown)."""
+def table3(ev: pd.DataFrame, extended: bool, study: bool = True) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """(numeric table for CSV, display table for Markdown); study: beside the study's Reacher numbers."""
     t = comparison_tables.returns_table(ev[["method", "seed", "step", "mean_return"]], k=10)
-    t["study_reacher_v2"] = t["method"].map(STUDY_TABLE3)
+    t["study_reacher_v2"] = t["method"].map(STUDY_TABLE3) if study else float("nan")
     cols = ["method", "max_avg", "max_avg_std", "max_avg_step", "last10_mean", "last10_std"]
     if extended:
         cols += ["iqm_final", "iqm_lo", "iqm_hi"]
@@ -48,6 +49,7 @@ def table3(ev: pd.DataFrame, extended: bool) -> tuple[pd.DataFrame, pd.DataFrame
 if __name__ == "__main__":
     sys.stderr = open(snakemake.log[0], "w")  # noqa: F821 (snakemake script)
     ev = pd.read_csv(snakemake.input.evaluations)  # noqa: F821
-    numeric, show = table3(ev, snakemake.params.extended)  # noqa: F821
+    on_reacher = study_grid.task_of_path(snakemake.output.csv).startswith("Reacher-")  # noqa: F821
+    numeric, show = table3(ev, snakemake.params.extended, study=on_reacher)  # noqa: F821
     numeric.to_csv(snakemake.output.csv, index=False)  # noqa: F821
     comparison_tables.to_markdown(show, snakemake.output.md)  # noqa: F821

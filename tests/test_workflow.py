@@ -361,7 +361,10 @@ def test_a_hopper_experiment_runs_end_to_end_with_its_own_titles_and_no_reacher_
         ({"colour": "red"}, "colour"),
         ({"experiments": {"ablations": {"seeds": {"paper": "ten"}}}}, "experiments.ablations.seeds.paper"),
         ({"experiments": {"ablations": {"methods": ["td3", "td4"]}}}, "unknown method 'td4'"),
-        ({"experiments": {"ablations": {"envs": ["Hoper-v5"]}}}, "experiments.ablations.envs[0]: unknown task 'Hoper-v5'"),
+        (
+            {"experiments": {"ablations": {"envs": ["Hoper-v5"]}}},
+            "experiments.ablations.envs[0]: unknown task 'Hoper-v5'",
+        ),
     ],
 )
 def test_invalid_config_stops_before_any_job(tmp_path, bad, needle):

@@ -75,7 +75,8 @@ scales:
 
 # Each experiment is a grid methods x tau x d x seeds at a number of steps, both per scale.
 # tau / d: "default" means the method's own preset value (td3: tau 0.005, d 2; ddpg: tau 0.001, d 1).
-# Seeds are 0 .. seeds-1.
+# Seeds are 0 .. seeds-1. envs: the gymnasium MuJoCo tasks (default [Reacher-v5]; another task's
+# runs, tables and figures go to results/*/<task>/, see docs/workflow.md "Tasks other than Reacher").
 experiments:
   learning_curve:            # Fig 7: learning curve of TD3
     methods: [td3]

@@ -74,3 +74,30 @@ def test_good_file_loads_and_directory_without_csvs_fails(tmp_path):
     (tmp_path / "bad.csv").write_text(GOOD.replace("td3", ""))
     with pytest.raises(ValueError, match="bad.csv"):
         references.load_references(tmp_path)
+
+
+@pytest.mark.parametrize(
+    "task, table1, at_1m",
+    [("hopper", 3564.07, 3391), ("walker2d", 4682.82, 4413), ("halfcheetah", 9636.95, 9567)],
+)
+def test_authors_locomotion_curves_reproduce_their_table1(task, table1, at_1m):
+    """The TD3 paper's Table 1 is the max average return of these curves (shared/reference README)."""
+    df = references.load_reference(SHIPPED / f"sfujim_td3_{task}_v1.csv")
+    assert df["seed"].nunique() == 10 and df["step"].max() == 1_000_000
+    assert round(studystats.max_average_return(df)["value"], 2) == pytest.approx(table1, abs=0.01)
+    assert round(df[df.step == 1_000_000]["mean_return"].mean()) == at_1m
+
+
+def test_each_task_gets_only_its_own_published_curves():
+    """references.files_for_task (the workflow's reference input per task) keys files by task family."""
+    shipped = sorted(SHIPPED.glob("*.csv"))
+    for env, expected in {
+        "Reacher-v5": {"sfujim_td3_reacher_v1.csv", "tianshou_td3_reacher_v2.csv", "tianshou_ddpg_reacher_v2.csv"},
+        "Hopper-v5": {"sfujim_td3_hopper_v1.csv"},
+        "Walker2d-v5": {"sfujim_td3_walker2d_v1.csv"},
+        "Ant-v5": set(),
+    }.items():
+        mine = references.files_for_task(env, shipped)
+        assert {p.name for p in mine} >= expected and (mine or not expected)
+        refs = references.load_references(mine)  # an empty list: an empty table, no error
+        assert {e.split("-v")[0] for e in refs["env"]} == ({env.split("-v")[0]} if mine else set())

@@ -13,6 +13,7 @@ min_version("9.0")
 REPO = workflow.basedir
 # study_grid and the figure scripts' helpers live in workflow/scripts/.
 sys.path.insert(0, os.path.join(REPO, "workflow", "scripts"))
+import references
 import study_cost
 import study_grid
 
@@ -89,8 +90,7 @@ def tables(experiment, env=None):
 
 def references_for(env):
     """The published curves of one task (any version of it: Reacher-v1 and -v2 for Reacher-v5)."""
-    family = env.split("-v")[0].lower()
-    return [f for f in REFERENCE_CSVS if f"_{family}_v" in os.path.basename(f)]
+    return references.files_for_task(env, REFERENCE_CSVS)
 
 
 def train_runtime_min(group):

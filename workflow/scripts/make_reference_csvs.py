@@ -1,4 +1,4 @@
-"""Convert the published Reacher learning curves into tidy CSVs shipped with the workflow.
+"""Convert the published learning curves (Reacher; the authors' Hopper, Walker2d, HalfCheetah) into tidy CSVs.
 
 One-off converter (run by hand, outputs committed): the raw data lives outside the repository
 (sfujim .npy per seed, tianshou wide CSVs), while figures need one tidy format:
@@ -22,11 +22,15 @@ SFUJIM_EVAL_EVERY = 5000  # README: index 0 untrained, then one evaluation every
 TIANSHOU_SEED = re.compile(r"^rew:seed_(\d+)_")
 
 
-def sfujim(src: Path) -> pd.DataFrame:
+# The TD3 authors' folders: task as in their file names (TD3_<task>-v1_<seed>.npy).
+SFUJIM_TASKS = {"reacher": "Reacher", "hopper": "Hopper", "walker2d": "Walker2d", "halfcheetah": "HalfCheetah"}
+
+
+def sfujim(src: Path, task: str = "Reacher") -> pd.DataFrame:
     """TD3 authors' curves: one .npy per seed, index i is step i * 5000."""
-    files = sorted(src.glob("TD3_Reacher-v1_*.npy"))
+    files = sorted(src.glob(f"TD3_{task}-v1_*.npy"))
     if not files:
-        raise FileNotFoundError(f"no TD3_Reacher-v1_*.npy in {src}")
+        raise FileNotFoundError(f"no TD3_{task}-v1_*.npy in {src}")
     frames = []
     for f in files:
         seed = int(f.stem.rsplit("_", 1)[1])
@@ -36,7 +40,7 @@ def sfujim(src: Path) -> pd.DataFrame:
                 {
                     "source": "sfujim",
                     "algorithm": "td3",
-                    "env": "Reacher-v1",
+                    "env": f"{task}-v1",
                     "seed": seed,
                     "step": np.arange(len(values), dtype=np.int64) * SFUJIM_EVAL_EVERY,
                     "mean_return": values,
@@ -75,7 +79,10 @@ def main(argv=None) -> None:
     args = p.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
 
-    outputs = {"sfujim_td3_reacher_v1.csv": sfujim(args.src / "sfujim_td3_reacher_v1")}
+    outputs = {
+        f"sfujim_td3_{name}_v1.csv": sfujim(args.src / f"sfujim_td3_{name}_v1", task)
+        for name, task in SFUJIM_TASKS.items()
+    }
     for algo in ("td3", "ddpg", "sac"):
         csv = args.src / "tianshou_reacher_v2" / f"{algo}_test_rew_10seeds.csv"
         outputs[f"tianshou_{algo}_reacher_v2.csv"] = tianshou(csv, algo)

@@ -63,6 +63,13 @@ def load_reference(path) -> pd.DataFrame:
     return df[REFERENCE_COLUMNS].reset_index(drop=True)
 
 
+def files_for_task(env: str, files) -> list:
+    """The reference files of one task, any version of it (Reacher-v1 and -v2 curves for Reacher-v5):
+    file names carry the task family, e.g. sfujim_td3_hopper_v1.csv."""
+    family = env.split("-v")[0].lower()
+    return [f for f in files if f"_{family}_v" in Path(f).name]
+
+
 def load_references(source=DEFAULT_DIR) -> pd.DataFrame:
     """Load and concatenate reference CSVs, sorted by name (for determinism): every *.csv in a
     directory, or a list of files (a rule's declared input: the workflow passes those)."""

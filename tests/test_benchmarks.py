@@ -6,6 +6,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pandas as pd
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
@@ -81,3 +83,27 @@ def test_value_measurement_and_memory_print_their_tables():
     )
     assert out.returncode == 0, out.stderr[-2000:]
     assert "| buffer full (2 x 5,000 transitions) |" in out.stdout and "after saving a checkpoint" in out.stdout
+
+
+def test_value_measurement_on_a_terminating_task_counts_its_copy_steps():
+    cmd = [sys.executable, "benchmarks/value_measurement.py", "--env-id", "Hopper-v5", "--members", "1"]
+    cmd += ["--states", "100", "--rollouts", "5", "--horizon", "50", "--reps", "1", "--final"]
+    out = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=600)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert "on Hopper-v5 (final)" in out.stdout
+    row = next(line.split("|")[1:-1] for line in out.stdout.splitlines() if re.match(r"\| 1 \|", line))
+    # Two rollout sets (plain and smoothed) of 5 rollouts, each ended by a fall or the horizon.
+    assert 10 <= int(row[4].replace(",", "")) <= 2 * 5 * 50 and float(row[5]) > 0
+
+
+def test_smoothing_noise_sweep_prints_its_table(tmp_path):
+    cmd = [sys.executable, "benchmarks/smoothing_noise.py", "--out", str(tmp_path), "--sigmas", "0.1,0.3"]
+    cmd += ["--seeds", "0-1", "--steps", "1200", "--measure-every", "600", "--rollouts", "10"]
+    out = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=900)
+    assert out.returncode == 0, out.stderr[-2000:]
+    rows = [line.split("|")[1:-1] for line in out.stdout.splitlines() if re.match(r"\| 0\.\d \|", line)]
+    assert [float(r[0]) for r in rows] == [0.1, 0.3] and all(int(r[1]) == 2 for r in rows)
+    t = pd.read_csv(tmp_path / "smoothing_noise.csv")
+    # each sigma's runs measured their smoothed value with their own noise: different gaps
+    assert t["smoothing_gap"].notna().all() and t["smoothing_gap"].nunique() == 2
+    assert json.loads((tmp_path / "sigma0.3" / "seed1" / "run.json").read_text())["config"]["policy_noise"] == 0.3

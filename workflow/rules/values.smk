@@ -110,7 +110,7 @@ rule value_findings:
 
 rule value_error_methods:
     input:
-        **value_tables("returns_table"),
+        unpack(value_error_inputs),
         code=VALUE_TABLE_CODE + [os.path.join(SCRIPTS, "plotting.py")],
     output:
         **figure("fig_value_error_methods", "Value estimates"),

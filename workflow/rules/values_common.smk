@@ -15,3 +15,13 @@ FINDINGS_EXPERIMENTS = [e for e in ("overestimation", "target_fixed_policy", "ta
 def findings_experiments(wildcards):
     """Those of the job's task (a task may have some of them and not others)."""
     return [e for e in FINDINGS_EXPERIMENTS if enabled(e, env_of(wildcards))]
+
+
+def value_error_inputs(wildcards):
+    """returns_table's value tables, and policy_delay's where the task has it (its other delays,
+    d = 4, join the value error table as td3-d4)."""
+    env = env_of(wildcards)
+    inputs = {k: tables("returns_table", env)[k] for k in ("values", "runs")}
+    if enabled("policy_delay", env):
+        inputs.update(delay_values=tables("policy_delay", env)["values"], delay_runs=tables("policy_delay", env)["runs"])
+    return inputs

@@ -7,7 +7,8 @@ Per method (returns_table's runs), each seed at its final measurement:
   split into its control-cost part (smoothing_gap_ctrl, the -|a|^2 terms) and distance part;
 - residual = estimate - smoothed policy's value: what smoothing leaves unexplained;
 - cdq_min = min(Q1, Q2) - Q1: what clipped double Q's minimum adds on the same pairs.
-Means over seeds with 95% bootstrap CIs (valuestats.smoothing_decomposition).
+Means over seeds with 95% bootstrap CIs (valuestats.smoothing_decomposition). Policy delays of the
+policy_delay experiment that no Table 3 method has (d = 4) join as td3-d<d>.
 """
 
 import sys
@@ -25,6 +26,7 @@ import valuestats
 
 SMOOTHING_COLUMN = "config.target_policy_smoothing"  # run.json's config, flattened by aggregate_runs.py
 CDQ_COLUMN = "config.clipped_double_q"
+OTHER_DELAY_COLOR = "#17becf"  # td3-d4: a colour no method has
 COLUMNS = ["method", "target_policy_smoothing", "clipped_double_q", "step", "estimate", "true_value"]
 COLUMNS += ["true_value_smoothed"]
 for name in valuestats.DECOMPOSITION:
@@ -44,6 +46,17 @@ def flag(runs: pd.DataFrame, column: str) -> dict:
     return out
 
 
+def with_other_delays(values, runs, delay_values, delay_runs):
+    """Append policy_delay's td3 cells whose d no Table 3 cell of td3 has, as method td3-d<d>."""
+    have = set(runs.loc[runs["run_method"] == "td3", "d"]) if "run_method" in runs else set()
+    extra = sorted(set(delay_runs["d"]) - have)
+    if not extra:
+        return values, runs
+    label = lambda df: df.assign(method="td3-d" + df["d"].astype(int).astype(str))  # noqa: E731
+    dv, dr = delay_values[delay_values["d"].isin(extra)], delay_runs[delay_runs["d"].isin(extra)]
+    return pd.concat([values, label(dv)], ignore_index=True), pd.concat([runs, label(dr)], ignore_index=True)
+
+
 def table(values: pd.DataFrame, runs: pd.DataFrame) -> pd.DataFrame:
     t = valuestats.smoothing_decomposition(values, runs)
     if t.empty:
@@ -51,6 +64,13 @@ def table(values: pd.DataFrame, runs: pd.DataFrame) -> pd.DataFrame:
     t["target_policy_smoothing"] = t["method"].map(flag(runs, SMOOTHING_COLUMN))
     t["clipped_double_q"] = t["method"].map(flag(runs, CDQ_COLUMN))
     return t[COLUMNS]
+
+
+def short(method: str) -> str:
+    """TD3-CDQ, ...; td3-d4 -> 'TD3 d=4'."""
+    if method.startswith("td3-d") and method[5:].isdigit():
+        return f"TD3 d={method[5:]}"
+    return plotting.METHOD_SHORT.get(method, method)
 
 
 def ci(row, name: str) -> str:
@@ -68,7 +88,7 @@ def readings(t: pd.DataFrame) -> list[str]:
         if not r["target_policy_smoothing"] or not np.isfinite(r["bias"]):
             continue
         share = r["smoothing_gap"] / r["bias"] if r["bias"] < 0 else float("nan")
-        text = f"{plotting.METHOD_SHORT.get(m, m)}: bias {ci(r, 'bias')};"
+        text = f"{short(m)}: bias {ci(r, 'bias')};"
         text += f" the smoothing noise costs {ci(r, 'smoothing_gap')}"
         text += f" ({ci(r, 'smoothing_gap_ctrl')} of it control cost)"
         if np.isfinite(share):
@@ -77,6 +97,9 @@ def readings(t: pd.DataFrame) -> list[str]:
         if np.isfinite(r["residual_lo"]):
             text += " (CI contains 0)" if r["residual_lo"] <= 0 <= r["residual_hi"] else " (CI excludes 0)"
         out.append(text + ".")
+    delays = [(d, m) for d, m in ((1, "td3-dp"), (2, "td3"), (4, "td3-d4"), (8, "td3-d8")) if m in rows]
+    if len(delays) > 1:
+        out.append("Policy delay: bias " + ", ".join(f"d = {d} {ci(rows[m], 'bias')}" for d, m in delays) + ".")
     if "td3" in rows and "td3-tps" in rows:
         a, b = rows["td3"], rows["td3-tps"]
         out.append(
@@ -90,7 +113,7 @@ def write_tables(t: pd.DataFrame, csv: str, md: str, scale: str = "") -> None:
     t.to_csv(csv, index=False)
     show = pd.DataFrame(
         {
-            "method": [plotting.METHOD_SHORT.get(m, m) for m in t["method"]],
+            "method": [short(m) for m in t["method"]],
             "smoothing": t["target_policy_smoothing"].map({True: "yes", False: "no"}),
             "CDQ": t["clipped_double_q"].map({True: "yes", False: "no"}),
             "estimate": t["estimate"],
@@ -124,11 +147,11 @@ def write_tables(t: pd.DataFrame, csv: str, md: str, scale: str = "") -> None:
 def make_figure(values: pd.DataFrame, t: pd.DataFrame, png: str, pdf: str | None = None) -> None:
     fig, axes = plt.subplots(1, 2, figsize=(11.0, 4.2), constrained_layout=True)
     x = np.arange(len(t))
-    names = [plotting.METHOD_SHORT.get(m, m) for m in t["method"]]
+    names = [short(m) for m in t["method"]]
     last = valuestats.last_measurements(values)
     ax = axes[0]
     for i, r in enumerate(t.itertuples()):
-        color = plotting.METHOD_COLORS.get(r.method)
+        color = plotting.METHOD_COLORS.get(r.method, OTHER_DELAY_COLOR)
         seeds = last[last["method"] == r.method]
         per_seed = (seeds[valuestats.ESTIMATE] - seeds[valuestats.TRUE]).astype(float)
         ax.scatter(np.full(len(per_seed), i) + 0.18, per_seed, s=9, color=color, alpha=0.5, lw=0)
@@ -164,6 +187,8 @@ if __name__ == "__main__":
     sys.stderr = open(snakemake.log[0], "w")  # noqa: F821 (snakemake script)
     i, o = snakemake.input, snakemake.output  # noqa: F821
     values, runs = pd.read_csv(i.values), pd.read_csv(i.runs)
+    if hasattr(i, "delay_values"):  # a Namedlist: names are attributes, `in` looks at paths
+        values, runs = with_other_delays(values, runs, pd.read_csv(i.delay_values), pd.read_csv(i.delay_runs))
     t = table(values, runs)
     write_tables(t, o.csv, o.md, snakemake.config.get("scale", ""))  # noqa: F821
     make_figure(values, t, o.png, o.pdf)

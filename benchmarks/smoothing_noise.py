@@ -1,7 +1,7 @@
 """TD3's value error against the target smoothing noise sigma: does the smoothed policy's value predict it?
 
     python benchmarks/smoothing_noise.py --out bench/sigma [--sigmas 0.1,0.4] [--seeds 0-4] [--steps 30000]
-        [--with docs/results/verify/tables/returns_table]   # add sigma = 0.2 from the shipped verify runs
+        [--policy-delay 2] [--with docs/results/verify/tables/returns_table]   # + sigma 0.2: the verify runs
 
 A measurement of the explanation of TD3's underestimation on Reacher (docs/results/verify): the
 smoothed Bellman target's fixed point is the value of the policy acting with the target's clipped
@@ -38,7 +38,7 @@ def group_dir(out: Path, sigma: float) -> Path:
     return out / f"sigma{sigma:g}"
 
 
-def train(out: Path, sigma: float, seeds: list[int], steps: int, measure: list[str]) -> None:
+def train(out: Path, sigma: float, seeds: list[int], steps: int, extra: list[str]) -> None:
     folder = group_dir(out, sigma)
     todo = [s for s in seeds if not (folder / f"seed{s}" / "run.json").exists()]
     if not todo:
@@ -47,7 +47,7 @@ def train(out: Path, sigma: float, seeds: list[int], steps: int, measure: list[s
     cmd += ["--seeds", ",".join(map(str, todo)), "--out", str(folder / "seed{seed}"), "--total-steps", str(steps)]
     folder.mkdir(parents=True, exist_ok=True)
     with open(folder / "train.log", "w") as log:
-        subprocess.run([*cmd, *SETTINGS, *measure, "--threads", "1"], check=True, stdout=log, stderr=subprocess.STDOUT)
+        subprocess.run([*cmd, *SETTINGS, *extra, "--threads", "1"], check=True, stdout=log, stderr=subprocess.STDOUT)
 
 
 def tables(out: Path, sigma: float, seeds: list[int]) -> tuple[pd.DataFrame, pd.DataFrame]:
@@ -71,6 +71,7 @@ def main() -> int:
     p.add_argument("--seeds", default="0-4")
     p.add_argument("--steps", type=int, default=30_000)
     p.add_argument("--jobs", type=int, default=2, help="groups trained at once (one core each)")
+    p.add_argument("--policy-delay", type=int, default=2, help="d (2: TD3; 1: TD3-DP)")
     p.add_argument("--measure-every", type=int, default=10_000, help="as the verify scale")
     p.add_argument("--rollouts", type=int, default=500, help="true-value rollouts, as the verify scale")
     p.add_argument(
@@ -84,13 +85,17 @@ def main() -> int:
 
     sigmas, seeds = [float(s) for s in a.sigmas.split(",")], parse_seeds(a.seeds)
     with ThreadPoolExecutor(a.jobs) as pool:
-        measure = ["--measure-every", str(a.measure_every), "--true-value-rollouts", str(a.rollouts)]
-        list(pool.map(lambda s: train(a.out, s, seeds, a.steps, measure), sigmas))
+        extra = ["--measure-every", str(a.measure_every), "--true-value-rollouts", str(a.rollouts)]
+        extra += ["--policy-delay", str(a.policy_delay)]
+        list(pool.map(lambda s: train(a.out, s, seeds, a.steps, extra), sigmas))
     cells = {s: tables(a.out, s, seeds) for s in sigmas}
     if a.shipped:
         v = pd.read_csv(f"{a.shipped}_values.csv")
         r = pd.read_csv(f"{a.shipped}_runs.csv")
-        cells[0.2] = (v[v["method"] == "td3"], r[r["method"] == "td3"])
+        method = "td3" if a.policy_delay == 2 else "td3-dp" if a.policy_delay == 1 else None
+        if method is None:
+            sys.exit("--with: the shipped runs have d = 1 (td3-dp) and d = 2 (td3) only")
+        cells[0.2] = (v[v["method"] == method], r[r["method"] == method])
     rows = []
     for sigma in sorted(cells):
         t = valuestats.smoothing_decomposition(*cells[sigma])
@@ -111,7 +116,8 @@ def main() -> int:
             f"{ci(r, 'smoothing_gap_ctrl')} | {ci(r, 'residual')} | {ci(r, 'cdq_min')} |"
         )
     text = (
-        f"TD3 on Reacher-v5, {a.steps} steps, final measurement (estimate − true value on identical pairs);"
+        f"TD3 (d = {a.policy_delay}) on Reacher-v5, {a.steps} steps, final measurement (estimate − true value on"
+        " identical pairs);"
         " smoothing gap = value of the policy acting with the target's noise at that sigma − true value.\n\n"
         + "\n".join(lines)
         + "\n"

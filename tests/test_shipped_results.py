@@ -134,4 +134,5 @@ def test_smoothing_decomposition_by_hand():
     assert td3["cdq_min"] == pytest.approx(-0.5) and td3["n_measured"] == 4
     assert bool(td3["clipped_double_q"]) and not bool(cdq["clipped_double_q"])
     text = "\n".join(fig_value_error_methods.readings(t.reset_index()))
-    assert "TD3-CDQ: bias -2.00" in text and "100% of the bias" in text
+    assert "TD3-CDQ: bias -2.00" in text and "residual +0.00" in text
+    assert "min(Q1, Q2) − Q1 = -0.50" in text  # TD3's minimum, beside its bias

@@ -421,3 +421,33 @@ def test_rule_all_builds_the_value_exhibits_and_fixed_policy_runs(tmp_path, scal
     src = {m.seed: m.run.dir for m in study_grid.experiment_members(cfg, "learning_curve", study_grid.load_presets())}
     for run_dir, actor in planned:
         assert actor == f"{src[int(run_dir.rsplit('seed', 1)[1])]}/actor.pt"
+
+
+def test_a_fixed_policy_far_from_its_true_value_has_not_converged():
+    """No run past the divergence bound, yet an estimate of -2.6e4 against a true value of -7.5 is
+    not convergence (the verify scale's tau = 1 at 20k steps)."""
+    rows = [
+        dict(
+            experiment="target_fixed_policy",
+            method="td3",
+            tau=tau,
+            d=2,
+            bias=bias,
+            true_value=-7.5,
+            n_diverged=0,
+            n_seeds=2,
+            n_measured=2,
+            n_overestimating=0,
+            estimate=-7.5 + bias,
+            estimate_q1=-7.5 + bias,
+            bias_q1=bias,
+        )
+        for tau, bias in ((0.005, 1.9), (0.1, -30.2), (1.0, -2.6e4))
+    ]
+    text = "\n".join(table_value_findings.verdicts(pd.DataFrame(rows)))
+    assert (
+        "fixed policy converges for every τ (no divergence, |bias| ≤ |true value|): does not hold at this scale" in text
+    )
+    assert "at τ = 0.1, 1)" in text
+    rows = [dict(r, bias=0.5) for r in rows]
+    assert "|bias| ≤ |true value|): holds" in "\n".join(table_value_findings.verdicts(pd.DataFrame(rows)))

@@ -87,19 +87,20 @@ def readings(t: pd.DataFrame) -> list[str]:
     for m, r in rows.items():
         if not r["target_policy_smoothing"] or not np.isfinite(r["bias"]):
             continue
-        share = r["smoothing_gap"] / r["bias"] if r["bias"] < 0 else float("nan")
         text = f"{short(m)}: bias {ci(r, 'bias')};"
         text += f" the smoothing noise costs {ci(r, 'smoothing_gap')}"
-        text += f" ({ci(r, 'smoothing_gap_ctrl')} of it control cost)"
-        if np.isfinite(share):
-            text += f", {share:.0%} of the bias"
-        text += f"; residual {ci(r, 'residual')}"
+        text += f" ({ci(r, 'smoothing_gap_ctrl')} of it control cost); residual {ci(r, 'residual')}"
         if np.isfinite(r["residual_lo"]):
             text += " (CI contains 0)" if r["residual_lo"] <= 0 <= r["residual_hi"] else " (CI excludes 0)"
         out.append(text + ".")
     delays = [(d, m) for d, m in ((1, "td3-dp"), (2, "td3"), (4, "td3-d4"), (8, "td3-d8")) if m in rows]
     if len(delays) > 1:
         out.append("Policy delay: bias " + ", ".join(f"d = {d} {ci(rows[m], 'bias')}" for d, m in delays) + ".")
+    if "td3" in rows and np.isfinite(rows["td3"]["cdq_min"]):
+        out.append(
+            f"Clipped double Q's minimum on TD3's pairs: min(Q1, Q2) − Q1 = {ci(rows['td3'], 'cdq_min')}"
+            f" of its bias {ci(rows['td3'], 'bias')}."
+        )
     if "td3" in rows and "td3-tps" in rows:
         a, b = rows["td3"], rows["td3-tps"]
         out.append(

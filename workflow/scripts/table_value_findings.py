@@ -93,11 +93,23 @@ def verdicts(t: pd.DataFrame) -> list[str]:
         out.append("τ = 1 diverges with a learned policy: not measured.")
     fp = _row(t, "target_fixed_policy")
     if len(fp):
-        word = "holds" if fp["n_diverged"].sum() == 0 else "does not hold"
+        # Converged: no run diverged and the estimate is within the true value's own magnitude of it
+        # (a critic 2.6e4 below a true value of -7.5 has not diverged past the bound, nor converged).
+        far = [r for r in fp.itertuples() if not abs(r.bias) <= abs(r.true_value)]
+        if fp["n_diverged"].sum():
+            word = "does not hold (a run diverged)"
+        elif far:
+            word = (
+                "does not hold at this scale (|bias| > |true value| at τ = "
+                + ", ".join(f"{r.tau:g}" for r in far)
+                + ")"
+            )
+        else:
+            word = "holds"
         per_tau = "; ".join(
             f"τ={r.tau:g}: {r.n_diverged}/{r.n_seeds} diverged, bias {r.bias:+.3g}" for r in fp.itertuples()
         )
-        out.append(f"A fixed policy converges for every τ (no divergence): {word} — {per_tau}.")
+        out.append(f"A fixed policy converges for every τ (no divergence, |bias| ≤ |true value|): {word} — {per_tau}.")
     else:
         out.append("A fixed policy converges for every τ: not measured.")
     return out

@@ -16,6 +16,7 @@ from train_cli import train_cli as cli
 from td3core.config import resolve, seed_spec
 from td3core.runtime import configure_process
 from td3core.train import Group, RunOptions, train
+from td3core.values import FINAL_KINDS, KINDS
 
 RUN_FILES = ("evaluations.csv", "values.csv", "actor.pt", "critic.pt")
 
@@ -87,7 +88,8 @@ def test_group_writes_a_run_folder_per_member_and_is_deterministic(tmp_path):
         info = json.loads((a / "run.json").read_text())
         assert info["seed"] == s and info["config"]["seed"] == s and info["completed_steps"] == 1000
         assert info["group"] == {"seeds": [0, 1], "members": 2, "requested_seeds": [0, 1]}
-        assert len((a / "values.csv").read_text().splitlines()) == 1 + 2 * 6  # 2 measurements x 6 kinds
+        # 2 measurements x 6 kinds, and the final one's 3 more
+        assert len((a / "values.csv").read_text().splitlines()) == 1 + 2 * len(KINDS) + len(FINAL_KINDS)
     assert not same_files(tmp_path / "a" / "seed0", tmp_path / "a" / "seed1", ["evaluations.csv"])
     assert not list((tmp_path / "a").glob("checkpoint*"))  # deleted once the group finished
     # A member trained alone gets its group's numbers (bit for bit at these network shapes).

@@ -350,6 +350,7 @@ def test_a_diverged_run_is_recorded_and_goes_through_figure_and_table(tmp_path, 
         members.append(
             {
                 "experiment": "target_learned_policy",
+                "env": "Reacher-v5",
                 "method": "ourddpg",
                 "run_method": "ourddpg",
                 "tau": tau,

@@ -216,6 +216,7 @@ def test_aggregate_labels_rows_by_the_experiments_method(tmp_path, monkeypatch):
         members.append(
             {
                 "experiment": "ablations",
+                "env": "Reacher-v5",
                 "method": method,
                 "run_method": run_method,
                 "tau": 0.005,
@@ -226,8 +227,9 @@ def test_aggregate_labels_rows_by_the_experiments_method(tmp_path, monkeypatch):
             }
         )
     ev, va, runs = aggregate_runs.aggregate(members)
-    assert list(ev.columns[:10]) == [
+    assert list(ev.columns[:11]) == [
         "experiment",
+        "env",
         "method",
         "run_method",
         "tau",
@@ -338,7 +340,7 @@ def test_a_task_added_to_experiments_adds_its_runs_and_exhibits_and_changes_noth
 
 
 @pytest.mark.slow
-def test_a_hopper_experiment_runs_end_to_end_with_its_own_titles_and_no_reacher_curves(tmp_path):
+def test_a_hopper_experiment_runs_end_to_end_with_its_own_title_and_curves(tmp_path):
     import plotting
 
     overlay = tmp_path / "hopper.yaml"
@@ -349,7 +351,8 @@ def test_a_hopper_experiment_runs_end_to_end_with_its_own_titles_and_no_reacher_
     wd = tmp_path / "wd"
     drawn = plotting.read_drawn(wd / targets[0])
     assert drawn[0]["title"] == "Learning curve of TD3 on Hopper-v5"
-    assert not [e for e in drawn[0]["legend"] if "published" in e]  # Reacher's published curves stay off
+    published = [e for e in drawn[0]["legend"] if "published" in e]
+    assert published == ["TD3 authors TD3 Hopper-v1 (published)"]  # its own task's curve; Reacher's stay off
     ev = pd.read_csv(wd / "results/tables/Hopper-v5/learning_curve_evaluations.csv")
     assert set(ev["env"]) == {"Hopper-v5"} and ev["seed"].nunique() == 2
     assert not (wd / "results/runs/td3").exists()  # nothing of Reacher was asked for, nothing trained
@@ -515,7 +518,7 @@ def test_deleting_one_run_retrains_that_run_alone(smoke, presets):
     _, out = snakemake("-n", *smoke_config(smoke), workdir=smoke)
     rules = planned_rules(out)
     assert train_jobs(rules) == {group.rule_name: 1}, out
-    # td3-cdq is in the ablations and the returns table, nowhere else.
+    # td3-cdq is in the ablations and the returns table (and its value error exhibit), nowhere else.
     assert {r: n for r, n in rules.items() if not r.startswith("train_")} == {
         "aggregate": 2,
         "fig8_ablations": 1,
@@ -524,6 +527,7 @@ def test_deleting_one_run_retrains_that_run_alone(smoke, presets):
         "poi_pairwise": 1,
         "reference_comparison": 1,
         "tables_hyperparameters": 1,
+        "value_error_methods": 1,
         "all": 1,
     }, out
     _, out = snakemake("--cores", "2", *smoke_config(smoke), workdir=smoke)

@@ -23,5 +23,7 @@ def value_error_inputs(wildcards):
     env = env_of(wildcards)
     inputs = {k: tables("returns_table", env)[k] for k in ("values", "runs")}
     if enabled("policy_delay", env):
-        inputs.update(delay_values=tables("policy_delay", env)["values"], delay_runs=tables("policy_delay", env)["runs"])
+        inputs.update(
+            delay_values=tables("policy_delay", env)["values"], delay_runs=tables("policy_delay", env)["runs"]
+        )
     return inputs

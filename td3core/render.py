@@ -104,6 +104,7 @@ def main(argv: list[str] | None = None) -> int:
     import mujoco
     from PIL import Image
 
+    from td3core.config import FIELDS
     from td3core.envs import Env
 
     run_env = _run_config(args.actor).get("env_id")
@@ -111,7 +112,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: env-id: {args.env_id!r}, but the actor's run trained on {run_env!r}", file=sys.stderr)
         return 2
     try:
-        env = Env(run_env or args.env_id or "Reacher-v5")
+        env = Env(run_env or args.env_id or FIELDS["env_id"].default)
     except ValueError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2

@@ -10,27 +10,16 @@ import pandas as pd
 
 import plotting
 import valueplots as vp
+import valuestats
 
 # Which estimates a method shows: (kind, label, line style); single critics have Q1 only.
 TWIN = [("estimate_min", "estimate: min(Q1, Q2) (CDQ target)", "-"), ("estimate_q1", "estimate: Q1 alone", "--")]
 SINGLE = [("estimate_q1", "estimate: Q (single critic)", "-")]
-CDQ_COLUMN = "config.clipped_double_q"  # run.json's config, flattened by aggregate_runs.py
 
 
 def twin_critics(runs: pd.DataFrame) -> dict:
     """{method: whether its runs trained twin critics}, from each run's recorded config."""
-    if CDQ_COLUMN not in runs.columns:
-        raise ValueError(f"runs table lacks column {CDQ_COLUMN!r} (run.json config.clipped_double_q)")
-    flags = runs[CDQ_COLUMN].astype(str).str.lower().map({"true": True, "false": False})
-    out = {}
-    for method, f in flags.groupby(runs["method"], sort=False):
-        if f.isna().any() or f.nunique() != 1:
-            raise ValueError(
-                f"method {method!r}: {CDQ_COLUMN} is {sorted(set(runs.loc[f.index, CDQ_COLUMN].astype(str)))}"
-                ", not one true/false value for all its runs"
-            )
-        out[method] = bool(f.iloc[0])
-    return out
+    return valuestats.run_flags(runs, valuestats.CDQ_COLUMN)
 
 
 def make_figure(values: pd.DataFrame, runs: pd.DataFrame, png: str, pdf: str | None = None):

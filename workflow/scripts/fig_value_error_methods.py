@@ -24,26 +24,12 @@ import matplotlib.pyplot as plt
 import comparison_tables
 import valuestats
 
-SMOOTHING_COLUMN = "config.target_policy_smoothing"  # run.json's config, flattened by aggregate_runs.py
-CDQ_COLUMN = "config.clipped_double_q"
 OTHER_DELAY_COLOR = "#17becf"  # td3-d4: a colour no method has
 COLUMNS = ["method", "target_policy_smoothing", "clipped_double_q", "step", "estimate", "true_value"]
 COLUMNS += ["true_value_smoothed"]
 for name in valuestats.DECOMPOSITION:
     COLUMNS += [name, f"{name}_lo", f"{name}_hi"]
 COLUMNS += ["n_seeds", "n_measured", "n_diverged"]
-
-
-def flag(runs: pd.DataFrame, column: str) -> dict:
-    """{method: its runs' boolean config flag} (one value per method, else an error naming it)."""
-    if column not in runs.columns:
-        raise ValueError(f"runs table lacks column {column!r}")
-    out = {}
-    for method, f in runs[column].astype(str).str.lower().groupby(runs["method"], sort=False):
-        if set(f) - {"true", "false"} or f.nunique() != 1:
-            raise ValueError(f"method {method!r}: {column} is {sorted(set(f))}, not one true/false value")
-        out[method] = f.iloc[0] == "true"
-    return out
 
 
 def with_other_delays(values, runs, delay_values, delay_runs):
@@ -61,8 +47,8 @@ def table(values: pd.DataFrame, runs: pd.DataFrame) -> pd.DataFrame:
     t = valuestats.smoothing_decomposition(values, runs)
     if t.empty:
         return pd.DataFrame(columns=COLUMNS)
-    t["target_policy_smoothing"] = t["method"].map(flag(runs, SMOOTHING_COLUMN))
-    t["clipped_double_q"] = t["method"].map(flag(runs, CDQ_COLUMN))
+    t["target_policy_smoothing"] = t["method"].map(valuestats.run_flags(runs, valuestats.SMOOTHING_COLUMN))
+    t["clipped_double_q"] = t["method"].map(valuestats.run_flags(runs, valuestats.CDQ_COLUMN))
     return t[COLUMNS]
 
 

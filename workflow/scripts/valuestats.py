@@ -30,6 +30,8 @@ TRUE = "true_value"
 # Final measurement only: the value of the policy acting with target smoothing's noise (the fixed
 # point of the smoothed target), and the control-cost parts of both values.
 SMOOTHED, CTRL, SMOOTHED_CTRL = "true_value_smoothed", "true_value_ctrl", "true_value_smoothed_ctrl"
+# Run flags of run.json's config, as aggregate_runs.py flattens them into the runs table.
+CDQ_COLUMN, SMOOTHING_COLUMN = "config.clipped_double_q", "config.target_policy_smoothing"
 # Group keys of a run cell (experiment x method x tau x d).
 CELL = ["experiment", "method", "tau", "d"]
 # Final return of a run: mean of its evaluations in the last FINAL_FRACTION of its own steps.
@@ -66,6 +68,22 @@ def bias_curves(values: pd.DataFrame, estimate: str = ESTIMATE, true: str = TRUE
         return pd.DataFrame(columns=["seed", "step", "mean_return"])
     w["mean_return"] = w[estimate] - w[true]
     return finite(w[["seed", "step", "mean_return"]], "mean_return")
+
+
+def run_flags(runs: pd.DataFrame, column: str) -> dict:
+    """{method: its runs' boolean config flag (e.g. CDQ_COLUMN)}: one value per method, else an error naming it."""
+    if column not in runs.columns:
+        raise ValueError(f"runs table lacks column {column!r} (run.json's config, flattened by aggregate_runs.py)")
+    flags = runs[column].astype(str).str.lower().map({"true": True, "false": False})
+    out = {}
+    for method, f in flags.groupby(runs["method"], sort=False):
+        if f.isna().any() or f.nunique() != 1:
+            raise ValueError(
+                f"method {method!r}: {column} is {sorted(set(runs.loc[f.index, column].astype(str)))}"
+                ", not one true/false value for all its runs"
+            )
+        out[method] = bool(f.iloc[0])
+    return out
 
 
 def divergence(runs: pd.DataFrame) -> pd.DataFrame:

@@ -4,6 +4,7 @@ against the authors'-style update and SB3's TD3.
     python benchmarks/train_speed.py                 # full table (needs benchmarks/requirements.txt for SB3)
     python benchmarks/train_speed.py --steps 300 --reps 1 --threads 1 --impls ours,authors   # a smoke run
     python benchmarks/train_speed.py --members 1,10,20 --threads 1    # group sizes of 'ours'
+    python benchmarks/train_speed.py --impls ours --baseline HEAD~1   # 'ours' before and after a change
 
 Each measurement is a fresh process that fills 1000 uniform-random steps (the start phase) and then
 times N learning steps of Reacher-v5 (act with exploration noise, env step, store, sample, update).
@@ -16,6 +17,8 @@ the table shows the median steps/s over repetitions, and each ratio's median wit
 - authors: the straightforward update of tests/reference_td3.py (two critic modules, autograd,
   per-tensor Adam, per-parameter soft-update loop) in the authors' main-loop shape (sfujim/TD3),
   on gymnasium's `gym.make("Reacher-v5")` as their main.py steps it.
+- ours@REV (with --baseline REV): the same command from a git worktree of commit REV, so that a
+  change's cost is measured side by side with the code before it, alternating in one invocation.
 - sb3: Stable-Baselines3 TD3 with the same hyper-parameters (256-256, batch 256, lr 3e-4,
   train_freq 1, one gradient step, policy delay 2, target noise 0.2 clipped 0.5, N(0, 0.1)).
 """
@@ -37,8 +40,8 @@ sys.path.insert(0, str(ROOT))  # the checkout's td3core, installed or not
 START = 1000
 
 
-def worker_ours(steps: int, threads: int, precision: str, members: int = 1) -> dict:
-    # The real command, as the workflow runs it.
+def worker_ours(steps: int, threads: int, precision: str, members: int = 1, root: Path = ROOT) -> dict:
+    # The real command, as the workflow runs it (from `root`: `-m td3core` imports the cwd's package).
     with tempfile.TemporaryDirectory() as d:
         who = ["--seed", "0", "--out", d] if members == 1 else ["--seeds", f"0-{members - 1}", "--out", d + "/s{seed}"]
         run = subprocess.run(
@@ -63,7 +66,7 @@ def worker_ours(steps: int, threads: int, precision: str, members: int = 1) -> d
                 "--log-every",
                 str(10**9),
             ],
-            cwd=ROOT,
+            cwd=root,
             capture_output=True,
             text=True,
         )
@@ -164,12 +167,16 @@ def worker_sb3(steps: int, threads: int, precision: str) -> dict:
 WORKERS = {"ours": worker_ours, "authors": worker_authors, "sb3": worker_sb3}
 
 
-def measure(impl: str, steps: int, threads: int, precision: str, members: int = 1) -> dict:
+def measure(
+    impl: str, steps: int, threads: int, precision: str, members: int = 1, worktree: Path | None = None
+) -> dict:
+    where = ["--root", str(worktree)] if impl.startswith("ours@") else []
     cmd = [
         sys.executable,
         __file__,
+        *where,
         "--worker",
-        impl,
+        impl.split("@")[0],
         "--steps",
         str(steps),
         "--threads",
@@ -195,11 +202,13 @@ def main() -> int:
     p.add_argument("--precisions", default="fp32,bf16", help="precisions of 'ours'")
     p.add_argument("--members", default="1,10", help="comma-separated group sizes of 'ours' (1 = one run)")
     p.add_argument("--json", type=Path, help="also write every measurement here")
+    p.add_argument("--baseline", help="a git revision whose 'ours' runs beside this checkout's, as ours@REV")
     p.add_argument("--worker", help=argparse.SUPPRESS)
+    p.add_argument("--root", type=Path, default=ROOT, help=argparse.SUPPRESS)
     p.add_argument("--precision", default="fp32", help=argparse.SUPPRESS)
     a = p.parse_args()
     if a.worker:
-        extra = {"members": int(a.members)} if a.worker == "ours" else {}
+        extra = {"members": int(a.members), "root": a.root} if a.worker == "ours" else {}
         print(json.dumps(WORKERS[a.worker](a.steps, int(a.threads), a.precision, **extra)))
         return 0
 
@@ -210,19 +219,34 @@ def main() -> int:
         except ImportError:
             print("stable-baselines3 is not installed (pip install -r benchmarks/requirements.txt); skipping sb3")
             impls.remove("sb3")
+    worktree = None
+    if a.baseline:
+        if "ours" not in impls:
+            p.error("--baseline compares with 'ours': keep it in --impls")
+        worktree = Path(tempfile.mkdtemp(prefix="train_speed_baseline_"))
+        subprocess.run(["git", "worktree", "add", "--detach", str(worktree), a.baseline], cwd=ROOT, check=True)
+        impls.insert(impls.index("ours") + 1, f"ours@{a.baseline}")
+    try:
+        return _compare(a, impls, worktree)
+    finally:
+        if worktree is not None:
+            subprocess.run(["git", "worktree", "remove", "--force", str(worktree)], cwd=ROOT, check=False)
+
+
+def _compare(a, impls: list[str], worktree: Path | None) -> int:
     # (implementation, precision, members); only 'ours' has precisions and groups.
     variants = [
         (i, pr, k)
         for i in impls
-        for pr in (a.precisions.split(",") if i == "ours" else ["fp32"])
-        for k in ([int(m) for m in a.members.split(",")] if i == "ours" else [1])
+        for pr in (a.precisions.split(",") if i.startswith("ours") else ["fp32"])
+        for k in ([int(m) for m in a.members.split(",")] if i.startswith("ours") else [1])
     ]
     threads = [int(t) for t in a.threads.split(",")]
     results: dict[tuple, list[dict]] = {}
     for rep in range(a.reps):
         for t in threads:
             for impl, pr, k in variants:
-                r = measure(impl, a.steps, t, pr, k)
+                r = measure(impl, a.steps, t, pr, k, worktree)
                 results.setdefault((impl, pr, k, t), []).append(r)
                 print(
                     f"rep {rep + 1}/{a.reps}  {impl:8s} {pr} K={k} threads {t}: {r['steps_per_second']:.1f} "

@@ -146,9 +146,16 @@ def _backward(layers: Layers, inputs, g: torch.Tensor, need_weights: bool, need_
     w_grads, b_grads, grad_action = [], [], None
     for i in range(len(layers.weights) - 1, -1, -1):
         x, w = inputs[i], layers.mm_weights[i]
-        g = g.to(x.dtype)  # the precision of layer i's product
+        if w.shape[-1] > 1:
+            g = g.to(x.dtype)  # the precision of layer i's product (Q's layer has none: fp32)
         if need_weights:
-            if w.shape[-1] < WIDE:  # thin output: (G, out, B) @ (G, B, in), transposed back
+            if w.shape[-1] == 1:
+                # Q's weights: a weighted sum of the inputs over the batch, elementwise in fp32. As a
+                # product it has a unit dimension, which MKL computes with another kernel for a batch
+                # of one (sgemm) than for G >= 2 (sgemm_batch), rounding differently: a member's
+                # numbers would depend on whether it trains alone (issue 19).
+                w_grads.append(torch.mul(x, g).sum(dim=1)[..., None])
+            elif w.shape[-1] < WIDE:  # thin output: (G, out, B) @ (G, B, in), transposed back
                 w_grads.append(torch.bmm(g.transpose(1, 2), x).transpose(1, 2).float().contiguous())
             else:
                 w_grads.append(torch.bmm(x.transpose(1, 2), g).float())

@@ -7,6 +7,11 @@ reproducible under the same entry: `python -m td3core train` always sets it.
 
 from __future__ import annotations
 
+import platform
+from dataclasses import dataclass
+from functools import cache
+from pathlib import Path
+
 import torch
 
 from td3core import allocator
@@ -27,3 +32,36 @@ def resolve_device(name: str) -> torch.device:
     if name == "cuda" and not torch.cuda.is_available():
         raise ValueError("device: cuda was asked for but torch sees no CUDA device")
     return torch.device(name)
+
+
+@dataclass(frozen=True)
+class CpuKind:
+    """What the CPU offers the products: the vector ISA torch dispatches to and its bf16 engines."""
+
+    model: str  # /proc/cpuinfo's model name
+    capability: str  # torch's dispatch level: AVX512, AVX2, DEFAULT, ...
+    amx: bool  # AMX tiles (bf16 products at several times the vector rate)
+    avx512_bf16: bool  # bf16 dot-product instructions; without them bf16 products are emulated
+
+    def __str__(self) -> str:
+        engines = "AMX" if self.amx else "avx512_bf16, no AMX" if self.avx512_bf16 else "no bf16 instructions"
+        return f"{self.model} ({self.capability}; {engines})"
+
+
+@cache
+def cpu_kind() -> CpuKind:
+    """This machine's CPU kind (cached: it cannot change under a running process)."""
+    model = platform.processor() or "unknown CPU"
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                model = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return CpuKind(
+        model=model,
+        capability=torch.backends.cpu.get_cpu_capability(),
+        amx=bool(torch.cpu._is_amx_tile_supported()),
+        avx512_bf16=bool(torch.cpu._is_avx512_bf16_supported()),
+    )

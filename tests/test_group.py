@@ -14,7 +14,7 @@ from train_cli import TINY
 from train_cli import train_cli as cli
 
 from td3core.config import resolve, seed_spec
-from td3core.runtime import configure_process
+from td3core.runtime import configure_process, cpu_kind
 from td3core.train import Group, RunOptions, train
 from td3core.values import FINAL_KINDS, KINDS
 
@@ -42,27 +42,34 @@ def learn(cfg, seeds, updates):
     return group
 
 
+# Where seed 3 sits: alone, first or second of two (with different companions), fourth of ten (the
+# paper scale's group size). Its position moves its slice of every stacked tensor.
+PLACEMENTS = {"alone": [3], "first of 2": [3, 4], "second of 2": [5, 3], "fourth of 10": list(range(10))}
+
+
+@pytest.mark.parametrize("precision", ["fp32", "bf16"])
 @pytest.mark.parametrize("method", ["td3", "ddpg"])
-def test_a_member_computes_what_it_computes_alone_and_in_any_group(method):
-    """fp32, the first 100 updates: member 3 of {3, 4} equals the single run of seed 3 and member 3 of
-    {3, 5}, bit for bit: nothing of a member depends on its companions (the products are per member,
-    and Adam and the soft updates never put a member's element in a kernel's scalar tail)."""
+def test_a_member_computes_what_it_computes_alone_and_in_any_group(method, precision):
+    """The first 100 updates of seed 3, in every placement: bit for bit the same actor, critic and
+    targets. td3 (256-256, batch 256) and ddpg (400-300, batch 64, the action at the second layer)
+    reach different kernels: ddpg's shapes once made MKL round a one-column product differently for
+    a batch of one than for a batch of two (issue 19). Nothing of a member may depend on its group."""
     configure_process(1)
-    cfg = resolve(method, {"start_steps": 100, "total_steps": 1000})
-    pair, alone, other = learn(cfg, [3, 4], 100), learn(cfg, [3], 100), learn(cfg, [3, 5], 100)
-    assert pair.agent.critic_updates == 100
-    for name in ("actor", "critic", "actor_target", "critic_target"):
-        mine, single, third = (getattr(g.agent, name).member_state_dict(0) for g in (pair, alone, other))
-        for key in mine:
-            assert torch.equal(mine[key], single[key]), (name, key)
-            assert torch.equal(mine[key], third[key]), (name, key)
-        assert not torch.equal(
-            *(
-                getattr(pair.agent, name).member_state_dict(k)["weights.0" if "critic" in name else "net.0.weight"]
-                for k in (0, 1)
-            )
-        )
-    np.testing.assert_array_equal(pair.buffer.member(0)["obs"], other.buffer.member(0)["obs"])
+    cfg = resolve(method, {"start_steps": 100, "total_steps": 1000, "precision": precision})
+    groups = {where: learn(cfg, seeds, 100) for where, seeds in PLACEMENTS.items()}
+    where_cpu = f"{method} {precision} on {cpu_kind()}"
+    alone = groups["alone"]
+    assert alone.agent.critic_updates == 100 and alone.agent.actor_updates == 100 // cfg.policy_delay
+    for where, group in groups.items():
+        k = PLACEMENTS[where].index(3)
+        for name in ("actor", "critic", "actor_target", "critic_target"):
+            mine, single = (getattr(g.agent, name).member_state_dict(i) for g, i in ((group, k), (alone, 0)))
+            for key in single:
+                assert torch.equal(mine[key], single[key]), f"{where_cpu}: seed 3 {where}: {name} {key} differs"
+        np.testing.assert_array_equal(group.buffer.member(k)["obs"], alone.buffer.member(0)["obs"], err_msg=where)
+    # The members of a group are different runs (a test that cannot tell them apart proves nothing).
+    ten = groups["fourth of 10"].agent.critic
+    assert not torch.equal(ten.member_state_dict(3)["weights.0"], ten.member_state_dict(4)["weights.0"])
 
 
 def test_group_writes_a_run_folder_per_member_and_is_deterministic(tmp_path):
@@ -250,14 +257,3 @@ def test_group_value_measurement_equals_each_members_own():
 
 def test_seed_spec_names_a_group_compactly():
     assert seed_spec([0, 1, 2, 3]) == "0-3" and seed_spec([0, 2, 3, 7]) == "0,2-3,7" and seed_spec([5]) == "5"
-
-
-def test_a_member_of_ten_is_its_single_run_bit_for_bit():
-    """The paper scale's group size: 200 updates of member 0 in a group of 10 (bf16, the precision
-    whose shadows and casts add the most kernels) equal the single run of seed 0."""
-    configure_process(1)
-    cfg = resolve("td3", {"start_steps": 100, "total_steps": 1000, "precision": "bf16"})
-    ten, alone = learn(cfg, list(range(10)), 200), learn(cfg, [0], 200)
-    for name in ("actor", "critic", "critic_target"):
-        mine, single = (getattr(g.agent, name).member_state_dict(0) for g in (ten, alone))
-        assert all(torch.equal(mine[k], single[k]) for k in mine), name

@@ -26,7 +26,9 @@ device: cpu
 #   group_seeds: the runs of one configuration that differ only in seed train together, this many
 #     at most per job (one process, batched networks; each still writes its own run folder);
 #     1 = one job per run. Default 10.
-#   precision: fp32 (default) or bf16 (the update's wide products on bf16 operands).
+#   precision: fp32 (default), bf16 (the update's wide products on bf16 operands) or auto (bf16
+#     on CPUs with bf16 instructions, AMX or avx512_bf16, where it is 1.65-1.7x faster; fp32 on
+#     CPUs without them, where bf16 is emulated; runtime.choose_precision; run.json records it).
 scales:
   paper:
     eval_every: 5000          # study and TD3 paper: evaluate every 5000 steps, 10 episodes
@@ -34,8 +36,8 @@ scales:
     checkpoint_every: 50000   # a killed group resumes from its last checkpoint
     group_seeds: 10
     # bf16 groups learn as fp32 ones do (10 seeds x 50k, paired difference +0.11 [-0.09, +0.30],
-    # benchmarks/group_quality.py) and train 1.6x faster here: the paper scale's default.
-    precision: bf16
+    # benchmarks/group_quality.py) and train 1.65x faster where the CPU has bf16 instructions.
+    precision: auto
     reference_steps: [100000, 200000, 500000]   # steps of the published-curve comparison table
     measurement:              # value estimate vs true value (study's Fig 3-5), in every run
       measure_every: 10000
@@ -47,7 +49,7 @@ scales:
     eval_episodes: 10
     checkpoint_every: 10000
     group_seeds: 5            # 5-seed groups pack the two cores better than 10-seed ones
-    precision: bf16
+    precision: auto
     reference_steps: [10000, 20000, 30000]
     measurement:
       measure_every: 10000
@@ -80,7 +82,7 @@ scales:
     eval_episodes: 10
     checkpoint_every: 25000
     group_seeds: 5
-    precision: bf16
+    precision: auto
     reference_steps: [50000, 100000, 125000]
     # start_steps: the task's own (25,000 on locomotion, td3core.config.task_defaults)
     measurement:

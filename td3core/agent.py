@@ -64,6 +64,8 @@ class TD3Agent:
         device: torch.device | str = "cpu",
         fixed_actor: bool = False,
     ):
+        if cfg.precision not in ("fp32", "bf16"):
+            raise ValueError(f"precision: {cfg.precision!r} must be resolved first (train.resolve_precision)")
         self.cfg = cfg
         self.seeds = list(seeds)
         self.members = len(self.seeds)

@@ -79,7 +79,7 @@ class TD3Config:
     divergence_bound: float = 1e6
     """A run whose |Q| exceeds this, or becomes non-finite, stops and is recorded as diverged."""
     precision: str = "fp32"
-    """fp32, or bf16: the update's hidden-layer matrix products take bf16 inputs, accumulate in fp32 (opt-in)."""
+    """fp32; bf16 (the update's hidden-layer products take bf16 inputs, accumulate in fp32); auto (the CPU's faster)."""
 
     def to_dict(self) -> dict[str, Any]:
         d = dataclasses.asdict(self)
@@ -88,6 +88,8 @@ class TD3Config:
 
 
 FIELDS = {f.name: f for f in dataclasses.fields(TD3Config)}
+# auto is resolved when a run starts (train.resolve_precision): a run always records fp32 or bf16.
+PRECISIONS = ("fp32", "bf16", "auto")
 
 # Each preset is a set of overrides of the TD3 defaults above.
 METHODS: dict[str, dict[str, Any]] = {
@@ -200,8 +202,8 @@ def validate(cfg: TD3Config) -> TD3Config:
         raise ConfigError(f"hidden: widths must be >= 1, got {list(cfg.hidden)}")
     if not (0 <= cfg.critic_action_layer < len(cfg.hidden)):
         raise ConfigError(f"critic_action_layer: must be in [0, {len(cfg.hidden) - 1}], got {cfg.critic_action_layer}")
-    if cfg.precision not in ("fp32", "bf16"):
-        raise ConfigError(f"precision: must be fp32 or bf16, got {cfg.precision!r}")
+    if cfg.precision not in PRECISIONS:
+        raise ConfigError(f"precision: must be one of {', '.join(PRECISIONS)}, got {cfg.precision!r}")
     return cfg
 
 

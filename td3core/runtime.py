@@ -65,3 +65,20 @@ def cpu_kind() -> CpuKind:
         amx=bool(torch.cpu._is_amx_tile_supported()),
         avx512_bf16=bool(torch.cpu._is_avx512_bf16_supported()),
     )
+
+
+def choose_precision(device: torch.device, cpu: CpuKind | None = None) -> tuple[str, str]:
+    """`--precision auto`: the faster training precision on this device, and why.
+
+    The update's time is mostly its wide products, so the choice follows what the CPU multiplies
+    bf16 with (README, Speed, measures each kind). On CUDA it is unmeasured: bf16, as the workflow
+    ran there before the choice existed.
+    """
+    if device.type == "cuda":
+        return "bf16", "CUDA (unmeasured)"
+    cpu = cpu or cpu_kind()
+    if cpu.amx:
+        return "bf16", f"bf16 products on AMX tiles ({cpu.model})"
+    if cpu.avx512_bf16:
+        return "bf16", f"bf16 products on avx512_bf16 ({cpu.model})"
+    return "fp32", f"no bf16 instructions: bf16 products would be emulated, slower than fp32 ({cpu.model})"

@@ -33,7 +33,7 @@ from td3core.agent import TD3Agent
 from td3core.buffer import ReplayBuffer
 from td3core.config import TD3Config, seed_spec
 from td3core.envs import Env
-from td3core.runtime import resolve_device
+from td3core.runtime import choose_precision, cpu_kind, resolve_device
 
 CHECKPOINT_FORMAT = 2
 # Hyper-parameters that may differ between a checkpoint and the command that resumes it: they
@@ -259,7 +259,7 @@ def _load_checkpoint(path: Path, cfg: TD3Config, seeds: list[int], opts: RunOpti
             raise ckpt.CheckpointError(
                 f"checkpoint {str(path)!r} has format {state.get('format')!r}, this td3core writes {CHECKPOINT_FORMAT}"
             )
-        diffs = config_differences(state["config"], cfg, RESUMABLE_CHANGES | {"seed"})
+        diffs = config_differences(state["config"], cfg, RESUMABLE_CHANGES | {"seed", *_unchecked(cfg)})
         if state["fixed_actor"] != (str(opts.fixed_actor) if opts.fixed_actor else None):
             diffs.append(f"fixed_actor (checkpoint {state['fixed_actor']!r}, now {str(opts.fixed_actor)!r})")
         extra = sorted(set(state["group"]["seeds"]) - set(seeds))
@@ -280,6 +280,24 @@ def _load_checkpoint(path: Path, cfg: TD3Config, seeds: list[int], opts: RunOpti
     return state
 
 
+def _unchecked(cfg: TD3Config) -> set[str]:
+    """Saved settings that the command does not fix: with precision auto, a run keeps the one it chose."""
+    return {"precision"} if cfg.precision == "auto" else set()
+
+
+def resolve_precision(cfg: TD3Config, device: torch.device, state: dict | None) -> tuple[TD3Config, str]:
+    """precision auto made concrete, and why: a resumed group keeps its checkpoint's (so that it computes
+    what it would have uninterrupted, on any machine), a new one takes the device's faster path."""
+    if cfg.precision != "auto":
+        return cfg, "asked for"
+    if state is not None:
+        precision, why = state["config"]["precision"], "auto: the checkpoint's"
+    else:
+        precision, why = choose_precision(device)
+        why = f"auto: {why}"
+    return dataclasses.replace(cfg, precision=precision), why
+
+
 def finished_members(cfg: TD3Config, seeds: list[int], opts: RunOptions) -> list[int]:
     """The seeds whose run folder already holds a finished run of this configuration (run.json).
 
@@ -295,7 +313,7 @@ def finished_members(cfg: TD3Config, seeds: list[int], opts: RunOptions) -> list
             saved, fixed = info["config"], info.get("fixed_actor")
         except (OSError, ValueError, KeyError, TypeError) as e:
             raise ValueError(f"out: {str(run_json)!r} cannot be read ({e}); remove it to train again") from None
-        diffs = config_differences(saved, dataclasses.replace(cfg, seed=s), {"checkpoint_every"})
+        diffs = config_differences(saved, dataclasses.replace(cfg, seed=s), {"checkpoint_every", *_unchecked(cfg)})
         member_fixed = str(opts.member_fixed_actor(s)) if opts.fixed_actor else None
         if fixed != member_fixed:
             diffs.append(f"fixed_actor (saved {fixed!r}, now {member_fixed!r})")
@@ -321,10 +339,16 @@ def train(cfg: TD3Config, seeds: list[int], opts: RunOptions, log: Callable[[str
     device = resolve_device(opts.device)
     path = opts.checkpoint_path(group_seeds)
     state = _load_checkpoint(path, cfg, group_seeds, opts, log)
+    requested = cfg  # precision auto: finished runs keep the precision they chose
+    cfg, precision_choice = resolve_precision(cfg, device, state)
+    log(
+        f"seeds {seed_spec(group_seeds)}: {cfg.method} on {cfg.env_id}, {device}"
+        f"{f' ({cpu_kind()})' if device.type == 'cpu' else ''}, precision {cfg.precision} ({precision_choice})"
+    )
     if state is not None:
         seeds = list(state["group"]["seeds"])
     else:
-        done = finished_members(cfg, group_seeds, opts)
+        done = finished_members(requested, group_seeds, opts)
         if done:
             log(f"seeds {seed_spec(done)}: finished runs of this configuration found; not retrained")
         seeds = [s for s in group_seeds if s not in done]
@@ -388,6 +412,8 @@ def train(cfg: TD3Config, seeds: list[int], opts: RunOptions, log: Callable[[str
             "device": str(device),
             "threads": torch.get_num_threads(),
             "precision": cfg.precision,
+            "precision_choice": precision_choice,
+            "cpu": str(cpu_kind()),
             "fixed_actor": str(opts.member_fixed_actor(seed)) if opts.fixed_actor else None,
             # What the fixed actor held: a run whose actor file has changed since is stale.
             "fixed_actor_sha256": file_sha256(opts.member_fixed_actor(seed)) if opts.fixed_actor else None,

@@ -50,9 +50,11 @@ $defs:
         minimum: 1
         default: 10
       precision:
-        description: "--precision of every training run: fp32, or bf16 (the wide products on bf16 operands)"
+        description: >
+          --precision of every training run: fp32; bf16 (the wide products on bf16 operands); auto
+          (the faster of the two on the CPU a run starts on, recorded in its run.json). No enum:
+          the names are td3core.config.PRECISIONS, checked by study_grid.check_config
         type: string
-        enum: [fp32, bf16]
         default: fp32
       reference_steps:
         description: steps at which the reference comparison table compares with published curves

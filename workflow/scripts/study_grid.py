@@ -345,8 +345,16 @@ def check_config(config: dict, schema_path: Path = SCHEMA) -> None:
         else:
             msg = err.message
         problems.append(f"{where}: {msg}")
-    # What the schema cannot express: method names (the registry is td3core.config.METHODS, not a
-    # copy in the schema) and cross-references.
+    # What the schema cannot express: method names and precisions (td3core.config's METHODS and
+    # PRECISIONS, not copies in the schema) and cross-references.
+    scales = config.get("scales", {}) if isinstance(config, dict) else {}
+    for scale, settings in scales.items() if isinstance(scales, dict) else ():
+        precision = settings.get("precision") if isinstance(settings, dict) else None
+        if precision is not None and precision not in td3core.config.PRECISIONS:
+            problems.append(
+                f"scales.{scale}.precision: unknown precision {precision!r}"
+                f" (precisions: {', '.join(td3core.config.PRECISIONS)})"
+            )
     exps = config.get("experiments", {}) if isinstance(config, dict) else {}
     for name, exp in exps.items():
         methods = exp.get("methods") if isinstance(exp, dict) else None

@@ -1,0 +1,97 @@
+"""--precision auto: the CPU kind picks the path, a run records it, and a run keeps the one it chose."""
+
+import json
+
+import pytest
+import torch
+from test_train import _partial_checkpoint
+from train_cli import train_cli as cli
+
+from td3core import train as train_module
+from td3core.agent import TD3Agent
+from td3core.config import ConfigError, resolve
+from td3core.runtime import CpuKind, choose_precision, cpu_kind
+from td3core.train import RunOptions, train
+
+CPU = torch.device("cpu")
+KINDS = {
+    "amx": CpuKind("Intel Xeon (mocked)", "AVX512", amx=True, avx512_bf16=True),
+    "avx512_bf16": CpuKind("AMD EPYC (mocked)", "AVX512", amx=False, avx512_bf16=True),
+    "neither": CpuKind("Intel Xeon Skylake (mocked)", "AVX512", amx=False, avx512_bf16=False),
+    "avx2 only": CpuKind("old CPU (mocked)", "AVX2", amx=False, avx512_bf16=False),
+}
+
+
+@pytest.mark.parametrize(
+    "kind, precision", [("amx", "bf16"), ("avx512_bf16", "bf16"), ("neither", "fp32"), ("avx2 only", "fp32")]
+)
+def test_the_cpu_kind_chooses_the_precision(kind, precision):
+    chosen, why = choose_precision(CPU, KINDS[kind])
+    assert chosen == precision and KINDS[kind].model in why
+    assert choose_precision(torch.device("cuda"), KINDS[kind])[0] == "bf16"
+
+
+def test_this_machine_is_described_by_what_torch_sees():
+    kind = cpu_kind()
+    assert kind.capability == torch.backends.cpu.get_cpu_capability()
+    assert kind.amx == torch.cpu._is_amx_tile_supported()
+    assert str(kind).startswith(kind.model)
+
+
+def test_an_unknown_precision_is_named_and_auto_must_be_resolved_before_an_agent():
+    with pytest.raises(ConfigError, match="precision: must be one of fp32, bf16, auto"):
+        resolve("td3", {"precision": "fp16"})
+    with pytest.raises(ValueError, match="precision: 'auto' must be resolved"):
+        TD3Agent(resolve("td3", {"precision": "auto"}), [0], 11, 2, 1.0)
+
+
+def _mock_cpu(monkeypatch, kind):
+    monkeypatch.setattr(train_module, "choose_precision", lambda device: choose_precision(device, KINDS[kind]))
+
+
+def test_auto_trains_the_chosen_path_and_records_it(tmp_path, monkeypatch):
+    """auto on a (mocked) CPU with bf16 instructions is bf16: the numbers of an explicit bf16 run."""
+    cfg = resolve("td3", {"hidden": "64,64", "batch_size": 32, "start_steps": 200, "total_steps": 500})
+    cfg_auto, cfg_bf16 = (resolve("td3", {**cfg.to_dict(), "precision": p}) for p in ("auto", "bf16"))
+    _mock_cpu(monkeypatch, "avx512_bf16")
+    lines = []
+    (info,) = train(cfg_auto, [0], RunOptions(out=tmp_path / "auto"), log=lines.append)
+    assert info["precision"] == "bf16" and info["config"]["precision"] == "bf16"
+    assert info["precision_choice"].startswith("auto: bf16 products on avx512_bf16")
+    assert info["cpu"] == str(cpu_kind())
+    assert "precision bf16 (auto: bf16 products on avx512_bf16" in lines[0]
+    train(cfg_bf16, [0], RunOptions(out=tmp_path / "bf16"), log=lambda s: None)
+    assert (tmp_path / "auto" / "evaluations.csv").read_bytes() == (tmp_path / "bf16" / "evaluations.csv").read_bytes()
+    # On a CPU without bf16 instructions auto is fp32: other numbers.
+    _mock_cpu(monkeypatch, "neither")
+    (info,) = train(cfg_auto, [0], RunOptions(out=tmp_path / "fp32"), log=lambda s: None)
+    assert info["precision"] == "fp32"
+    assert (tmp_path / "fp32" / "evaluations.csv").read_bytes() != (tmp_path / "bf16" / "evaluations.csv").read_bytes()
+
+
+def test_a_finished_auto_run_keeps_its_precision_on_another_cpu(tmp_path, monkeypatch):
+    """Finished in bf16, asked again with auto where fp32 would be chosen: not retrained, not an error;
+    asked again with an explicit fp32: an error naming precision, and the run is kept."""
+    cfg = resolve("td3", {"hidden": "32,32", "batch_size": 32, "start_steps": 200, "total_steps": 400})
+    auto = resolve("td3", {**cfg.to_dict(), "precision": "auto"})
+    _mock_cpu(monkeypatch, "amx")
+    train(auto, [0, 1], RunOptions(out=tmp_path / "seed{seed}"), log=lambda s: None)
+    before = (tmp_path / "seed0" / "evaluations.csv").read_bytes()
+    _mock_cpu(monkeypatch, "neither")
+    lines = []
+    assert train(auto, [0, 1], RunOptions(out=tmp_path / "seed{seed}"), log=lines.append) == []
+    assert any("not retrained" in line for line in lines)
+    with pytest.raises(ValueError, match=r"precision \(saved 'bf16', now 'fp32'\)"):
+        train(cfg, [0, 1], RunOptions(out=tmp_path / "seed{seed}"), log=lambda s: None)
+    assert (tmp_path / "seed0" / "evaluations.csv").read_bytes() == before
+
+
+def test_a_resumed_auto_run_keeps_its_checkpoints_precision(tmp_path):
+    """A checkpoint made in bf16 resumes in bf16 under auto whatever this CPU would choose, so that it
+    computes what it would have uninterrupted; an explicit fp32 refuses it by name."""
+    out = _partial_checkpoint(tmp_path, "--precision", "bf16")
+    p = cli(out, "--total-steps", "100000", "--checkpoint-every", "300", "--precision", "fp32", check=False)
+    assert p.returncode != 0 and "precision" in p.stderr and "checkpoint.pt" in p.stderr
+    p = cli(out, "--total-steps", "600", "--checkpoint-every", "300", "--precision", "auto")
+    assert "resumed from" in p.stdout and "precision bf16 (auto: the checkpoint's)" in p.stdout
+    assert json.loads((out / "run.json").read_text())["precision"] == "bf16"

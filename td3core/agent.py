@@ -21,7 +21,6 @@ import torch
 from td3core import backprop
 from td3core.config import TD3Config
 from td3core.networks import Actor, Critic, StackedActor, StackedCritic, load_stacked_state, stacked_state
-from td3core.optim import FusedAdam
 
 
 class Batch(NamedTuple):
@@ -32,14 +31,6 @@ class Batch(NamedTuple):
     reward: torch.Tensor
     next_obs: torch.Tensor
     not_done: torch.Tensor
-
-
-def soft_update(targets: list[torch.Tensor], sources: list[torch.Tensor], tau: float) -> None:
-    """theta' <- tau * theta + (1 - tau) * theta'; tau = 1 copies exactly (no target network)."""
-    if tau == 1.0:
-        torch._foreach_copy_(targets, sources)
-    else:
-        torch._foreach_lerp_(targets, sources, tau)
 
 
 def member_networks(cfg: TD3Config, seed: int, obs_dim: int, act_dim: int, max_action: float):
@@ -79,10 +70,9 @@ class TD3Agent:
         self.actor, self.actor_target = StackedActor(actors), StackedActor(actors)
         self.critic, self.critic_target = StackedCritic(critics), StackedCritic(critics)
         self.heads = self.critic.heads
-        # Over the padded storages (networks.padded: a member's numbers never depend on its group).
-        self.actor_opt = FusedAdam(self.actor.flats(), cfg.actor_lr)
-        self.critic_opt = FusedAdam(self.critic.flats(), cfg.critic_lr, cfg.critic_weight_decay)
-        # Batched views of the layers (and their bf16 shadows) that the update reuses every step.
+        self.actor.params.optimize(cfg.actor_lr)
+        self.critic.params.optimize(cfg.critic_lr, cfg.critic_weight_decay)
+        # Batched views of the layers (and their bf16 copies) that the update reuses every step.
         p = cfg.precision
         self._critic = backprop.critic_layers(self.critic, p)
         self._critic_q1 = backprop.first_head(self._critic, self.members)
@@ -94,11 +84,6 @@ class TD3Agent:
         self.actor_fp32 = backprop.actor_layers(self.actor)
         if self.device.type == "cpu":
             self._actor_np = [(w.numpy(), b.numpy()) for w, b in zip(self.actor.weights, self.actor.biases)]
-        self._critic_pair = (self.critic_target.flats(), self.critic.flats())
-        self._all_pairs = (
-            self.critic_target.flats() + self.actor_target.flats(),
-            self.critic.flats() + self.actor.flats(),
-        )
         self.noise_gens = [torch.Generator(device=self.device).manual_seed(s) for s in self.seeds]
         self.critic_updates = 0
         self.actor_updates = 0
@@ -161,34 +146,35 @@ class TD3Agent:
         autograd on the modules, checked in the tests, without building a graph per step).
         """
         y = self.bellman_target(b)
+        self.critic.params.step(self.critic_loss_gradient(b, y))
+        self.critic_updates += 1
+        if self.critic_updates % self.cfg.policy_delay == 0:  # policy delay d
+            if not self.fixed_actor:
+                self.actor.params.step(self.actor_loss_gradient(b))
+                self.actor_updates += 1
+                self.actor_target.params.track(self.actor.params, self.cfg.tau)
+            self.critic_target.params.track(self.critic.params, self.cfg.tau)
+
+    def critic_loss_gradient(self, b: Batch, y: torch.Tensor) -> list[torch.Tensor]:
+        """d/d(critic) of the sum over heads of each head's mean squared error to y (every critic
+        regresses to y): weights, then biases."""
         q, inputs = backprop.forward(self._critic, b.obs, b.action)
-        # Loss = sum over heads of each head's mean squared error to y (every critic regresses to y).
+        self._last_q = q
         grad_q = torch.sub(self._heads(q), y).mul_(2.0 / q.shape[1]).view(q.shape)
         w_grads, b_grads, _ = backprop.critic_backward(self._critic, inputs, grad_q)
-        self.critic_opt.step([*w_grads, *b_grads])
-        backprop.refresh(self._critic)
-        self.critic_updates += 1
-        self._last_q = q
+        return [*w_grads, *b_grads]
 
-        if self.critic_updates % self.cfg.policy_delay == 0:
-            if not self.fixed_actor:
-                # Deterministic policy gradient through the first head: loss = -mean Q1(s, pi(s)).
-                a, cache = backprop.forward(self._actor, b.obs)
-                q1, q1_inputs = backprop.forward(self._critic_q1, b.obs, a)
-                grad_q1 = self._minus_mean.get(q1.shape)
-                if grad_q1 is None:
-                    grad_q1 = self._minus_mean[q1.shape] = torch.full_like(q1, -1.0 / q1.shape[1])
-                _, _, grad_a = backprop.critic_backward(
-                    self._critic_q1, q1_inputs, grad_q1, need_weights=False, need_action=True
-                )
-                self.actor_opt.step(backprop.actor_backward(self._actor, cache, grad_a))
-                backprop.refresh(self._actor)
-                self.actor_updates += 1
-                soft_update(*self._all_pairs, self.cfg.tau)  # critic and actor targets
-                backprop.refresh(self._actor_target)
-            else:
-                soft_update(*self._critic_pair, self.cfg.tau)
-            backprop.refresh(self._critic_target)
+    def actor_loss_gradient(self, b: Batch) -> list[torch.Tensor]:
+        """The deterministic policy gradient through the first head: d/d(actor) of -mean Q1(s, pi(s))."""
+        a, cache = backprop.forward(self._actor, b.obs)
+        q1, q1_inputs = backprop.forward(self._critic_q1, b.obs, a)
+        grad_q1 = self._minus_mean.get(q1.shape)
+        if grad_q1 is None:
+            grad_q1 = self._minus_mean[q1.shape] = torch.full_like(q1, -1.0 / q1.shape[1])
+        _, _, grad_a = backprop.critic_backward(
+            self._critic_q1, q1_inputs, grad_q1, need_weights=False, need_action=True
+        )
+        return backprop.actor_backward(self._actor, cache, grad_a)
 
     # --- members as single runs ------------------------------------------------------------------
     def member_actor(self, k: int) -> Actor:
@@ -214,11 +200,6 @@ class TD3Agent:
         """Fixed-policy mode: member k's actor (and its target) become `state` (an actor.pt)."""
         self.actor.load_member_state_dict(k, state)
         self.actor_target.load_member_state_dict(k, state)
-        self._refresh_all()
-
-    def _refresh_all(self) -> None:
-        for layers in (self._critic, self._critic_target, self._actor, self._actor_target):
-            backprop.refresh(layers)
 
     # --- checkpointing -------------------------------------------------------------------------
     def state_dict(self) -> dict:
@@ -227,8 +208,8 @@ class TD3Agent:
             "critic": stacked_state(self.critic),
             "actor_target": stacked_state(self.actor_target),
             "critic_target": stacked_state(self.critic_target),
-            "actor_opt": self.actor_opt.state_dict(),
-            "critic_opt": self.critic_opt.state_dict(),
+            "actor_opt": self.actor.params.optimizer.state_dict(),
+            "critic_opt": self.critic.params.optimizer.state_dict(),
             "noise_gens": [g.get_state() for g in self.noise_gens],
             "critic_updates": self.critic_updates,
             "actor_updates": self.actor_updates,
@@ -237,10 +218,9 @@ class TD3Agent:
     def load_state_dict(self, s: dict) -> None:
         for name in ("actor", "critic", "actor_target", "critic_target"):
             load_stacked_state(getattr(self, name), s[name])
-        self.actor_opt.load_state_dict(s["actor_opt"])
-        self.critic_opt.load_state_dict(s["critic_opt"])
+        self.actor.params.optimizer.load_state_dict(s["actor_opt"])
+        self.critic.params.optimizer.load_state_dict(s["critic_opt"])
         for g, state in zip(self.noise_gens, s["noise_gens"]):
             g.set_state(state)
         self.critic_updates = int(s["critic_updates"])
         self.actor_updates = int(s["actor_updates"])
-        self._refresh_all()

@@ -9,9 +9,9 @@ the same function as autograd on the per-member modules (tests/test_backprop.py)
 Shapes: a network's layer is a batch of G matrices, G = K members for the actor, H * K (heads
 major) for the critic. Activations are (G, B, width).
 
-Precision: with bf16, the wide hidden products (both sides >= WIDE) take bf16 operands, kept as
-bf16 shadows of the fp32 weights that `refresh()` copies after every weight change. The thin first
-and last layers, the Q values, the losses and every optimiser state stay fp32.
+Precision: with bf16, the wide hidden products (both sides >= WIDE) take bf16 operands: copies of
+the fp32 weights that their owner (`networks.StackedParams`) refreshes after every change. The thin
+first and last layers, the Q values, the losses and every optimiser state stay fp32.
 """
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ from typing import NamedTuple
 
 import torch
 
-from td3core.networks import StackedActor, StackedCritic
+from td3core.networks import StackedActor, StackedCritic, StackedParams
 
 # Layers at least this wide on both sides are "hidden" layers: the bf16 option runs their products
 # in bf16. The thin first and last layers (12 -> 256, 256 -> 1) are memory-bound and stay fp32.
@@ -32,9 +32,8 @@ class Layers(NamedTuple):
 
     weights: list[torch.Tensor]  # (G, in, out) fp32 views of the parameters
     biases: list[torch.Tensor]  # (G, 1, out)
-    mm_weights: list[torch.Tensor]  # what the products take: the fp32 view, or its bf16 shadow
+    mm_weights: list[torch.Tensor]  # what the products take: the fp32 view, or its bf16 copy
     mm_biases: list[torch.Tensor]
-    shadows: list[tuple[torch.Tensor, torch.Tensor]]  # (bf16 shadow, fp32 source) pairs
     groups: int  # G
     heads: int  # critic heads (1 for the actor); G = heads * members
     action_layer: int  # the layer whose input gets the action (critic), -1 for the actor
@@ -42,36 +41,34 @@ class Layers(NamedTuple):
     max_action: float
 
 
-def _layers(ws, bs, heads, action_layer, act_dim, max_action, precision) -> Layers:
-    mm_w, mm_b, shadows = [], [], []
-    for w, b in zip(ws, bs):
-        if precision == "bf16" and min(w.shape[1:]) >= WIDE:
-            sw, sb = w.to(torch.bfloat16), b.to(torch.bfloat16)
-            shadows += [(sw, w), (sb, b)]
-            mm_w.append(sw)
-            mm_b.append(sb)
-        else:
-            mm_w.append(w)
-            mm_b.append(b)
-    return Layers(ws, bs, mm_w, mm_b, shadows, ws[0].shape[0], heads, action_layer, act_dim, max_action)
+def _layers(net: StackedActor | StackedCritic, shape, heads, action_layer, act_dim, max_action, precision) -> Layers:
+    """Views of `net`'s weights and biases as `shape(tensor)`, and what each product reads: the fp32
+    view, or for a wide layer in bf16 a bf16 copy that the parameters' owner keeps equal to it."""
+    owner: StackedParams = net.params
+    views, operands = ([], []), ([], [])
+    for w, b in zip(net.weights, net.biases):
+        low = precision == "bf16" and min(w.shape[-2:]) >= WIDE
+        for i, t in enumerate((w, b)):
+            views[i].append(t.view(shape(t)))
+            operands[i].append((owner.low_precision(t, torch.bfloat16) if low else t).view(shape(t)))
+    groups = views[0][0].shape[0]
+    return Layers(*views, *operands, groups, heads, action_layer, act_dim, max_action)
 
 
 def critic_layers(c: StackedCritic, precision: str = "fp32") -> Layers:
     """The critic's layers over every head of every member."""
-    ws = [w.view(c.heads * c.members, *w.shape[2:]) for w in c.weights]
-    bs = [b.view(c.heads * c.members, *b.shape[2:]) for b in c.biases]
-    return _layers(ws, bs, c.heads, c.action_layer, c.act_dim, 1.0, precision)
+    shape = lambda t: (c.heads * c.members, *t.shape[2:])  # noqa: E731 - (H, K, ...) -> (H * K, ...)
+    return _layers(c, shape, c.heads, c.action_layer, c.act_dim, 1.0, precision)
 
 
 def first_head(layers: Layers, members: int) -> Layers:
-    """The first head of every member (the actor's Q1): views of `layers` (heads major), shadows included."""
+    """The first head of every member (the actor's Q1): views of `layers` (heads major), bf16 copies included."""
     cut = lambda ts: [t[:members] for t in ts]  # noqa: E731
     return Layers(
         cut(layers.weights),
         cut(layers.biases),
         cut(layers.mm_weights),
         cut(layers.mm_biases),
-        [],
         members,
         1,
         layers.action_layer,
@@ -81,13 +78,7 @@ def first_head(layers: Layers, members: int) -> Layers:
 
 
 def actor_layers(a: StackedActor, precision: str = "fp32") -> Layers:
-    return _layers(a.weights, a.biases, 1, -1, 0, a.max_action, precision)
-
-
-def refresh(layers: Layers) -> None:
-    """Copy the fp32 weights into their bf16 shadows (after every change of the weights)."""
-    for shadow, source in layers.shadows:
-        shadow.copy_(source)
+    return _layers(a, lambda t: t.shape, 1, -1, 0, a.max_action, precision)
 
 
 def _per_group(x: torch.Tensor, heads: int) -> torch.Tensor:

@@ -11,6 +11,8 @@ import math
 import torch
 from torch import nn
 
+from td3core.optim import FusedAdam
+
 
 class Actor(nn.Module):
     """pi(s) = max_action * tanh(MLP(s))."""
@@ -106,25 +108,79 @@ def flat(t: torch.Tensor) -> torch.Tensor:
     return torch.empty(0, dtype=t.dtype, device=t.device).set_(t.untyped_storage())
 
 
+def soft_update(targets: list[torch.Tensor], sources: list[torch.Tensor], tau: float) -> None:
+    """theta' <- tau * theta + (1 - tau) * theta'; tau = 1 copies exactly (no target network)."""
+    if tau == 1.0:
+        torch._foreach_copy_(targets, sources)
+    else:
+        torch._foreach_lerp_(targets, sources, tau)
+
+
+class StackedParams:
+    """One network's parameters, every member stacked: the one owner of their storage.
+
+    It holds the fp32 masters, each in a zero-padded storage (`padded`), the low-precision copies
+    that the products read, and the ways the masters change: an Adam step, a soft update towards
+    another network, a load. Each change refreshes the copies itself, so none can go stale.
+    """
+
+    def __init__(self, tensors: list[torch.Tensor]):
+        self.masters = [padded(t) for t in tensors]
+        self._flats = [flat(t) for t in self.masters]  # what Adam and the soft updates run over
+        self._copies: list[tuple[torch.Tensor, torch.Tensor]] = []  # (copy, its master)
+        self.optimizer: FusedAdam | None = None
+
+    def low_precision(self, master: torch.Tensor, dtype: torch.dtype) -> torch.Tensor:
+        """A copy of `master` (one of `masters`) in `dtype`, kept equal to it after every change."""
+        copy = master.to(dtype)
+        self._copies.append((copy, master))
+        return copy
+
+    def _refresh(self) -> None:
+        for copy, master in self._copies:
+            copy.copy_(master)
+
+    def optimize(self, lr: float, weight_decay: float = 0.0) -> None:
+        self.optimizer = FusedAdam(self._flats, lr, weight_decay)
+
+    def step(self, grads: list[torch.Tensor]) -> None:
+        """One Adam step with the gradients of `masters`, in their order."""
+        self.optimizer.step(grads)
+        self._refresh()
+
+    def track(self, source: StackedParams, tau: float) -> None:
+        """The target network's update: theta' <- tau * theta + (1 - tau) * theta'."""
+        soft_update(self._flats, source._flats, tau)
+        self._refresh()
+
+    def load(self, tensors: list[torch.Tensor]) -> None:
+        """In place (every view and the optimiser's aliases see the loaded values)."""
+        with torch.no_grad():
+            for m, t in zip(self.masters, tensors):
+                m.copy_(t)
+        self._refresh()
+
+    def loaded(self) -> None:
+        """After writing into `masters` directly (a member's state dict)."""
+        self._refresh()
+
+
 class StackedActor:
     """K actors. Layer l: weight `weights[l]` (K, in, out) (nn.Linear's, transposed), bias `biases[l]` (K, 1, out)."""
 
     def __init__(self, actors: list[Actor]):
         layers = [[m for m in a.net if isinstance(m, nn.Linear)] for a in actors]
-        self.weights = [
-            padded(torch.stack([ls[i].weight.detach().t() for ls in layers])) for i in range(len(layers[0]))
-        ]
-        self.biases = [padded(torch.stack([ls[i].bias.detach()[None] for ls in layers])) for i in range(len(layers[0]))]
+        weights = [torch.stack([ls[i].weight.detach().t() for ls in layers]) for i in range(len(layers[0]))]
+        biases = [torch.stack([ls[i].bias.detach()[None] for ls in layers]) for i in range(len(layers[0]))]
+        self.params = StackedParams(self.ordered(weights, biases))
+        self.weights, self.biases = self.params.masters[0::2], self.params.masters[1::2]
         self.max_action = actors[0].max_action
         self.members = len(actors)
 
-    def params(self) -> list[torch.Tensor]:
+    @staticmethod
+    def ordered(weights: list, biases: list) -> list:
         """weight0, bias0, weight1, ...: the order of the gradients backprop returns."""
-        return [t for wb in zip(self.weights, self.biases) for t in wb]
-
-    def flats(self) -> list[torch.Tensor]:
-        """params()' padded storages (what Adam and the soft updates run over)."""
-        return [flat(t) for t in self.params()]
+        return [t for wb in zip(weights, biases) for t in wb]
 
     def member_state_dict(self, k: int) -> dict[str, torch.Tensor]:
         """Member k as an `Actor` state dict (the format of actor.pt)."""
@@ -139,6 +195,7 @@ class StackedActor:
             for i, (w, b) in enumerate(zip(self.weights, self.biases)):
                 w[k].copy_(state[f"net.{2 * i}.weight"].t())
                 b[k, 0].copy_(state[f"net.{2 * i}.bias"])
+        self.params.loaded()
 
 
 class StackedCritic:
@@ -152,20 +209,16 @@ class StackedCritic:
         c0 = critics[0]
         self.heads, self.members = c0.n_heads, len(critics)
         self.action_layer, self.act_dim = c0.action_layer, c0.act_dim
-        self.weights = [
-            padded(torch.stack([c.weights[i].detach() for c in critics], dim=1)) for i in range(len(c0.weights))
-        ]
-        self.biases = [
-            padded(torch.stack([c.biases[i].detach() for c in critics], dim=1)) for i in range(len(c0.biases))
-        ]
+        weights = [torch.stack([c.weights[i].detach() for c in critics], dim=1) for i in range(len(c0.weights))]
+        biases = [torch.stack([c.biases[i].detach() for c in critics], dim=1) for i in range(len(c0.biases))]
+        self.params = StackedParams(self.ordered(weights, biases))
+        n = len(weights)
+        self.weights, self.biases = self.params.masters[:n], self.params.masters[n:]
 
-    def params(self) -> list[torch.Tensor]:
+    @staticmethod
+    def ordered(weights: list, biases: list) -> list:
         """weight0, weight1, ..., bias0, bias1, ...: the order of the gradients backprop returns."""
-        return [*self.weights, *self.biases]
-
-    def flats(self) -> list[torch.Tensor]:
-        """params()' padded storages (what Adam and the soft updates run over)."""
-        return [flat(t) for t in self.params()]
+        return [*weights, *biases]
 
     def member_state_dict(self, k: int) -> dict[str, torch.Tensor]:
         """Member k as a `Critic` state dict (the format of critic.pt)."""
@@ -178,6 +231,7 @@ class StackedCritic:
             for i, (w, b) in enumerate(zip(self.weights, self.biases)):
                 w[:, k].copy_(state[f"weights.{i}"])
                 b[:, k].copy_(state[f"biases.{i}"])
+        self.params.loaded()
 
 
 def stacked_state(net: StackedActor | StackedCritic) -> dict[str, list[torch.Tensor]]:
@@ -186,8 +240,5 @@ def stacked_state(net: StackedActor | StackedCritic) -> dict[str, list[torch.Ten
 
 
 def load_stacked_state(net: StackedActor | StackedCritic, state: dict[str, list[torch.Tensor]]) -> None:
-    """In place, so that every alias of the tensors (optimiser, bf16 shadows) sees the loaded values."""
-    with torch.no_grad():
-        for mine, theirs in ((net.weights, state["weights"]), (net.biases, state["biases"])):
-            for m, t in zip(mine, theirs):
-                m.copy_(t)
+    """In place, so that every alias of the tensors (optimiser, views, copies) sees the loaded values."""
+    net.params.load(net.ordered(state["weights"], state["biases"]))

@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 import torch
 
-from td3core.agent import Batch, TD3Agent, soft_update
+from td3core.agent import Batch, TD3Agent
 from td3core.config import resolve
-from td3core.networks import Critic
+from td3core.networks import Critic, soft_update
 
 OBS, ACT = 10, 2
 SEEDS = [0, 1]
@@ -30,7 +30,7 @@ def batch(n=64, seed=1, members=None):
 
 def params(agent, what):
     """Every tensor of one stacked network (actor, critic, actor_target, critic_target)."""
-    return [t.clone() for t in getattr(agent, what).params()]
+    return [t.clone() for t in getattr(agent, what).params.masters]
 
 
 def test_clipped_double_q_target_is_min_of_both_target_critics():

@@ -78,21 +78,35 @@ def test_first_head_action_gradient_matches_autograd(method):
         torch.testing.assert_close(ga[k], a.grad, rtol=1e-5, atol=1e-7)
 
 
-def test_layer_views_and_bf16_shadows_follow_the_weights():
-    """The views gathered once see in-place steps and loads; refresh() brings the bf16 shadows along."""
+def test_every_change_of_the_weights_refreshes_their_bf16_copies():
+    """networks.StackedParams owns the bf16 copies the products read: after an Adam step, a soft
+    update, a checkpoint load and a fixed actor's load, each copy is its master in bf16, through
+    every view the update reads (the critic's heads-major view and its first head included)."""
     agent = agent_with(hidden="64,64", precision="bf16")
-    layers = agent._critic
-    with torch.no_grad():
-        agent.critic.weights[1].add_(1.0)
-    torch.testing.assert_close(layers.weights[1], agent.critic.weights[1].view(layers.weights[1].shape))
-    assert layers.mm_weights[1].dtype == torch.bfloat16
-    assert not torch.equal(layers.mm_weights[1].float(), layers.weights[1].to(torch.bfloat16).float())
-    backprop.refresh(layers)
-    torch.testing.assert_close(layers.mm_weights[1], layers.weights[1].to(torch.bfloat16))
-    other = agent_with(hidden="64,64", precision="bf16")
-    agent.load_state_dict(other.state_dict())  # loading refreshes every shadow
-    torch.testing.assert_close(agent._critic_target.mm_weights[1], other._critic_target.mm_weights[1])
-    torch.testing.assert_close(agent._critic_q1.mm_weights[1], other._critic.mm_weights[1][: len(SEEDS)])
+    views = (agent._critic, agent._critic_q1, agent._critic_target, agent._actor, agent._actor_target)
+
+    def copies_are_current():
+        low = 0
+        for layers in views:
+            for w, mm in zip(layers.weights + layers.biases, layers.mm_weights + layers.mm_biases):
+                assert torch.equal(mm, w.to(mm.dtype))
+                low += mm.dtype == torch.bfloat16
+        assert low == 2 * len(views)  # the one wide (64 x 64) layer of each network: weight and bias
+
+    copies_are_current()
+    before = agent._critic.mm_weights[1].clone()
+    agent.critic.params.step([torch.ones_like(p) for p in agent.critic.params.masters])
+    assert not torch.equal(before, agent._critic.mm_weights[1])
+    copies_are_current()
+    agent.critic_target.params.track(agent.critic.params, 0.5)
+    agent.actor_target.params.track(agent.actor.params, 1.0)
+    copies_are_current()
+    other = TD3Agent(resolve("td3", {"hidden": "64,64", "precision": "bf16"}), [7, 8], OBS, ACT, 1.0)
+    agent.load_state_dict(other.state_dict())
+    copies_are_current()
+    assert torch.equal(agent._critic_target.mm_weights[1], other._critic_target.mm_weights[1])
+    agent.load_fixed_actor(0, other.member_actor(1).state_dict())
+    copies_are_current()
 
 
 @pytest.mark.parametrize("method", ["td3", "td3-cdq", "td3-tps", "ourddpg", "ddpg"])

@@ -258,9 +258,14 @@ def _compare(a, impls: list[str], worktree: Path | None) -> int:
     def sps(key):
         return [r["steps_per_second"] for r in results[key]]
 
+    import torch
+
+    from td3core.runtime import choose_precision, cpu_kind
+
+    auto, why = choose_precision(torch.device("cpu"))
     print(
         f"\nReacher-v5 learning phase, {a.steps} timed steps x {a.reps} reps, torch threads as shown;"
-        " K = runs trained together in one process\n"
+        f" K = runs trained together in one process\nCPU: {cpu_kind()}; --precision auto chooses {auto} ({why})\n"
     )
     print("| implementation | precision | K | threads | member-steps/s (median) | update share | vs authors | vs sb3 |")
     print("|---|---|---|---|---|---|---|---|")

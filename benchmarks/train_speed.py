@@ -267,23 +267,30 @@ def _compare(a, impls: list[str], worktree: Path | None) -> int:
         f"\nReacher-v5 learning phase, {a.steps} timed steps x {a.reps} reps, torch threads as shown;"
         f" K = runs trained together in one process\nCPU: {cpu_kind()}; --precision auto chooses {auto} ({why})\n"
     )
-    print("| implementation | precision | K | threads | member-steps/s (median) | update share | vs authors | vs sb3 |")
-    print("|---|---|---|---|---|---|---|---|")
+    baseline = next((i for i in impls if i.startswith("ours@")), None)
+    bases = ["authors", "sb3"] + ([baseline] if baseline else [])
+    print(
+        "| implementation | precision | K | threads | member-steps/s (median) | update share | "
+        + " | ".join(f"vs {b}" for b in bases)
+        + " |"
+    )
+    print("|---|---|---|---|---|---|" + "---|" * len(bases))
     for t in threads:
         for impl, pr, k in variants:
             key = (impl, pr, k, t)
             share = [r["update_share"] for r in results[key] if r["update_share"] is not None]
             cols = []
-            for base in ("authors", "sb3"):
-                bkey = (base, "fp32", 1, t)
-                if bkey in results and impl != base:
-                    ratios = [x / y for x, y in zip(sps(key), sps(bkey))]
+            for base in bases:
+                # The authors' and SB3 are one fp32 run; the baseline is compared like for like.
+                bkey = (base, pr, k, t) if base == baseline else (base, "fp32", 1, t)
+                if bkey in results and impl != base and (base != baseline or impl == "ours"):
+                    ratios = [x / y for x, y in zip(sps(key), sps(bkey))]  # paired by repetition
                     cols.append(f"{statistics.median(ratios):.2f}x ({min(ratios):.2f}-{max(ratios):.2f})")
                 else:
                     cols.append("")
             print(
                 f"| {impl} | {pr} | {k} | {t} | {statistics.median(sps(key)):.1f} | "
-                f"{f'{statistics.median(share):.0%}' if share else ''} | {cols[0]} | {cols[1]} |"
+                f"{f'{statistics.median(share):.0%}' if share else ''} | " + " | ".join(cols) + " |"
             )
     if a.json:
         a.json.write_text(json.dumps({"/".join(map(str, k)): v for k, v in results.items()}, indent=1))

@@ -50,6 +50,32 @@ def test_train_speed_prints_a_side_by_side_table(tmp_path):
     assert len(json.loads((tmp_path / "m.json").read_text())["ours/fp32/3/1"]) == 2
 
 
+def test_train_speed_measures_a_baseline_commit_beside_this_checkout():
+    """--baseline REV: the same command from a worktree of REV, alternating with this checkout's,
+    a paired ratio per row, and no worktree left behind."""
+    out = subprocess.run(
+        [sys.executable, "benchmarks/train_speed.py", "--steps", "30", "--reps", "1", "--impls", "ours"]
+        + ["--members", "1", "--precisions", "fp32", "--baseline", "HEAD"],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=900,
+    )
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert "CPU: " in out.stdout and "--precision auto chooses" in out.stdout
+    rows = {
+        c[0]: c
+        for line in out.stdout.splitlines()
+        if line.startswith("| ours")
+        for c in [[x.strip() for x in line.split("|")[1:-1]]]
+    }
+    assert set(rows) == {"ours", "ours@HEAD"}
+    assert re.fullmatch(r"\d+\.\d\dx \(\d+\.\d\d-\d+\.\d\d\)", rows["ours"][-1]), rows["ours"]
+    assert rows["ours@HEAD"][-1] == ""
+    worktrees = subprocess.run(["git", "worktree", "list"], cwd=ROOT, capture_output=True, text=True).stdout
+    assert "train_speed_baseline" not in worktrees
+
+
 def test_value_measurement_and_memory_print_their_tables():
     out = subprocess.run(
         [

@@ -32,9 +32,9 @@ def same_files(a, b, names=RUN_FILES) -> bool:
     return True
 
 
-def learn(cfg, seeds, updates):
+def learn(cfg, seeds, updates, device="cpu"):
     """The training loop's own steps (act, step, store, update) for `updates` learning steps."""
-    group = Group(cfg, seeds, torch.device("cpu"), None)
+    group = Group(cfg, seeds, torch.device(device), None)
     while group.step < cfg.start_steps + updates:
         group.env_step(group.explore_actions())
         if group.step > cfg.start_steps:

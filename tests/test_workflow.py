@@ -339,7 +339,7 @@ def test_verify_dry_run_plans_ten_seeds_of_every_table3_method(tmp_path):
     groups = re.findall(r"--seeds (\S+) --out results/runs/\S+/steps30000/", out)
     assert sorted(groups) == sorted(["0-4", "5-9"] * len(ten))
     assert len(train_jobs(planned_rules(out))) == 2 * len(ten) + len(learned) + len(fixed) + len(grid) == 37
-    assert "--total-steps 30000" in out and "--precision bf16" in out
+    assert "--total-steps 30000" in out and "--precision auto" in out
 
 
 def test_locomotion_scale_runs_the_task_experiments_alone(presets):
@@ -399,7 +399,7 @@ def test_locomotion_dry_run_plans_the_td3_papers_value_experiments(tmp_path):
     expected |= {f"results/figures/Walker2d-v5/{f}" for f in walker}
     expected |= {f for f in exhibits if f.endswith("fig1_scene.png")}
     assert exhibits == expected
-    assert "--total-steps 125000" in out and "--precision bf16" in out and "--true-value-rollouts 200" in out
+    assert "--total-steps 125000" in out and "--precision auto" in out and "--true-value-rollouts 200" in out
 
 
 def dry_run_jobs(out: str) -> dict:

@@ -101,7 +101,7 @@ def test_group_writes_a_run_folder_per_member_and_is_deterministic(tmp_path):
     assert not list((tmp_path / "a").glob("checkpoint*"))  # deleted once the group finished
     # A member trained alone gets its group's numbers (bit for bit at these network shapes).
     cli(tmp_path / "single", "--seed", "1", *args[2:])
-    assert same_files(tmp_path / "single", tmp_path / "a" / "seed1")
+    assert same_files(tmp_path / "single", tmp_path / "a" / "seed1"), f"member 1 of 2 differs on {cpu_kind()}"
 
 
 def test_killed_group_resumes_to_the_same_files(tmp_path):
@@ -184,7 +184,7 @@ def test_finished_members_are_not_retrained(tmp_path):
     p = cli(tmp_path / "seed{seed}", *args)
     assert "seeds 0,2: finished runs of this configuration found; not retrained" in p.stdout
     assert json.loads((tmp_path / "seed1" / "run.json").read_text())["group"]["seeds"] == [1]
-    assert (tmp_path / "seed1" / "evaluations.csv").read_bytes() == original
+    assert (tmp_path / "seed1" / "evaluations.csv").read_bytes() == original, f"retrained alone on {cpu_kind()}"
     for s, files in kept.items():
         assert {f: (tmp_path / f"seed{s}" / f).stat().st_mtime_ns for f in files} == files
     p = cli(tmp_path / "seed{seed}", *args)

@@ -637,7 +637,9 @@ def test_deleting_one_run_retrains_that_run_alone(smoke, presets):
         "all": 1,
     }, out
     _, out = snakemake("--cores", "2", *smoke_config(smoke), workdir=smoke)
-    assert (smoke / run.dir / "evaluations.csv").read_bytes() == original
+    from td3core.runtime import cpu_kind  # torch: only where a test needs it
+
+    assert (smoke / run.dir / "evaluations.csv").read_bytes() == original, f"retrained alone on {cpu_kind()}"
     assert json.loads((smoke / run.dir / "run.json").read_text())["group"]["seeds"] == [run.seed]
     assert {p: p.stat().st_mtime_ns for p in others} == others
     assert {p: p.read_bytes() for p in kept} == kept

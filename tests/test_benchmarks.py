@@ -53,14 +53,9 @@ def test_train_speed_prints_a_side_by_side_table(tmp_path):
 def test_train_speed_measures_a_baseline_commit_beside_this_checkout():
     """--baseline REV: the same command from a worktree of REV, alternating with this checkout's,
     a paired ratio per row, and no worktree left behind."""
-    out = subprocess.run(
-        [sys.executable, "benchmarks/train_speed.py", "--steps", "30", "--reps", "1", "--impls", "ours"]
-        + ["--members", "1", "--precisions", "fp32", "--baseline", "HEAD"],
-        cwd=ROOT,
-        capture_output=True,
-        text=True,
-        timeout=900,
-    )
+    args = ["--steps", "30", "--reps", "1", "--impls", "ours", "--members", "1", "--precisions", "fp32"]
+    cmd = [sys.executable, "benchmarks/train_speed.py", *args, "--baseline", "HEAD"]
+    out = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=900)
     assert out.returncode == 0, out.stderr[-2000:]
     assert "CPU: " in out.stdout and "--precision auto chooses" in out.stdout
     rows = {

@@ -55,7 +55,7 @@ class TD3Agent:
         device: torch.device | str = "cpu",
         fixed_actor: bool = False,
     ):
-        if cfg.precision not in ("fp32", "bf16"):
+        if cfg.precision == "auto":  # config.PRECISIONS' one name that is not a path
             raise ValueError(f"precision: {cfg.precision!r} must be resolved first (train.resolve_precision)")
         self.cfg = cfg
         self.seeds = list(seeds)

@@ -1,52 +1,51 @@
-"""Cost of one value measurement (estimate vs true value, Figures 3-5) for a group, per member.
+"""Cost of one value measurement (estimate vs true value, Figures 3-5) for a group, per member, and where it goes.
 
     python benchmarks/value_measurement.py [--members 1,10] [--rollouts 1000] [--horizon 500] [--reps 2]
+    python benchmarks/value_measurement.py --members 1 --baseline HEAD~1     # before and after a change
     python benchmarks/value_measurement.py --env-id Hopper-v5 --members 1 --rollouts 200 [--final]
 
-Every run measures every `measure_every` steps (10k at the paper scale): the critic on 10,000
-replay pairs, and 1000 Monte Carlo rollouts x 500 steps of the current policy from replay states.
-A group runs all its members' rollouts as one lock-step batch (K x 1000 simulator copies, one
-batched policy forward per step). Other tasks step their gymnasium environment copy by copy and
-stop a rollout where the task terminates, so their cost depends on how long the policy survives:
-the table gives the simulated copy-steps and the time per copy-step, from which the cost of a
-policy that never falls (rollouts x horizon copy-steps) follows. Prints seconds per measurement
-and per member, K = 1 first (one run's cost) and the group sizes alternating over repetitions, in
-one process. --final adds the final measurement's smoothed-policy rollouts (twice the rollouts).
+A run measures at the steps its experiments read (config.yaml's measure_every) and at its last
+step: the critic on 10,000 replay pairs, and 1000 Monte Carlo rollouts x 500 steps of the current
+policy from replay states (twice at the last step: the smoothed policy's rollouts too). A group runs
+all its members' rollouts as one lock-step batch (K x 1000 simulator copies, one batched policy
+forward per step). Other tasks step their gymnasium environment copy by copy and stop a rollout
+where the task terminates, so their cost depends on how long the policy survives: the table gives
+the simulated copy-steps and the time per copy-step, from which the cost of a policy that never
+falls (rollouts x horizon copy-steps) follows.
+
+Prints seconds per measurement and per member, and how a measurement splits into the simulator's
+steps (physics, observations and rewards), the policy's forward passes and the rest (estimate,
+sampling, Python), K = 1 first (one run's cost). Each code (this checkout, and with --baseline REV
+the same measurement from a git worktree of REV) runs in its own process, alternating over the
+repetitions; the table shows medians.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import statistics
+import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
 
 
-def main() -> int:
-    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--members", default="1,10", help="comma-separated group sizes")
-    p.add_argument("--states", type=int, default=10_000, help="replay pairs of the estimate")
-    p.add_argument("--rollouts", type=int, default=1000, help="rollouts of the true value, per member")
-    p.add_argument("--horizon", type=int, default=500)
-    p.add_argument("--reps", type=int, default=2)
-    p.add_argument("--env-id", default="Reacher-v5")
-    p.add_argument("--final", action="store_true", help="the final measurement (adds smoothed-policy rollouts)")
-    a = p.parse_args()
-
+def worker(a) -> dict:
+    """Time one measurement per group size with the td3core under a.root; {K: seconds and their split}."""
+    sys.path.insert(0, str(a.root))
     import numpy as np
     import torch
 
+    from td3core import values
     from td3core.config import resolve
     from td3core.runtime import configure_process
     from td3core.train import Group
-    from td3core.values import ValueMeter
 
     configure_process(1)
-    sizes = [int(k) for k in a.members.split(",")]
     cfg = resolve(
         "td3",
         {
@@ -58,34 +57,110 @@ def main() -> int:
             "env_id": a.env_id,
         },
     )
-    setups = {}
-    for k in sizes:
+    split = {"physics": 0.0, "policy": 0.0}
+
+    def timed(fn, key):
+        def wrapper(*args, **kwargs):
+            t0 = time.perf_counter()
+            out = fn(*args, **kwargs)
+            split[key] += time.perf_counter() - t0
+            return out
+
+        return wrapper
+
+    stacked = values.stacked_policy
+    values.stacked_policy = lambda agent: timed(stacked(agent), "policy")
+    out = {}
+    for k in [int(k) for k in a.members.split(",")]:
         group = Group(cfg, list(range(k)), torch.device("cpu"), None)
         while group.step < 3000:  # a replay buffer of random-policy states to measure from
             group.env_step(group.explore_actions())
-        setups[k] = (group, ValueMeter(group.envs[0], k, a.rollouts))
-    times, sim_steps = {k: [] for k in sizes}, {k: [] for k in sizes}
-    for _ in range(a.reps):
-        for k, (group, meter) in setups.items():
-            rngs = [np.random.default_rng([s, 0, 0x7D3]) for s in group.seeds]
-            before = meter.sim.steps_taken
-            t0 = time.perf_counter()
-            meter.measure(group.agent, group.buffer, cfg, rngs, final=a.final)
-            times[k].append(time.perf_counter() - t0)
-            sim_steps[k].append(meter.sim.steps_taken - before)
+        member_actor = group.agent.member_actor
+        group.agent.member_actor = lambda m, f=member_actor: timed(f(m), "policy")
+        meter = values.ValueMeter(group.envs[0], k, a.rollouts)
+        meter.sim.step = timed(meter.sim.step, "physics")
+        rngs = [np.random.default_rng([s, 0, 0x7D3]) for s in group.seeds]
+        split.update(physics=0.0, policy=0.0)
+        before, t0 = meter.sim.steps_taken, time.perf_counter()
+        meter.measure(group.agent, group.buffer, cfg, rngs, final=a.final)
+        out[k] = {"t": time.perf_counter() - t0, "copy_steps": meter.sim.steps_taken - before, **split}
+    return out
+
+
+def run_worker(a, root: Path) -> dict:
+    cmd = [sys.executable, __file__, "--worker", "--root", str(root), "--members", a.members]
+    cmd += ["--states", str(a.states), "--rollouts", str(a.rollouts), "--horizon", str(a.horizon)]
+    cmd += ["--env-id", a.env_id] + (["--final"] if a.final else [])
+    out = subprocess.run(cmd, capture_output=True, text=True, cwd=root)
+    if out.returncode:
+        raise RuntimeError(f"measurement worker in {root} failed:\n{out.stderr[-2000:]}")
+    return {int(k): v for k, v in json.loads(out.stdout.strip().splitlines()[-1]).items()}
+
+
+def main() -> int:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--members", default="1,10", help="comma-separated group sizes")
+    p.add_argument("--states", type=int, default=10_000, help="replay pairs of the estimate")
+    p.add_argument("--rollouts", type=int, default=1000, help="rollouts of the true value, per member")
+    p.add_argument("--horizon", type=int, default=500)
+    p.add_argument("--reps", type=int, default=2)
+    p.add_argument("--env-id", default="Reacher-v5")
+    p.add_argument("--final", action="store_true", help="the final measurement (adds smoothed-policy rollouts)")
+    p.add_argument("--baseline", help="a git revision measured beside this checkout, as ours@REV")
+    p.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
+    p.add_argument("--root", type=Path, default=ROOT, help=argparse.SUPPRESS)
+    a = p.parse_args()
+    if a.worker:
+        print(json.dumps(worker(a)))
+        return 0
+
+    codes = {"ours": ROOT}
+    worktree = None
+    try:
+        if a.baseline:
+            worktree = Path(tempfile.mkdtemp(prefix="value_measurement_baseline_"))
+            subprocess.run(["git", "worktree", "add", "--detach", str(worktree), a.baseline], cwd=ROOT, check=True)
+            codes[f"ours@{a.baseline}"] = worktree
+        runs = {code: [] for code in codes}
+        for _ in range(a.reps):
+            for code, root in codes.items():
+                runs[code].append(run_worker(a, root))
+    finally:
+        if worktree is not None:
+            subprocess.run(["git", "worktree", "remove", "--force", str(worktree)], cwd=ROOT, check=False)
+    _table(a, runs)
+    return 0
+
+
+def _table(a, runs: dict[str, list[dict]]) -> None:
+    sizes = [int(k) for k in a.members.split(",")]
+    med = {
+        (code, k): {key: statistics.median(r[k][key] for r in reps) for key in reps[0][k]}
+        for code, reps in runs.items()
+        for k in sizes
+    }
     print(
         f"\nValue measurement on {a.env_id}{' (final)' if a.final else ''}: {a.states:,} replay pairs + "
         f"{a.rollouts} rollouts x up to {a.horizon} steps per member, one thread; median of {a.reps}\n"
     )
+    base = next((c for c in runs if c != "ours"), None)
     print(
-        "| members K | s per measurement | s per member | vs K = 1 per member | copy-steps per member"
-        " | us per copy-step |\n|---:|---:|---:|---:|---:|---:|"
+        "| members K | code | s per measurement | s per member | vs K = 1 per member | copy-steps per member"
+        " | us per copy-step | physics | policy forward | other |" + (f" vs {base} |" if base else "")
     )
-    base = statistics.median(times[sizes[0]]) / sizes[0]
+    print("|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|" + ("---:|" if base else ""))
     for k in sizes:
-        t, n = statistics.median(times[k]), statistics.median(sim_steps[k])
-        print(f"| {k} | {t:.2f} | {t / k:.3f} | {base / (t / k):.2f}x | {n / k:,.0f} | {1e6 * t / n:.1f} |")
-    return 0
+        for code in runs:
+            m, one = med[(code, k)], med[(code, sizes[0])]
+            t, n = m["t"], m["copy_steps"]
+            other = max(t - m["physics"] - m["policy"], 0.0)
+            row = (
+                f"| {k} | {code} | {t:.2f} | {t / k:.3f} | {one['t'] / sizes[0] / (t / k):.2f}x | {n / k:,.0f}"
+                f" | {1e6 * t / n:.1f} | {m['physics'] / t:.0%} | {m['policy'] / t:.0%} | {other / t:.0%} |"
+            )
+            if base:
+                row += f" {med[(base, k)]['t'] / t:.2f}x |" if code == "ours" else " |"
+            print(row)
 
 
 if __name__ == "__main__":

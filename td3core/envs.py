@@ -9,6 +9,8 @@ replay states).
 
 from __future__ import annotations
 
+import copy
+
 import gymnasium as gym
 import mujoco
 import numpy as np
@@ -16,6 +18,14 @@ from mujoco import rollout
 
 _FULL_STATE = mujoco.mjtState.mjSTATE_INTEGRATION
 _PHYSICS = mujoco.mjtState.mjSTATE_FULLPHYSICS  # time, qpos, qvel, act: what rollout takes
+
+
+def collision_free(model: mujoco.MjModel) -> bool:
+    """Whether no two geoms of the model can ever touch: no explicit contact pair, no flex, and no
+    geom whose contype matches another's conaffinity (MuJoCo's contact filter). Reacher's are all 0."""
+    ct, ca = model.geom_contype, model.geom_conaffinity
+    can_touch = (ct[:, None] & ca[None, :]) | (ca[:, None] & ct[None, :])
+    return model.npair == 0 and getattr(model, "nflex", 0) == 0 and not can_touch.any()
 
 
 class Env:
@@ -113,7 +123,11 @@ class LockstepReacher:
     """
 
     def __init__(self, env: Env, n: int):
-        self.model = env.model
+        self.model = copy.copy(env.model)  # its own options (below), never the training environment's
+        if collision_free(self.model):
+            # Collision detection finds nothing on such a model, at a quarter of each RK4 stage's cost:
+            # skipping it gives the same states bit for bit (tests/test_env_buffer.py), ~1.3x faster.
+            self.model.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
         self.frame_skip = env.env.frame_skip
         self.data = mujoco.MjData(self.model)
         self.n = n

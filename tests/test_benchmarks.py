@@ -86,6 +86,8 @@ def test_value_measurement_and_memory_print_their_tables():
             "20",
             "--reps",
             "1",
+            "--baseline",
+            "HEAD",
         ],
         cwd=ROOT,
         capture_output=True,
@@ -93,8 +95,17 @@ def test_value_measurement_and_memory_print_their_tables():
         timeout=600,
     )
     assert out.returncode == 0, out.stderr[-2000:]
-    rows = [line.split("|")[1:-1] for line in out.stdout.splitlines() if re.match(r"\| \d+ \|", line)]
-    assert [int(r[0]) for r in rows] == [1, 2] and all(float(r[1]) > 0 for r in rows)
+    # --baseline: the same measurement from a worktree of HEAD, a paired ratio on this checkout's rows.
+    base = [line.split("|")[1:-1] for line in out.stdout.splitlines() if re.match(r"\| \d+ \| ours@HEAD \|", line)]
+    assert len(base) == 2 and all(r[-1].strip() == "" for r in base)
+    worktrees = subprocess.run(["git", "worktree", "list"], cwd=ROOT, capture_output=True, text=True).stdout
+    assert "value_measurement_baseline" not in worktrees
+    rows = [line.split("|")[1:-1] for line in out.stdout.splitlines() if re.match(r"\| \d+ \| ours \|", line)]
+    assert all(re.fullmatch(r" \d+\.\d\dx ", r[-1]) for r in rows), rows
+    assert [int(r[0]) for r in rows] == [1, 2] and all(float(r[2]) > 0 for r in rows)
+    # Where the time goes: physics, the policy's forward passes and the rest add up to the whole.
+    shares = [[float(x.strip(" %")) for x in r[7:10]] for r in rows]
+    assert all(95 <= sum(s) <= 102 and s[0] > 0 and s[1] > 0 for s in shares), shares
     out = subprocess.run(
         [sys.executable, "benchmarks/memory.py", "--members", "2", "--capacity", "5000"],
         cwd=ROOT,
@@ -112,9 +123,9 @@ def test_value_measurement_on_a_terminating_task_counts_its_copy_steps():
     out = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=600)
     assert out.returncode == 0, out.stderr[-2000:]
     assert "on Hopper-v5 (final)" in out.stdout
-    row = next(line.split("|")[1:-1] for line in out.stdout.splitlines() if re.match(r"\| 1 \|", line))
+    row = next(line.split("|")[1:-1] for line in out.stdout.splitlines() if re.match(r"\| 1 \| ours \|", line))
     # Two rollout sets (plain and smoothed) of 5 rollouts, each ended by a fall or the horizon.
-    assert 10 <= int(row[4].replace(",", "")) <= 2 * 5 * 50 and float(row[5]) > 0
+    assert 10 <= int(row[5].replace(",", "")) <= 2 * 5 * 50 and float(row[6]) > 0
 
 
 def test_smoothing_noise_sweep_prints_its_table(tmp_path):

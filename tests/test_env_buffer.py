@@ -1,10 +1,11 @@
 """Reacher-v5 stepping, truncation, and putting a simulator back into a buffered state."""
 
+import mujoco
 import numpy as np
 import torch
 
 from td3core.buffer import ReplayBuffer
-from td3core.envs import Env, LockstepReacher
+from td3core.envs import Env, LockstepReacher, collision_free
 
 
 def fill(env, buffer, steps, seed=0):
@@ -111,6 +112,35 @@ def test_lockstep_rollout_matches_a_fresh_environment_stepped_from_that_state():
         np.testing.assert_allclose(obs_b[:, :8], np.tile(obs[:8], (4, 1)), atol=1e-5)
         np.testing.assert_allclose(obs_b[:, 8:], np.tile(obs[8:], (4, 1)), atol=5e-3)
         np.testing.assert_allclose(r_b, r, atol=5e-3)
+
+
+def test_lockstep_reacher_skips_collision_detection_and_computes_the_same_states_bit_for_bit():
+    """Reacher's geoms can never touch (contype 0), so its rollouts skip collision detection; the
+    states must equal those of the task's own model, collision detection on, over a long random walk
+    that also drives the elbow into its joint limit (a constraint the solver must still see)."""
+    env = Env()
+    assert collision_free(env.model)
+    sim = LockstepReacher(env, 64)
+    assert sim.model.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_CONTACT
+    assert not env.model.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_CONTACT  # training's model untouched
+    rng = np.random.default_rng(0)
+    qpos = np.column_stack(
+        [rng.uniform(-np.pi, np.pi, 64), rng.uniform(-2.9, 2.9, 64), rng.uniform(-0.2, 0.2, (64, 2))]
+    )
+    qvel = np.column_stack([rng.normal(0, 5, (64, 2)), np.zeros((64, 2))])
+    reference = LockstepReacher(env, 64)
+    reference.model = env.model  # the task's own model: collision detection on
+    sim.restore(qpos, qvel)
+    reference.restore(qpos, qvel)
+    elbow = []
+    for a in rng.choice([-1.0, 1.0], (300, 64, 2)):  # bang-bang: elbows swing into their +-3 rad limits
+        sim.step(a)
+        reference.step(a)
+        np.testing.assert_array_equal(sim.state, reference.state)
+        elbow.append(reference.state[:, 2])
+    assert (np.abs(np.array(elbow)) > 3.0).any(), (
+        "the walk never reached the elbow's joint limit: the test lost its point"
+    )
 
 
 def test_env_state_round_trip_continues_an_episode_exactly():

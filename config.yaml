@@ -39,8 +39,7 @@ scales:
     # benchmarks/group_quality.py) and train 1.65x faster where the CPU has bf16 instructions.
     precision: auto
     reference_steps: [100000, 200000, 500000]   # steps of the published-curve comparison table
-    measurement:              # value estimate vs true value (study's Fig 3-5), in every run
-      measure_every: 10000
+    measurement:              # value estimate vs true value (study's Fig 3-5): how, not when
       value_states: 10000     # replay pairs averaged for the estimate (study: 10000)
       true_value_rollouts: 1000   # Monte Carlo rollouts for the true value (study: 1000)
       true_value_horizon: 500     # 0.99^500 = 0.0066: the tail is negligible
@@ -52,7 +51,6 @@ scales:
     precision: auto
     reference_steps: [10000, 20000, 30000]
     measurement:
-      measure_every: 10000
       value_states: 10000
       true_value_rollouts: 500
       true_value_horizon: 500
@@ -62,7 +60,6 @@ scales:
     checkpoint_every: 10000
     reference_steps: [20000, 40000]
     measurement:
-      measure_every: 5000
       value_states: 10000
       true_value_rollouts: 500    # fewer rollouts than paper (noisier), but the full horizon:
       true_value_horizon: 500     # 0.99^300 = 5% of the value would be cut off (biased)
@@ -73,7 +70,6 @@ scales:
     checkpoint_every: 1000
     reference_steps: [0]
     measurement:
-      measure_every: 500          # two measurements per 1000-step run: the value figures get lines
       value_states: 500
       true_value_rollouts: 10
       true_value_horizon: 500     # as at every scale (0.08 s per measurement at 10 rollouts)
@@ -86,7 +82,6 @@ scales:
     reference_steps: [50000, 100000, 125000]
     # start_steps: the task's own (25,000 on locomotion, td3core.config.task_defaults)
     measurement:
-      measure_every: 25000
       value_states: 10000
       true_value_rollouts: 200    # a rollout steps the task's own gymnasium step (no C batch):
       true_value_horizon: 500     # ~10 s per member per measurement; falls end rollouts early
@@ -121,11 +116,15 @@ experiments:
 
   # Value-estimation experiments (issue 4; rules in workflow/rules/values.smk). Their runs are
   # ordinary training runs with the measurement above, so they share runs with the curves.
+  # measure_every: the steps an experiment's exhibits read measurements at (Figures 3-5 draw
+  # curves); without it, the final step only (every run measures its last step: the d x tau grid
+  # and the value-error exhibit read that). A run measures at the union of its experiments' steps.
   overestimation:            # Fig 3: value estimate vs true value, TD3 and OurDDPG
     methods: [td3, ourddpg]
     envs: {locomotion: [Hopper-v5, Walker2d-v5]}   # the TD3 paper's Figure 1
     seeds: {paper: 10, verify: 10, quick: 3, smoke: 2, locomotion: 5}
     steps: {paper: 500000, verify: 30000, quick: 40000, smoke: 2000, locomotion: 125000}
+    measure_every: {paper: 10000, verify: 10000, quick: 5000, smoke: 500, locomotion: 25000}
   target_fixed_policy:       # Fig 4: critic-only training of a fixed actor, per tau
     kind: fixed_policy
     actor_from: learning_curve   # the final actor of this experiment's td3 run with the same seed
@@ -135,12 +134,14 @@ experiments:
     seeds: {paper: 3, verify: 2, quick: 2, smoke: 1, locomotion: 2}
     # locomotion: the fixed actor acts from step 0; the critic learns after the 25,000 start steps
     steps: {paper: 500000, verify: 20000, quick: 20000, smoke: 1000, locomotion: 50000}
+    measure_every: {paper: 10000, verify: 10000, quick: 5000, smoke: 500, locomotion: 25000}
   target_learned_policy:     # Fig 5: DDPG-style learner with tau in {1, 0.1, 0.01}
     methods: [ourddpg]
     tau: [1, 0.1, 0.01]
     envs: {locomotion: [Walker2d-v5]}   # the TD3 paper's Figure 3 (right)
     seeds: {paper: 10, verify: 3, quick: 2, smoke: 1, locomotion: 2}
     steps: {paper: 200000, verify: 20000, quick: 20000, smoke: 1000, locomotion: 100000}
+    measure_every: {paper: 10000, verify: 10000, quick: 5000, smoke: 500, locomotion: 25000}
   delay_tau_grid:            # new: d x tau heat maps; its own, smaller budget at paper scale
     methods: [td3]
     d: [1, 2, 4, 8]

@@ -63,6 +63,12 @@ def _train_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--log-every", type=int, default=2500, help="progress line period in steps")
     p.add_argument("--restart", action="store_true", help="discard an incompatible checkpoint and start over")
+    p.add_argument(
+        "--no-live-view",
+        dest="live_view",
+        action="store_false",
+        help="write no TensorBoard scalars (default: each run's OUT/tensorboard/, for tensorboard --logdir)",
+    )
     return p
 
 
@@ -113,6 +119,7 @@ def train_main(argv: list[str]) -> int:
         fixed_actor=args.fixed_actor,
         log_every=args.log_every,
         restart=args.restart,
+        live_view=args.live_view,
     )
     for s in seeds:
         actor, out = opts.member_fixed_actor(s), opts.member_out(s)

@@ -68,8 +68,10 @@ class TD3Config:
     """Hidden layer whose input gets the action: 0 = with the state (TD3), 1 = second layer (DDPG)."""
     checkpoint_every: int = 50_000
     """Save a resumable checkpoint every this many steps (0 = never)."""
-    measure_every: int = 0
-    """Measure value estimates against the true value every this many steps (0 = never)."""
+    measure_every: tuple[int, ...] = ()
+    """Measure value estimate vs true value at every multiple of each of these periods (steps; empty or 0 = never)."""
+    measure_final: bool = False
+    """Also measure at the last step (the workflow always does: every exhibit reads a run's final values)."""
     value_states: int = 10_000
     """Replay (s, a) pairs averaged for the value estimate."""
     true_value_rollouts: int = 1000
@@ -84,10 +86,27 @@ class TD3Config:
     def to_dict(self) -> dict[str, Any]:
         d = dataclasses.asdict(self)
         d["hidden"] = list(self.hidden)
+        d["measure_every"] = list(self.measure_every)
         return d
 
 
 FIELDS = {f.name: f for f in dataclasses.fields(TD3Config)}
+# When to measure: it never changes what a run trains (the measurement has its own random
+# streams), so a finished run or a checkpoint with another schedule is still the same run.
+SCHEDULE_FIELDS = ("measure_every", "measure_final")
+
+
+def measurement_due(measure_every, measure_final: bool, step: int, total_steps: int) -> bool:
+    """Whether a run measures at `step`: a multiple of one of its periods, or its last step if measure_final."""
+    return any(step % p == 0 for p in measure_every) or (measure_final and step == total_steps)
+
+
+def measurement_steps(measure_every, measure_final: bool, total_steps: int) -> list[int]:
+    """Every step a run of total_steps measures at (step 0 never: nothing has been learned)."""
+    periodic = {s for p in measure_every for s in range(p, total_steps + 1, p)}
+    return sorted(periodic | ({total_steps} if measure_final and total_steps else set()))
+
+
 # auto is resolved when a run starts (train.resolve_precision): a run always records fp32 or bf16.
 PRECISIONS = ("fp32", "bf16", "auto")
 
@@ -131,6 +150,8 @@ def task_defaults(env_id: str) -> dict[str, Any]:
 def _coerce(name: str, value: Any) -> Any:
     """Convert a value from a CLI string or config file to the field's type, or raise naming it."""
     default = FIELDS[name].default
+    if name == "measure_every":
+        return _periods(value)
     try:
         if isinstance(default, bool):
             if isinstance(value, str):
@@ -165,11 +186,26 @@ def _coerce(name: str, value: Any) -> Any:
         raise ConfigError(f"{name}: cannot read {value!r} as {type(default).__name__}") from None
 
 
+def _periods(value: Any) -> tuple[int, ...]:
+    """measure_every from '10000', '5000,10000', 10000, [5000, 10000], 0 or '' (never): sorted, distinct."""
+    items = value.replace(" ", "").split(",") if isinstance(value, str) else value
+    items = [items] if isinstance(items, (int, float)) and not isinstance(items, bool) else items
+    try:
+        periods = {int(float(v)) for v in items if v != ""}
+        if any(float(v) != int(float(v)) for v in items if v != ""):
+            raise ValueError(value)
+    except (TypeError, ValueError):
+        raise ConfigError(f"measure_every: cannot read {value!r} as steps (e.g. 10000, or 5000,10000)") from None
+    if any(p < 0 for p in periods):
+        raise ConfigError(f"measure_every: periods must be >= 0 steps (0 = never), got {value!r}")
+    return tuple(sorted(periods - {0}))
+
+
 def validate(cfg: TD3Config) -> TD3Config:
     """Reject values that make no sense, naming the field."""
     if cfg.method not in METHODS:
         raise ConfigError(f"method: unknown method {cfg.method!r}; choose one of {', '.join(METHODS)}")
-    non_negative = ["total_steps", "start_steps", "checkpoint_every", "measure_every"]
+    non_negative = ["total_steps", "start_steps", "checkpoint_every"]
     positive = [
         "eval_every",
         "eval_episodes",
@@ -198,6 +234,8 @@ def validate(cfg: TD3Config) -> TD3Config:
         v = getattr(cfg, name)
         if not (v > 0 and math.isfinite(v)):
             raise ConfigError(f"{name}: must be a positive number, got {v}")
+    if not isinstance(cfg.measure_every, tuple) or any(p < 1 for p in cfg.measure_every):
+        raise ConfigError(f"measure_every: a tuple of periods >= 1 step, got {cfg.measure_every!r}")
     if any(h < 1 for h in cfg.hidden):
         raise ConfigError(f"hidden: widths must be >= 1, got {list(cfg.hidden)}")
     if not (0 <= cfg.critic_action_layer < len(cfg.hidden)):

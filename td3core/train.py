@@ -31,14 +31,14 @@ import torch
 from td3core import checkpoint as ckpt
 from td3core.agent import TD3Agent
 from td3core.buffer import ReplayBuffer
-from td3core.config import TD3Config, seed_spec
+from td3core.config import SCHEDULE_FIELDS, TD3Config, measurement_due, seed_spec
 from td3core.envs import Env
 from td3core.runtime import choose_precision, cpu_kind, resolve_device
 
 CHECKPOINT_FORMAT = 2
 # Hyper-parameters that may differ between a checkpoint and the command that resumes it: they
 # change when the run ends or how often it saves, not what it computed so far.
-RESUMABLE_CHANGES = {"total_steps", "checkpoint_every"}
+RESUMABLE_CHANGES = {"total_steps", "checkpoint_every", *SCHEDULE_FIELDS}
 SEED = "{seed}"  # the placeholder of a group's --out (and --fixed-actor) path
 
 
@@ -60,6 +60,8 @@ class RunOptions:
     """Progress line period in steps."""
     restart: bool = False
     """Discard an incompatible checkpoint instead of refusing to run."""
+    live_view: bool = True
+    """Write TensorBoard scalars into each run folder's tensorboard/ while it trains (td3core/live.py)."""
 
     def member_out(self, seed: int) -> Path:
         return Path(str(self.out).replace(SEED, str(seed)))
@@ -99,6 +101,8 @@ class History:
     values: list[list] = field(default_factory=list)  # step, kind, value
     timings: list[list] = field(default_factory=list)  # step, elapsed_s
     diverged_step: int | None = None
+    measurement_s: float = 0.0  # this member's share of the group's value-measurement seconds
+    measurement_copy_steps: int = 0  # and of the simulator copy-steps those measurements took
     finished: bool = False  # outputs written (diverged, or the group reached total_steps)
 
 
@@ -249,7 +253,21 @@ def config_differences(saved: dict, cfg: TD3Config, ignore=RESUMABLE_CHANGES) ->
     return [f"{k} (saved {saved.get(k)!r}, now {now[k]!r})" for k in now if k not in ignore and saved.get(k) != now[k]]
 
 
-def _load_checkpoint(path: Path, cfg: TD3Config, seeds: list[int], opts: RunOptions, log) -> dict | None:
+def save_checkpoint(path: Path, group: Group, opts: RunOptions, elapsed_s: float) -> None:
+    """Everything a killed group needs to go on as if uninterrupted (load_checkpoint reads it back)."""
+    ckpt.save_torch(
+        path,
+        {
+            "format": CHECKPOINT_FORMAT,
+            "config": group.cfg.to_dict(),
+            "group": group.state_dict(),
+            "fixed_actor": str(opts.fixed_actor) if opts.fixed_actor else None,
+            "elapsed_s": elapsed_s,
+        },
+    )
+
+
+def load_checkpoint(path: Path, cfg: TD3Config, seeds: list[int], opts: RunOptions, log) -> dict | None:
     """The checkpoint's state when it can resume this command; None when there is none (or --restart)."""
     if not path.exists():
         return None
@@ -313,7 +331,8 @@ def finished_members(cfg: TD3Config, seeds: list[int], opts: RunOptions) -> list
             saved, fixed = info["config"], info.get("fixed_actor")
         except (OSError, ValueError, KeyError, TypeError) as e:
             raise ValueError(f"out: {str(run_json)!r} cannot be read ({e}); remove it to train again") from None
-        diffs = config_differences(saved, dataclasses.replace(cfg, seed=s), {"checkpoint_every", *_unchecked(cfg)})
+        ignore = {"checkpoint_every", *SCHEDULE_FIELDS, *_unchecked(cfg)}  # a schedule never changes training
+        diffs = config_differences(saved, dataclasses.replace(cfg, seed=s), ignore)
         member_fixed = str(opts.member_fixed_actor(s)) if opts.fixed_actor else None
         if fixed != member_fixed:
             diffs.append(f"fixed_actor (saved {fixed!r}, now {member_fixed!r})")
@@ -338,7 +357,7 @@ def train(cfg: TD3Config, seeds: list[int], opts: RunOptions, log: Callable[[str
     group_seeds = list(seeds)
     device = resolve_device(opts.device)
     path = opts.checkpoint_path(group_seeds)
-    state = _load_checkpoint(path, cfg, group_seeds, opts, log)
+    state = load_checkpoint(path, cfg, group_seeds, opts, log)
     requested = cfg  # precision auto: finished runs keep the precision they chose
     cfg, precision_choice = resolve_precision(cfg, device, state)
     log(
@@ -357,138 +376,212 @@ def train(cfg: TD3Config, seeds: list[int], opts: RunOptions, log: Callable[[str
         return []
     fixed = [opts.member_fixed_actor(s) for s in seeds] if opts.fixed_actor else None
     group = Group(cfg, seeds, device, fixed)
-    elapsed_before, resumed_from = 0.0, None
+    timer, resumed_from = Timer(), None
     if state is not None:
         group.load_state_dict(state["group"])
-        elapsed_before, resumed_from = float(state["elapsed_s"]), group.step
+        timer, resumed_from = Timer(float(state["elapsed_s"])), group.step
         log(f"resumed from {path} at step {group.step}")
-    meter = None
-    if cfg.measure_every:
-        from td3core.values import ValueMeter
+    run = {"path": path, "precision_choice": precision_choice, "group_seeds": group_seeds, "resumed_from": resumed_from}
+    return Trainer(group, opts, timer, log, **run).run()
 
-        meter = ValueMeter(group.envs[0], group.members, cfg.true_value_rollouts)
-    t0 = time.perf_counter()
-    start_step = group.step
 
-    def elapsed() -> float:
-        return elapsed_before + time.perf_counter() - t0
+class Timer:
+    """Wall time of a group across resumes, and how it splits: learning steps, their updates, measurements."""
 
-    def evaluate(members: list[int]) -> None:
-        returns = group.evaluate()
+    def __init__(self, before: float = 0.0):
+        self.before, self.t0 = before, time.perf_counter()
+        self.learning_s = self.update_s = 0.0
+        self.learning_steps = 0
+
+    def elapsed(self) -> float:
+        """Seconds since the group started, earlier processes included (a resumed run counts them)."""
+        return self.before + time.perf_counter() - self.t0
+
+    def learning_step(self, start: float, update_start: float, end: float) -> None:
+        self.learning_s += end - start
+        self.update_s += end - update_start
+        self.learning_steps += 1
+
+    def this_process(self) -> float:
+        return time.perf_counter() - self.t0
+
+
+class Trainer:
+    """The schedule of one group's training: every step acts, stores and updates; what is due then runs.
+
+    The things a step can make due (a divergence check, a value measurement, an evaluation, a
+    progress line, a checkpoint) are methods of their own; `run` is the schedule.
+    """
+
+    def __init__(
+        self, group: Group, opts: RunOptions, timer: Timer, log, *, path, precision_choice, group_seeds, resumed_from
+    ):
+        self.group, self.cfg, self.opts, self.timer, self.log = group, group.cfg, opts, timer, log
+        self.path, self.precision_choice = path, precision_choice
+        self.group_seeds, self.resumed_from = group_seeds, resumed_from
+        self.start_step = group.step
+        self.infos: dict[int, dict] = {}
+        self.meter = None
+        if self.cfg.measure_every or self.cfg.measure_final:
+            from td3core.values import ValueMeter
+
+            self.meter = ValueMeter(group.envs[0], group.members, self.cfg.true_value_rollouts)
+        self.live = None
+        if opts.live_view:
+            from td3core.live import LiveView
+
+            self.live = LiveView([opts.member_out(s) for s in group.seeds], resumed_from)
+        self.last_log = (time.perf_counter(), group.step)
+
+    def run(self) -> list[dict]:
+        g, cfg = self.group, self.cfg
+        if g.step == 0:
+            self.evaluate(g.active())
+        while g.step < cfg.total_steps and g.active():
+            self.act_store_update()
+            step, last = g.step, g.step == cfg.total_steps
+            diverged = self.diverged() if step % 1000 == 0 or last else []
+            if self.meter and measurement_due(cfg.measure_every, cfg.measure_final, step, cfg.total_steps):
+                self.measure([k for k in g.active() if k not in diverged])
+            if step % cfg.eval_every == 0 or last:
+                self.evaluate(g.active())
+            elif diverged:  # a diverged run ends with an evaluation, as every run does
+                self.evaluate(diverged)
+            for k in diverged:
+                self.finish(k)
+            if step % self.opts.log_every == 0 or last:
+                self.progress()
+            if cfg.checkpoint_every and step % cfg.checkpoint_every == 0 and not last and g.active():
+                self.save_checkpoint()
+        for k in g.active():
+            self.finish(k)
+        self.path.unlink(missing_ok=True)
+        self.done()
+        return [self.infos[k] for k in range(g.members)]
+
+    def save_checkpoint(self) -> None:
+        if self.live:  # what the view shows up to the checkpoint survives a kill, as the checkpoint does
+            self.live.flush()
+        save_checkpoint(self.path, self.group, self.opts, self.timer.elapsed())
+
+    def act_store_update(self) -> None:
+        """One environment step of every member, and the update when it was a learning step."""
+        g = self.group
+        tick = time.perf_counter()
+        g.env_step(g.explore_actions())
+        if g.step > self.cfg.start_steps:
+            tock = time.perf_counter()
+            g.update()
+            self.timer.learning_step(tick, tock, time.perf_counter())
+
+    def diverged(self) -> list[int]:
+        """Active members whose latest |Q| is non-finite or past the bound: recorded, to be finished."""
+        g, out = self.group, []
+        q = g.agent.last_q_abs_max()
+        for k in g.active():
+            if not math.isfinite(q[k]) or q[k] > self.cfg.divergence_bound:
+                g.histories[k].diverged_step = g.step
+                out.append(k)
+                self.log(
+                    f"seed {g.seeds[k]}: step {g.step}: diverged (max |Q| of the latest batch = "
+                    f"{q[k]:.3g} > {self.cfg.divergence_bound:g})"
+                )
+        return out
+
+    def evaluate(self, members: list[int]) -> None:
+        g = self.group
+        returns = g.evaluate()
         for k in members:
             rs = returns[k]
-            group.histories[k].evaluations.append([group.step, float(np.mean(rs)), float(np.std(rs)), rs])
-            group.histories[k].timings.append([group.step, elapsed()])
+            g.histories[k].evaluations.append([g.step, float(np.mean(rs)), float(np.std(rs)), rs])
+            g.histories[k].timings.append([g.step, self.timer.elapsed()])
+            if self.live:
+                self.live.evaluation(k, g.step, float(np.mean(rs)))
 
-    def measure(members: list[int], final: bool) -> None:
+    def measure(self, members: list[int]) -> None:
+        if not members:
+            return
+        g, final = self.group, self.group.step == self.cfg.total_steps
         # Their own random streams, so measuring never changes what training does.
-        rngs = [np.random.default_rng([s, group.step, 0x7D3]) for s in group.seeds]
-        tick = time.perf_counter()
-        for k, kinds in enumerate(meter.measure(group.agent, group.buffer, cfg, rngs, final)):
-            if k in members:
-                group.histories[k].values += [[group.step, kind, v] for kind, v in kinds.items()]
+        rngs = [np.random.default_rng([s, g.step, 0x7D3]) for s in g.seeds]
+        tick, copy_steps = time.perf_counter(), self.meter.sim.steps_taken
+        kinds = self.meter.measure(g.agent, g.buffer, self.cfg, rngs, final)
+        seconds, copy_steps = time.perf_counter() - tick, self.meter.sim.steps_taken - copy_steps
+        for k in members:
+            h = g.histories[k]
+            h.values += [[g.step, kind, v] for kind, v in kinds[k].items()]
+            # Each member's share of the group's measurement: what study_cost.py plans with.
+            h.measurement_s += seconds / g.members
+            h.measurement_copy_steps += copy_steps // g.members
+            if self.live:
+                self.live.measurement(k, g.step, kinds[k])
         # Its cost shows in the log: on tasks without a batched simulator it is minutes per group.
-        log(f"step {group.step}: value measurement{' (final)' if final else ''} in {time.perf_counter() - tick:.1f} s")
+        self.log(f"step {g.step}: value measurement{' (final)' if final else ''} in {seconds:.1f} s")
 
-    learn = {"t": 0.0, "update_t": 0.0, "steps": 0}
-
-    def finish(k: int) -> dict:
+    def finish(self, k: int) -> None:
         """Write member k's run folder."""
-        seed, hist = group.seeds[k], group.histories[k]
-        info = {
-            "method": cfg.method,
-            "seed": seed,
-            "config": dataclasses.replace(cfg, seed=seed).to_dict(),
-            "versions": versions(),
-            "completed_steps": group.step,
-            "total_seconds": round(elapsed(), 3),
-            "steps_per_second": round((group.step - start_step) / max(time.perf_counter() - t0, 1e-9), 2),
-            "learning_steps_per_second": round(learn["steps"] / learn["t"], 2) if learn["t"] else None,
-            # Share of a learning step spent sampling the minibatch and updating the networks.
-            "update_share": round(learn["update_t"] / learn["t"], 4) if learn["t"] else None,
-            "diverged": hist.diverged_step is not None,
-            "diverged_step": hist.diverged_step,
-            "resumed_from": resumed_from,
-            "device": str(device),
-            "threads": torch.get_num_threads(),
-            "precision": cfg.precision,
-            "precision_choice": precision_choice,
-            "cpu": str(cpu_kind()),
-            "fixed_actor": str(opts.member_fixed_actor(seed)) if opts.fixed_actor else None,
-            # What the fixed actor held: a run whose actor file has changed since is stale.
-            "fixed_actor_sha256": file_sha256(opts.member_fixed_actor(seed)) if opts.fixed_actor else None,
-            # The process this run was trained in: its members (the seeds trained together), and the
-            # group the command asked for (members already finished are not retrained).
-            "group": {"seeds": group.seeds, "members": group.members, "requested_seeds": group_seeds},
-            "command": " ".join(sys.argv),
-        }
-        write_outputs(opts.member_out(seed), group.agent, k, hist, info)
-        hist.finished = True
-        return info
+        g = self.group
+        info = run_info(self, k)
+        write_outputs(self.opts.member_out(g.seeds[k]), g.agent, k, g.histories[k], info)
+        g.histories[k].finished = True
+        self.infos[k] = info
+        if self.live:
+            self.live.close(k)
 
-    if group.step == 0:
-        evaluate(group.active())
-    infos: dict[int, dict] = {}
-    last_log_t, last_log_step = time.perf_counter(), group.step
-    while group.step < cfg.total_steps and group.active():
-        tick = time.perf_counter()
-        group.env_step(group.explore_actions())
-        if group.step > cfg.start_steps:  # the step just taken was a learning step
-            tock = time.perf_counter()
-            group.update()
-            done = time.perf_counter()
-            learn["update_t"] += done - tock
-            learn["t"] += done - tick
-            learn["steps"] += 1
-        step = group.step
+    def progress(self) -> None:
+        now, (then, then_step) = time.perf_counter(), self.last_log
+        sps = (self.group.step - then_step) / max(now - then, 1e-9)
+        self.last_log = (now, self.group.step)
+        self.log(_progress(self.group, self.group.step, sps))
+        if self.live:
+            self.live.speed(self.group.active(), self.group.step, sps * self.group.members)
 
-        diverged = []
-        if step % 1000 == 0 or step == cfg.total_steps:
-            q = group.agent.last_q_abs_max()
-            for k in group.active():
-                if not math.isfinite(q[k]) or q[k] > cfg.divergence_bound:
-                    group.histories[k].diverged_step = step
-                    diverged.append(k)
-                    log(
-                        f"seed {group.seeds[k]}: step {step}: diverged (max |Q| of the latest batch = "
-                        f"{q[k]:.3g} > {cfg.divergence_bound:g})"
-                    )
-        if meter is not None and step % cfg.measure_every == 0:
-            measure_members = [k for k in group.active() if k not in diverged]
-            if measure_members:
-                measure(measure_members, final=step == cfg.total_steps)
-        if step % cfg.eval_every == 0 or step == cfg.total_steps:
-            evaluate(group.active())
-        elif diverged:  # a diverged run ends with an evaluation, as every run does
-            evaluate(diverged)
-        for k in diverged:
-            infos[k] = finish(k)
-        if step % opts.log_every == 0 or step == cfg.total_steps:
-            now = time.perf_counter()
-            sps = (step - last_log_step) / max(now - last_log_t, 1e-9)
-            last_log_t, last_log_step = now, step
-            log(_progress(group, step, sps))
-        if cfg.checkpoint_every and step % cfg.checkpoint_every == 0 and step < cfg.total_steps and group.active():
-            ckpt.save_torch(
-                path,
-                {
-                    "format": CHECKPOINT_FORMAT,
-                    "config": cfg.to_dict(),
-                    "group": group.state_dict(),
-                    "fixed_actor": str(opts.fixed_actor) if opts.fixed_actor else None,
-                    "elapsed_s": elapsed(),
-                },
-            )
+    def done(self) -> None:
+        g = self.group
+        finals = [g.histories[k].evaluations[-1][1] for k in range(g.members)]
+        self.log(
+            f"done: {g.step} steps of {g.members} member(s) in {self.timer.elapsed() / 60:.1f} min, "
+            f"final eval mean {np.mean(finals):.2f} (per seed: {', '.join(f'{f:.2f}' for f in finals)})"
+        )
 
-    for k in group.active():
-        infos[k] = finish(k)
-    path.unlink(missing_ok=True)
-    finals = [group.histories[k].evaluations[-1][1] for k in range(group.members)]
-    log(
-        f"done: {group.step} steps of {group.members} member(s) in {elapsed() / 60:.1f} min, "
-        f"final eval mean {np.mean(finals):.2f} (per seed: {', '.join(f'{f:.2f}' for f in finals)})"
-    )
-    return [infos[k] for k in range(group.members)]
+
+def run_info(trainer: Trainer, k: int) -> dict:
+    """Member k's run.json (docs/run-contract.md): what it is, what it cost, where and how it ran."""
+    g, cfg, opts, t = trainer.group, trainer.cfg, trainer.opts, trainer.timer
+    seed, hist = g.seeds[k], g.histories[k]
+    return {
+        "method": cfg.method,
+        "seed": seed,
+        "config": dataclasses.replace(cfg, seed=seed).to_dict(),
+        "versions": versions(),
+        "completed_steps": g.step,
+        "total_seconds": round(t.elapsed(), 3),
+        "steps_per_second": round((g.step - trainer.start_step) / max(t.this_process(), 1e-9), 2),
+        "learning_steps_per_second": round(t.learning_steps / t.learning_s, 2) if t.learning_s else None,
+        # Share of a learning step spent sampling the minibatch and updating the networks.
+        "update_share": round(t.update_s / t.learning_s, 4) if t.learning_s else None,
+        # Value measurements: how many, and this member's share of their seconds and simulator copy-steps.
+        "measurements": {
+            "count": len({row[0] for row in hist.values}),
+            "seconds": round(hist.measurement_s, 3),
+            "copy_steps": hist.measurement_copy_steps,
+        },
+        "diverged": hist.diverged_step is not None,
+        "diverged_step": hist.diverged_step,
+        "resumed_from": trainer.resumed_from,
+        "device": str(g.device),
+        "threads": torch.get_num_threads(),
+        "precision": cfg.precision,
+        "precision_choice": trainer.precision_choice,
+        "cpu": str(cpu_kind()),
+        "fixed_actor": str(opts.member_fixed_actor(seed)) if opts.fixed_actor else None,
+        # What the fixed actor held: a run whose actor file has changed since is stale.
+        "fixed_actor_sha256": file_sha256(opts.member_fixed_actor(seed)) if opts.fixed_actor else None,
+        # The process this run was trained in: its members (the seeds trained together), and the
+        # group the command asked for (members already finished are not retrained).
+        "group": {"seeds": g.seeds, "members": g.members, "requested_seeds": trainer.group_seeds},
+        "command": " ".join(sys.argv),
+    }
 
 
 def _progress(group: Group, step: int, sps: float) -> str:

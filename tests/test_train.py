@@ -64,6 +64,12 @@ def test_killed_run_resumes_to_the_same_evaluations(tmp_path):
         a = torch.load(out / name, weights_only=True)
         b = torch.load(tmp_path / "whole" / name, weights_only=True)
         assert all(torch.equal(a[k], b[k]) for k in a)
+    # The live view shows each evaluation once: what the killed process logged after its checkpoint is discarded.
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    events = EventAccumulator(str(out / "tensorboard"))
+    events.Reload()
+    assert [e.step for e in events.Scalars("eval/mean_return")] == [0, 500, 1000, 1500, 2000, 2500]
 
 
 def _partial_checkpoint(tmp_path, *extra):
@@ -141,6 +147,8 @@ def test_fixed_actor_mode_trains_critic_only(tmp_path):
         (["--policy-delay", "0"], "policy_delay"),
         (["--config", "/no/such/file.yaml"], "/no/such/file.yaml"),
         (["--hidden", "abc"], "hidden"),
+        (["--measure-every", "10k"], "measure_every"),
+        (["--measure-every", "-5"], "measure_every"),
         (["--threads", "0"], "threads"),
     ],
 )
@@ -170,6 +178,28 @@ def test_finished_run_is_not_overwritten(tmp_path):
     p = run(tmp_path / "r", "--total-steps", "300", "--seed", "9", check=False)
     assert p.returncode != 0 and "finished run" in p.stderr and "seed (saved 0, now 9)" in p.stderr
     assert (tmp_path / "r" / "evaluations.csv").read_bytes() == before
+
+
+def test_a_run_measures_at_the_union_of_its_periods_and_its_last_step_and_trains_the_same(tmp_path):
+    """measure_every 400,600 with measure_final: steps 400, 600, 800, 1000 (last); never measuring
+    gives the same training bit for bit (the measurement has its own random streams)."""
+    measure = ["--value-states", "100", "--true-value-rollouts", "8", "--true-value-horizon", "30"]
+    run(tmp_path / "m", "--total-steps", "1000", "--measure-every", "600,400", "--measure-final", "true", *measure)
+    run(tmp_path / "none", "--total-steps", "1000")
+    steps = [int(r.split(",")[0]) for r in (tmp_path / "m" / "values.csv").read_text().splitlines()[1:]]
+    assert sorted(set(steps)) == [400, 600, 800, 1000]
+    kinds_at = {s: [r for r in steps if r == s] for s in (400, 1000)}
+    assert len(kinds_at[1000]) > len(kinds_at[400])  # the last step adds the smoothed-policy rollouts
+    assert (tmp_path / "m" / "evaluations.csv").read_bytes() == (tmp_path / "none" / "evaluations.csv").read_bytes()
+    for name in ("actor.pt", "critic.pt"):
+        a, b = (torch.load(tmp_path / x / name, weights_only=True) for x in ("m", "none"))
+        assert all(torch.equal(a[k], b[k]) for k in a), name
+    info = json.loads((tmp_path / "m" / "run.json").read_text())
+    assert info["config"]["measure_every"] == [400, 600] and info["measurements"]["count"] == 4
+    assert info["measurements"]["copy_steps"] == (4 + 1) * 8 * 30 and info["measurements"]["seconds"] > 0
+    # The schedule is not part of a run's identity: the finished run is kept, not refused or retrained.
+    p = run(tmp_path / "m", "--total-steps", "1000", "--measure-every", "100", *measure)
+    assert "nothing to do" in p.stdout
 
 
 def test_presets_command_prints_every_method():

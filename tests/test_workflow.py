@@ -188,6 +188,24 @@ def test_fmt_float_is_stable():
             "experiments.target_fixed_policy.envs: 'HalfCheetah-v5' is not a task of actor_from 'learning_curve' at "
             "scale 'locomotion'",
         ),
+        # when to measure: per experiment, at scales it runs at, within its runs
+        (
+            lambda c: c["scales"]["paper"]["measurement"].update(measure_every=10000),
+            "scales.paper.measurement.measure_every: unknown key 'measure_every' (allowed here: true_value_horizon, "
+            "true_value_rollouts, value_states) (when to measure is now per experiment",
+        ),
+        (
+            lambda c: c["experiments"]["ablations"].update(measure_every={"locomotion": 5000}),
+            "experiments.ablations.measure_every.locomotion: the experiment does not run at 'locomotion'",
+        ),
+        (
+            lambda c: c["experiments"]["overestimation"]["measure_every"].update(smoke=5000),
+            "experiments.overestimation.measure_every.smoke: 5000 is more than the 2000 steps of its runs",
+        ),
+        (
+            lambda c: c["experiments"]["overestimation"]["measure_every"].update(quick=0),
+            "experiments.overestimation.measure_every.quick: 0 is less than the minimum of 1",
+        ),
     ],
 )
 def test_check_config_names_the_key(mutate, needle):
@@ -230,6 +248,81 @@ def test_cost_counts_learning_steps_not_the_start_steps(presets, tmp_path):
     info = {"completed_steps": 125_000, "total_seconds": 2000.0, "group": {"members": 5}}
     (run / "run.json").write_text(json.dumps({**info, "config": {"start_steps": 25_000}}))
     assert study_cost.measured_throughput(tmp_path) == (100_000 / 400.0, 1)
+
+
+def test_a_run_measures_at_the_union_of_what_its_experiments_read(presets):
+    """TD3's default run serves the curves (final only) and Figure 3 (every 10k): it measures every 10k;
+    a run only the final-only experiments read measures its last step alone; adding a periodic
+    experiment on a shared run changes its schedule, never its identity."""
+    cfg = study_grid.load_config(scale="paper")
+    periods = study_grid.run_periods(cfg, presets)
+    td3 = study_grid.canonical_run(presets, "td3", "default", "default", 500_000, 0)
+    cdq = study_grid.canonical_run(presets, "td3-cdq", "default", "default", 500_000, 0)
+    assert periods[td3] == (10_000,) and periods[cdq] == ()
+    cfg["experiments"]["ablations"]["measure_every"] = {"paper": 25_000}
+    periods = study_grid.run_periods(cfg, presets)
+    assert periods[td3] == (10_000, 25_000) and periods[cdq] == (25_000,)
+    groups = study_grid.study_groups(cfg, presets)
+    assert next(g for g in groups if td3 in g.runs).measure_every == (10_000, 25_000)
+    assert td3 in study_grid.study_runs(cfg, presets)  # the same run, at the same path
+
+
+def test_finished_runs_lacking_measurements_are_named_not_retrained(presets, tmp_path, monkeypatch):
+    """A finished run measured at its last step alone, then an experiment that reads it every 500
+    steps: the workflow names the run and the steps it lacks; a diverged run owes nothing after it stopped."""
+    import study_cost
+
+    monkeypatch.chdir(tmp_path)
+    cfg = study_grid.load_config(scale="smoke")
+    cdq = study_grid.canonical_run(presets, "td3-cdq", "default", "default", 2000, 0)
+    cdq1 = study_grid.canonical_run(presets, "td3-cdq", "default", "default", 2000, 1)
+    for run, measured, info in ((cdq, [2000], {}), (cdq1, [500], {"diverged": True, "diverged_step": 1000})):
+        Path(run.dir).mkdir(parents=True)
+        Path(run.dir, "values.csv").write_text(
+            "step,kind,value\n" + "".join(f"{s},true_value,-1.0\n" for s in measured)
+        )
+        Path(run.dir, "run.json").write_text(json.dumps(info))
+    assert study_grid.missing_measurements(cfg, presets) == {}
+    cfg["experiments"]["ablations"]["measure_every"] = {"smoke": 500}
+    assert study_grid.missing_measurements(cfg, presets) == {cdq: [500, 1000, 1500]}
+    text = study_cost.announcement(cfg, presets, 2)
+    assert "WARNING: 1 finished run(s) lack value measurements" in text
+    assert f"{cdq.dir} (steps 500, 1000, 1500)" in text and "not retrained" in text
+
+
+def test_cost_counts_each_runs_measurements_at_their_measured_cost(presets, tmp_path):
+    """Measurements are counted per run at its schedule (the last step's twice: the smoothed-policy
+    rollouts), in simulator copy-steps, at the seconds per copy-step finished runs measured."""
+    import study_cost
+
+    cfg = study_grid.load_config(scale="smoke")
+    c = study_cost.cost(cfg, presets, "smoke")
+    periods = study_grid.run_periods(cfg, presets)
+    per_set = 10 * 500  # smoke: 10 rollouts x 500 steps
+    td3 = study_grid.canonical_run(presets, "td3", "default", "default", 2000, 0)
+    cdq = study_grid.canonical_run(presets, "td3-cdq", "default", "default", 2000, 0)
+    assert study_cost.measurement_copy_steps(cfg, td3, periods[td3], "smoke") == per_set * (3 + 2)  # 500..1500, 2000
+    assert study_cost.measurement_copy_steps(cfg, cdq, periods[cdq], "smoke") == per_set * 2  # 2000 only
+    runs = study_grid.study_runs(cfg, presets) + study_grid.study_runs(cfg, presets, kind="fixed_policy")
+    assert c["measurement_copy_steps"][True] == sum(
+        study_cost.measurement_copy_steps(cfg, r, periods[r], "smoke") for r in runs
+    )
+    assert c["measurements"] < sum(r.steps // 500 for r in runs)  # the scale-wide period measured them all
+    assert study_cost.measurement_rate(tmp_path, True) == (
+        study_grid.DEFAULT_MEASUREMENT_US[True] * 1e-6,
+        "the planning default",
+    )
+    run = tmp_path / "runs" / "x" / "seed0"
+    run.mkdir(parents=True)
+    info = {"completed_steps": 2000, "total_seconds": 30.0, "group": {"members": 2}}
+    info |= {
+        "config": {"start_steps": 1000, "env_id": "Reacher-v5"},
+        "measurements": {"seconds": 5.0, "copy_steps": 250_000},
+    }
+    (run / "run.json").write_text(json.dumps(info))
+    assert study_cost.measurement_rate(tmp_path, True) == (5.0 / 250_000, "measured in 1 finished run(s)")
+    # Training throughput counts a member's share of the process less its measurements.
+    assert study_cost.measured_throughput(tmp_path) == (1000 / (15.0 - 5.0), 1)
 
 
 # ----------------------------------------------------------------------------- aggregation

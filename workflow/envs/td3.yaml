@@ -18,3 +18,4 @@ dependencies:
       - matplotlib==3.11.2
       - pillow==13.0.0
       - PyYAML==6.0.4
+      - tensorboard==2.22.0

@@ -192,11 +192,13 @@ def group_params(group):
         "steps": run.steps,
         "tau": study_grid.fmt_float(run.tau),
         "d": run.d,
+        # The steps its experiments read measurements at (study_grid.run_periods); 0 = the last only.
+        "measure_every": ",".join(map(str, group.measure_every)) or "0",
     }
 
 
 def train_extra_args(group):
-    """Scale settings other than eval/measure period, as CLI options (None = preset default), and the
+    """Scale settings other than the evaluation and measurement periods, as CLI options (None = preset default), and the
     task unless it is the study's (so that the study's commands stay as they were)."""
     m = SETTINGS["measurement"]
     opts = {

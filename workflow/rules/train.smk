@@ -38,12 +38,11 @@ for _group in GROUPS:
         params:
             **group_params(_group),
             eval_every=SETTINGS["eval_every"],
-            measure_every=SETTINGS["measurement"]["measure_every"],
             extra=train_extra_args(_group),
             device=config["device"],
         shell:
             "python -m td3core train --method {params.method} --seeds {params.seeds}"
             " --out {params.out} --total-steps {params.steps}"
             " --tau {params.tau} --policy-delay {params.d}{params.fixed_actor}"
-            " --eval-every {params.eval_every} --measure-every {params.measure_every}"
+            " --eval-every {params.eval_every} --measure-every {params.measure_every} --measure-final true"
             " {params.extra} --threads {threads} --device {params.device} > {log} 2>&1"

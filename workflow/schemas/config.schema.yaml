@@ -24,6 +24,18 @@ $defs:
       quick: {type: integer, minimum: 1}
       smoke: {type: integer, minimum: 1}
       locomotion: {type: integer, minimum: 1}
+  per_scale_period:
+    description: >
+      steps between value measurements, per scale; a scale not named measures at the run's last
+      step only
+    type: object
+    additionalProperties: false
+    properties:
+      paper: {type: integer, minimum: 1}
+      verify: {type: integer, minimum: 1}
+      quick: {type: integer, minimum: 1}
+      smoke: {type: integer, minimum: 1}
+      locomotion: {type: integer, minimum: 1}
   task_list:
     type: array
     minItems: 1
@@ -62,12 +74,13 @@ $defs:
         items: {type: integer, minimum: 0}
         default: [100000, 200000, 500000]
       measurement:
-        description: value-estimate measurement, in every training run (one run serves every figure)
+        description: >
+          how every run measures its value estimate against the true value (when: each
+          experiment's measure_every, and always the run's last step)
         type: object
         additionalProperties: false
         default: {}
         properties:
-          measure_every: {type: integer, minimum: 0, default: 10000, description: "--measure-every (0 = off)"}
           value_states: {type: integer, minimum: 1, default: 10000, description: "--value-states"}
           true_value_rollouts: {type: integer, minimum: 1, default: 1000, description: "--true-value-rollouts"}
           true_value_horizon: {type: integer, minimum: 1, default: 500, description: "--true-value-horizon"}
@@ -136,6 +149,12 @@ $defs:
       steps:
         description: environment steps per run, per scale
         $ref: "#/$defs/per_scale_int"
+      measure_every:
+        description: >
+          the steps this experiment's exhibits read value measurements at: every this many steps
+          (per scale); absent, or a scale not named: the final step only. A run shared by several
+          experiments measures at the union of theirs, and always at its last step
+        $ref: "#/$defs/per_scale_period"
 
 properties:
   scale:

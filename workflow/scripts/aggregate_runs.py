@@ -23,7 +23,8 @@ def flatten_run_json(info: dict) -> dict:
     for key, value in info.items():
         if isinstance(value, dict):
             for k, v in value.items():
-                row[f"{key}.{k}"] = ",".join(map(str, v)) if isinstance(v, (list, tuple)) else v
+                # Lists as "256,256"; an empty one (measure_every of a run measured at its end only) as "none".
+                row[f"{key}.{k}"] = (",".join(map(str, v)) or "none") if isinstance(v, (list, tuple)) else v
         else:
             row[key] = value
     return row

@@ -39,29 +39,83 @@ def learning_steps(config: dict, run: study_grid.Run, scale: str) -> int:
     return max(0, run.steps - start_steps(config, run, scale))
 
 
-def measured_throughput(results: Path):
-    """(learning member-steps per core-second, number of runs) from finished runs' run.json, or (None, 0)."""
-    steps = seconds = 0.0
-    n = 0
+def _finished_runs(results: Path):
     for path in results.glob("runs/**/run.json"):
         try:
-            info = json.loads(path.read_text())
-            s = float(info["completed_steps"]) - float(info["config"].get("start_steps", 0))
-            t = float(info["total_seconds"])
-            members = int((info.get("group") or {}).get("members", 1))  # runs sharing its process
-        except (OSError, ValueError, KeyError, TypeError):
+            yield json.loads(path.read_text())
+        except (OSError, ValueError):
             continue
-        if s > 0 and t > 0 and members > 0:
-            steps, seconds, n = steps + s, seconds + t / members, n + 1
+
+
+def measured_throughput(results: Path):
+    """(learning member-steps per core-second, number of runs) from finished runs' run.json, or (None, 0).
+
+    A member's core-seconds are its group's wall time / K, less its share of the value measurements
+    (counted apart, measured_measurement_cost), where its run.json records them."""
+    steps = seconds = 0.0
+    n = 0
+    for info in _finished_runs(results):
+        try:
+            s = float(info["completed_steps"]) - float(info["config"].get("start_steps", 0))
+            members = int((info.get("group") or {}).get("members", 1))  # runs sharing its process
+            t = float(info["total_seconds"]) / members - float((info.get("measurements") or {}).get("seconds", 0))
+        except (ValueError, KeyError, TypeError, ZeroDivisionError):
+            continue
+        if s > 0 and t > 0:
+            steps, seconds, n = steps + s, seconds + t, n + 1
     return (steps / seconds, n) if n else (None, 0)
+
+
+def measured_measurement_cost(results: Path) -> dict[bool, tuple[float, int]]:
+    """{is Reacher: (seconds per simulator copy-step, number of runs)} from finished runs' run.json."""
+    totals: dict[bool, list[float]] = {}
+    for info in _finished_runs(results):
+        m = info.get("measurements") or {}
+        try:
+            seconds, copy_steps = float(m["seconds"]), float(m["copy_steps"])
+            reacher = study_grid.is_reacher(info["config"]["env_id"])
+        except (KeyError, TypeError, ValueError):
+            continue
+        if seconds > 0 and copy_steps > 0:
+            t = totals.setdefault(reacher, [0.0, 0.0, 0])
+            t[0], t[1], t[2] = t[0] + seconds, t[1] + copy_steps, t[2] + 1
+    return {k: (s / c, int(n)) for k, (s, c, n) in totals.items()}
+
+
+def measurement_copy_steps(config: dict, run: study_grid.Run, periods, scale: str) -> int:
+    """Simulator copy-steps of a run's value measurements: rollouts x horizon each, twice at the last step."""
+    m = config["scales"][scale].get("measurement", {})
+    per_set = int(m.get("true_value_rollouts", 1000)) * int(m.get("true_value_horizon", 500))
+    steps = study_grid.td3core.config.measurement_steps(periods, True, run.steps)
+    return sum(per_set * (2 if s == run.steps else 1) for s in steps)
+
+
+def measurement_rate(results: Path, reacher: bool) -> tuple[float, str]:
+    """(seconds per copy-step on a task of this kind, where that number comes from)."""
+    measured = measured_measurement_cost(results).get(reacher)
+    if measured:
+        return measured[0], f"measured in {measured[1]} finished run(s)"
+    return study_grid.DEFAULT_MEASUREMENT_US[reacher] * 1e-6, "the planning default"
 
 
 def cost(config: dict, presets: dict, scale: str) -> dict:
     train = study_grid.study_runs(config, presets, scale, kind="train")
     fixed = study_grid.study_runs(config, presets, scale, kind="fixed_policy")
     cells = {n: study_grid.experiment_members(config, n, presets, scale) for n in study_grid.experiment_names(config)}
+    periods = study_grid.run_periods(config, presets, scale)
+    measured = [(r, study_grid.td3core.config.measurement_steps(periods[r], True, r.steps)) for r in train + fixed]
     return {
         "groups": len(study_grid.study_groups(config, presets, scale)),
+        "measurements": sum(len(steps) for _, steps in measured),
+        # Simulator copy-steps of those measurements, by task kind (Reacher: batched in C).
+        "measurement_copy_steps": {
+            reacher: sum(
+                measurement_copy_steps(config, r, periods[r], scale)
+                for r, _ in measured
+                if study_grid.is_reacher(r.env) == reacher
+            )
+            for reacher in (True, False)
+        },
         "runs": len(train) + len(fixed),
         "train_runs": len(train),
         "fixed_policy_runs": len(fixed),
@@ -85,32 +139,61 @@ def throughput(results: Path, steps_per_second: float | None = None) -> tuple[fl
     return sps, f"measured in {n} finished run(s) under {results}/runs"
 
 
-def announcement(config: dict, presets: dict, parallel: int, results: Path = Path("results")) -> str:
-    """What the workflow prints before its first job: scale, runs, estimated wall time.
+def run_seconds(config: dict, run: study_grid.Run, periods, scale: str, sps: float, per_copy_step: dict) -> tuple:
+    """(training, measurement) core-seconds of one run."""
+    copy_steps = measurement_copy_steps(config, run, periods, scale)
+    return learning_steps(config, run, scale) / sps, copy_steps * per_copy_step[study_grid.is_reacher(run.env)]
 
-    Runs whose run.json exists are finished; the others are costed at their full step count, in
-    their groups, on `parallel` jobs of one core each (the wall time is at least the longest group).
+
+def announcement(config: dict, presets: dict, parallel: int, results: Path = Path("results")) -> str:
+    """What the workflow prints before its first job: scale, runs, estimated wall time, and the
+    finished runs that lack measurements an experiment now reads.
+
+    Runs whose run.json exists are finished; the others are costed at their full step count and
+    measurements, in their groups, on `parallel` jobs of one core each (the wall time is at least the
+    longest group).
     """
     scale = config["scale"]
     groups = study_grid.study_groups(config, presets, scale)
     runs = [r for g in groups for r in g.runs]
-    # Learning member-steps left per group: a group's job trains its unfinished members together.
-    todo = [
-        sum(learning_steps(config, r, scale) for r in g.runs if not Path(r.dir, "run.json").exists()) for g in groups
-    ]
-    n_todo = sum(not Path(r.dir, "run.json").exists() for r in runs)
     sps, source = throughput(results)
+    rates = {k: measurement_rate(results, k) for k in (True, False)}
+    per_copy_step = {k: v[0] for k, v in rates.items()}
+    # Core-seconds left per group (training, measurement): a group's job trains its unfinished members.
+    todo = [
+        [
+            run_seconds(config, r, g.measure_every, scale, sps, per_copy_step)
+            for r in g.runs
+            if not Path(r.dir, "run.json").exists()
+        ]
+        for g in groups
+    ]
+    per_group = [sum(a + b for a, b in t) for t in todo]
+    train_s, measure_s = (sum(x[i] for t in todo for x in t) for i in (0, 1))
+    n_todo = sum(len(t) for t in todo)
     parallel = max(1, int(parallel))
-    wall_h = max(sum(todo) / parallel, max(todo, default=0)) / sps / 3600
+    wall_h = max(sum(per_group) / parallel, max(per_group, default=0)) / 3600
     wall = f"{wall_h:,.1f} h" if wall_h >= 1 else f"{wall_h * 60:.0f} min"
-    return (
+    reacher_us = 1e6 * per_copy_step[True]
+    text = (
         f"td3-reacher: the study at scale {scale}: {len(runs)} training runs in {len(groups)} groups, "
         f"{sum(r.steps for r in runs):,} environment steps; {len(runs) - n_todo} finished, {n_todo} to train: "
-        f"about {wall} wall on {parallel} parallel job(s) ({sum(todo) / sps / 3600:,.1f} core-hours at "
-        f"{sps:.0f} learning member-steps/s per core, {source}).\n"
+        f"about {wall} wall on {parallel} parallel job(s) ({(train_s + measure_s) / 3600:,.1f} core-hours: "
+        f"{train_s / 3600:,.1f} training at {sps:.0f} learning member-steps/s per core, {source}; "
+        f"{measure_s / 3600:,.1f} value measurements at {reacher_us:.0f} us per Reacher copy-step, {rates[True][1]}).\n"
         "td3-reacher: not the scale you meant? Stop now (Ctrl-C) and choose one with "
         f"--config scale={'|'.join(study_grid.SCALES)}."
     )
+    missing = study_grid.missing_measurements(config, presets, scale)
+    if missing:
+        named = "; ".join(f"{r.dir} (steps {', '.join(map(str, s))})" for r, s in list(missing.items())[:5])
+        more = f" and {len(missing) - 5} more" if len(missing) > 5 else ""
+        text += (
+            f"\ntd3-reacher: WARNING: {len(missing)} finished run(s) lack value measurements that an experiment now "
+            f"reads, and are not retrained for them: {named}{more}. Their exhibits draw without those points; "
+            "delete a run's folder to train it again with them."
+        )
+    return text
 
 
 def main(argv=None) -> int:
@@ -124,6 +207,7 @@ def main(argv=None) -> int:
         help="folder with finished runs to measure throughput from (default results/)",
     )
     p.add_argument("--steps-per-second", type=float, help="override the throughput per core")
+    p.add_argument("--measurement-us", type=float, help="override the cost of a Reacher copy-step (microseconds)")
     p.add_argument("--cores", type=int, default=2, help="cores for the wall-time estimate (default 2)")
     p.add_argument("--per-experiment", action="store_true", help="also list each experiment")
     args = p.parse_args(argv)
@@ -136,7 +220,11 @@ def main(argv=None) -> int:
     scale = config["scale"]
     c = cost(config, study_grid.load_presets(), scale)
     sps, source = throughput(args.results, args.steps_per_second)
-    core_hours = c["learning_steps"] / sps / 3600
+    train_h = c["learning_steps"] / sps / 3600
+    rates = {k: measurement_rate(args.results, k) for k in (True, False)}
+    if args.measurement_us:
+        rates[True] = (args.measurement_us * 1e-6, "given with --measurement-us")
+    measure_h = sum(c["measurement_copy_steps"][k] * rates[k][0] for k in (True, False)) / 3600
     print(
         f"scale {scale}: {c['runs']} runs after de-duplication "
         f"({c['cells']} experiment cells; {c['train_runs']} training runs"
@@ -144,10 +232,17 @@ def main(argv=None) -> int:
         + f"), trained in {c['groups']} groups (jobs)"
     )
     print(f"  environment steps: {c['steps']:,} ({c['learning_steps']:,} learning steps, after the start steps)")
-    print(f"  throughput: {sps:.0f} learning member-steps/s per core, {source}")
+    print(f"  training: {train_h:,.1f} core-hours at {sps:.0f} learning member-steps/s per core, {source}")
+    kinds = [(True, "Reacher"), (False, "other tasks")]
+    per_kind = ", ".join(
+        f"{name} {c['measurement_copy_steps'][k]:,} copy-steps at {1e6 * rates[k][0]:.0f} us ({rates[k][1]})"
+        for k, name in kinds
+        if c["measurement_copy_steps"][k]
+    )
+    print(f"  value measurements: {c['measurements']:,}, {measure_h:,.1f} core-hours ({per_kind or 'none'})")
+    total_h = train_h + measure_h
     print(
-        f"  estimated cost: {core_hours:,.1f} core-hours; about {core_hours / args.cores:,.1f} h "
-        f"wall on {args.cores} cores"
+        f"  estimated cost: {total_h:,.1f} core-hours; about {total_h / args.cores:,.1f} h wall on {args.cores} cores"
     )
     if args.per_experiment:
         print("  per experiment (runs shared between experiments are listed under each):")

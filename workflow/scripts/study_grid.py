@@ -14,6 +14,7 @@ imports td3core.config, which imports no torch.
 from __future__ import annotations
 
 import functools
+import json
 import sys
 from dataclasses import dataclass
 from pathlib import Path
@@ -40,6 +41,10 @@ RUN_FILES = ("evaluations.csv", "values.csv", "run.json", "actor.pt", "critic.pt
 # Planning throughput (environment steps per second per core, measurement included) used where
 # no finished run has measured it: study_cost.py and the scheduler's runtime hints.
 DEFAULT_STEPS_PER_SECOND = 180.0
+# Planning cost of a value measurement, in microseconds per simulator copy-step (one rollout's
+# environment step), {is Reacher: us}, where no finished run has measured it: Reacher's rollouts step
+# in C in lock-step, other tasks' through gymnasium one copy at a time (benchmarks/value_measurement.py).
+DEFAULT_MEASUREMENT_US = {True: 30.0, False: 100.0}
 
 
 class ConfigError(ValueError):
@@ -56,6 +61,11 @@ def load_presets(env: str = DEFAULT_ENV) -> dict:
     if env == DEFAULT_ENV:
         return td3core.config.presets()
     return {m: td3core.config.resolve(m, {"env_id": env}).to_dict() for m in td3core.config.METHODS}
+
+
+def is_reacher(env: str) -> bool:
+    """Whether a task's value measurement runs on the lock-step Reacher simulator (td3core.envs)."""
+    return env.split("-v")[0] == "Reacher"
 
 
 def envdir(env: str) -> str:
@@ -220,6 +230,7 @@ class Group:
 
     runs: tuple[Run, ...]
     actors: tuple[Run, ...] | None = None
+    measure_every: tuple[int, ...] = ()  # the union of its runs' experiments' periods (run_periods)
 
     @property
     def seeds(self) -> list[int]:
@@ -260,18 +271,32 @@ class Group:
         return [f for r in self.runs for f in r.files()]
 
 
+def run_periods(config: dict, presets: dict, scale: str | None = None) -> dict[Run, tuple[int, ...]]:
+    """Every enabled run's measurement periods at `scale`: the union of its experiments' measure_every
+    (empty: the final step only, which every run measures)."""
+    scale = scale or config["scale"]
+    periods: dict[Run, set[int]] = {}
+    for name in experiment_names(config, scale=scale):
+        every = config["experiments"][name].get("measure_every", {}).get(scale)
+        for m in experiment_members(config, name, presets, scale):
+            periods.setdefault(m.run, set()).update([int(every)] if every else [])
+    return {run: tuple(sorted(p)) for run, p in periods.items()}
+
+
 def study_groups(config: dict, presets: dict, scale: str | None = None) -> list[Group]:
-    """Every enabled run (training and fixed-policy), grouped: runs that differ only in seed, at most
-    `scales.<scale>.group_seeds` per group, seeds in ascending order (group_seeds 1: one job per run)."""
+    """Every enabled run (training and fixed-policy), grouped: runs that differ only in seed and that
+    measure at the same steps, at most `scales.<scale>.group_seeds` per group, seeds in ascending order
+    (group_seeds 1: one job per run)."""
     scale = scale or config["scale"]
     size = int(config["scales"][scale].get("group_seeds", 1))
+    periods = run_periods(config, presets, scale)
     by_config: dict[tuple, dict[int, tuple[Run, Run | None]]] = {}
     for kind in ("train", "fixed_policy"):
         for name in experiment_names(config, kind, scale=scale):
             for m in experiment_members(config, name, presets, scale):
                 r, a = m.run, m.actor_from
                 # Members of a fixed-policy group fix actors of one source configuration.
-                key = (r.method, r.tau, r.d, r.steps, a.dir.rsplit("/", 1)[0] if a else None, r.env)
+                key = (r.method, r.tau, r.d, r.steps, a.dir.rsplit("/", 1)[0] if a else None, r.env, periods[r])
                 by_config.setdefault(key, {})[r.seed] = (r, a)
     groups = []
     for key in sorted(by_config, key=lambda k: tuple(map(str, k))):
@@ -279,8 +304,28 @@ def study_groups(config: dict, presets: dict, scale: str | None = None) -> list[
         for i in range(0, len(members), size):
             chunk = members[i : i + size]
             actors = tuple(a for _, a in chunk) if chunk[0][1] else None
-            groups.append(Group(tuple(r for r, _ in chunk), actors))
+            groups.append(Group(tuple(r for r, _ in chunk), actors, key[-1]))
     return groups
+
+
+def missing_measurements(config: dict, presets: dict, scale: str | None = None) -> dict[Run, list[int]]:
+    """Finished runs (run.json present) that lack value measurements their experiments read now: {run:
+    missing steps}. A run finished before an experiment that reads it more often was added; it is
+    never retrained for that (measuring does not change training), so the workflow names it."""
+    missing = {}
+    for run, periods in run_periods(config, presets, scale).items():
+        folder = Path(run.dir)
+        try:
+            info = json.loads((folder / "run.json").read_text())
+            measured = {int(line.split(",", 1)[0]) for line in (folder / "values.csv").read_text().splitlines()[1:]}
+        except (OSError, ValueError):
+            continue  # not finished (or unreadable: the train job reports that)
+        last = info.get("diverged_step") or run.steps  # a diverged run measures nothing from then on
+        due = td3core.config.measurement_steps(periods, True, run.steps)
+        lacking = [s for s in due if s not in measured and (s < last or (s == last and not info.get("diverged")))]
+        if lacking:
+            missing[run] = lacking
+    return missing
 
 
 def experiment_names(
@@ -336,7 +381,9 @@ def check_config(config: dict, schema_path: Path = SCHEMA) -> None:
             extra = sorted(set(err.instance) - set(allowed))
             for key in extra:
                 key_where = f"{where}.{key}" if err.absolute_path else key
-                problems.append(f"{key_where}: unknown key {key!r} (allowed here: {', '.join(allowed)})")
+                moved = " (when to measure is now per experiment: experiments.<name>.measure_every)"
+                hint = moved if key == "measure_every" and where.endswith("measurement") else ""
+                problems.append(f"{key_where}: unknown key {key!r} (allowed here: {', '.join(allowed)}){hint}")
             continue
         if err.validator == "enum":
             msg = f"{err.instance!r} is not one of {', '.join(map(str, err.validator_value))}"
@@ -377,6 +424,20 @@ def check_config(config: dict, schema_path: Path = SCHEMA) -> None:
             for scale in sorted(set(seeds) ^ set(steps)):
                 has, lacks = ("seeds", "steps") if scale in seeds else ("steps", "seeds")
                 problems.append(f"experiments.{name}.{lacks}.{scale}: missing ({has} names the scale {scale!r})")
+        every = exp.get("measure_every")
+        for scale, n in every.items() if isinstance(every, dict) and isinstance(seeds, dict) else ():
+            if scale not in seeds:
+                problems.append(f"experiments.{name}.measure_every.{scale}: the experiment does not run at {scale!r}")
+            elif (
+                isinstance(n, int)
+                and isinstance(steps, dict)
+                and isinstance(steps.get(scale), int)
+                and n > steps[scale]
+            ):
+                problems.append(
+                    f"experiments.{name}.measure_every.{scale}: {n} is more than the {steps[scale]} steps of its "
+                    "runs (to measure at the last step only, leave the scale out)"
+                )
         if isinstance(envs, dict) and isinstance(seeds, dict):
             for scale in sorted(set(envs) - set(seeds)):
                 problems.append(f"experiments.{name}.envs.{scale}: the experiment does not run at {scale!r} (no seeds)")

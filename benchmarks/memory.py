@@ -42,8 +42,8 @@ def main() -> int:
     from td3core import checkpoint as ckpt
     from td3core.buffer import ReplayBuffer
     from td3core.config import resolve
+    from td3core.group import Group
     from td3core.runtime import configure_process
-    from td3core.train import Group
 
     configure_process(1)  # as the training command does: freed heap memory is kept, so it counts here too
     rows = [("python + torch + mujoco imported", rss_mb(), peak_mb())]

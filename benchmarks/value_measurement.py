@@ -43,7 +43,11 @@ def worker(a) -> dict:
     from td3core import values
     from td3core.config import resolve
     from td3core.runtime import configure_process
-    from td3core.train import Group
+
+    try:
+        from td3core.group import Group
+    except ImportError:  # a --baseline from before td3core.group (issue 21)
+        from td3core.train import Group
 
     configure_process(1)
     cfg = resolve(

@@ -58,7 +58,7 @@ def test_truncated_transitions_are_stored_as_not_done():
     """Through the training loop's own step (Group.env_step): the time limit ends the episode (the next
     observation comes from a reset) but the transition is stored as not done, so the target bootstraps."""
     from td3core.config import resolve
-    from td3core.train import Group
+    from td3core.group import Group
 
     cfg = resolve("td3", {"hidden": "16,16", "total_steps": 200, "start_steps": 200})
     group = Group(cfg, [0, 1], torch.device("cpu"), None)

@@ -15,8 +15,8 @@ from train_cli import train_cli
 from td3core.agent import Batch, TD3Agent
 from td3core.config import resolve
 from td3core.envs import Env, LockstepTask
+from td3core.group import Group
 from td3core.networks import Actor
-from td3core.train import Group
 from td3core.values import discounted_returns
 
 

@@ -689,6 +689,9 @@ def test_the_cost_is_said_before_the_first_job(smoke, presets):
     n = len(study_grid.study_runs(cfg, presets)) + len(study_grid.study_runs(cfg, presets, kind="fixed_policy"))
     said = out.index(f"td3-reacher: the study at scale smoke: {n} training runs")
     assert f"0 finished, {n} to train" in out and "wall on 2 parallel job(s)" in out
+    assert re.search(
+        r"core-hours: [\d.]+ training at .*; [\d.]+ value measurements at \d+ us per Reacher copy-step", out
+    )
     assert said < out.index("rule train_"), "the cost comes after the first job"
 
 

@@ -42,8 +42,10 @@ RUN_FILES = ("evaluations.csv", "values.csv", "run.json", "actor.pt", "critic.pt
 # no finished run has measured it: study_cost.py and the scheduler's runtime hints.
 DEFAULT_STEPS_PER_SECOND = 180.0
 # Planning cost of a value measurement, in microseconds per simulator copy-step (one rollout's
-# environment step), {is Reacher: us}, where no finished run has measured it: Reacher's rollouts step
-# in C in lock-step, other tasks' through gymnasium one copy at a time (benchmarks/value_measurement.py).
+# environment step), {is Reacher: us}, where no finished run has measured it. Reacher's rollouts step
+# in C in lock-step: 26 us measured on an AMD EPYC, 62 on an Intel Xeon Skylake-SP
+# (benchmarks/value_measurement.py). Other tasks step through gymnasium one copy at a time: 100 us
+# is the locomotion scale's ~10 s per member-measurement (200 rollouts x 500 steps) on the AMD EPYC.
 DEFAULT_MEASUREMENT_US = {True: 30.0, False: 100.0}
 
 

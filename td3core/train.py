@@ -251,7 +251,7 @@ def train(cfg: TD3Config, seeds: list[int], opts: RunOptions, log: Callable[[str
 
 
 class Timer:
-    """Wall time of a group across resumes, and how it splits: learning steps, their updates, measurements."""
+    """Wall time of a group across resumes, and the share of it in learning steps and their updates."""
 
     def __init__(self, before: float = 0.0):
         self.before, self.t0 = before, time.perf_counter()

@@ -191,11 +191,12 @@ def _periods(value: Any) -> tuple[int, ...]:
     items = value.replace(" ", "").split(",") if isinstance(value, str) else value
     items = [items] if isinstance(items, (int, float)) and not isinstance(items, bool) else items
     try:
-        periods = {int(float(v)) for v in items if v != ""}
-        if any(float(v) != int(float(v)) for v in items if v != ""):
+        numbers = [float(v) for v in items if v != ""]
+        if not all(x.is_integer() for x in numbers):
             raise ValueError(value)
     except (TypeError, ValueError):
         raise ConfigError(f"measure_every: cannot read {value!r} as steps (e.g. 10000, or 5000,10000)") from None
+    periods = {int(x) for x in numbers}
     if any(p < 0 for p in periods):
         raise ConfigError(f"measure_every: periods must be >= 0 steps (0 = never), got {value!r}")
     return tuple(sorted(periods - {0}))

@@ -84,18 +84,28 @@ def measured_measurement_cost(results: Path) -> dict[bool, tuple[float, int]]:
 
 def measurement_copy_steps(config: dict, run: study_grid.Run, periods, scale: str) -> int:
     """Simulator copy-steps of a run's value measurements: rollouts x horizon each, twice at the last step."""
-    m = config["scales"][scale].get("measurement", {})
-    per_set = int(m.get("true_value_rollouts", 1000)) * int(m.get("true_value_horizon", 500))
+    m = config["scales"][scale]["measurement"]  # the schema's defaults filled in (load_config, the Snakefile)
+    per_set = int(m["true_value_rollouts"]) * int(m["true_value_horizon"])
     steps = study_grid.td3core.config.measurement_steps(periods, True, run.steps)
     return sum(per_set * (2 if s == run.steps else 1) for s in steps)
 
 
+def measurement_rates(results: Path) -> dict[bool, tuple[float, str]]:
+    """{is Reacher: (seconds per copy-step on a task of that kind, where that number comes from)}, from
+    one pass over the finished runs."""
+    measured = measured_measurement_cost(results)
+    rates = {}
+    for reacher in (True, False):
+        if reacher in measured:
+            rates[reacher] = (measured[reacher][0], f"measured in {measured[reacher][1]} finished run(s)")
+        else:
+            rates[reacher] = (study_grid.DEFAULT_MEASUREMENT_US[reacher] * 1e-6, "the planning default")
+    return rates
+
+
 def measurement_rate(results: Path, reacher: bool) -> tuple[float, str]:
     """(seconds per copy-step on a task of this kind, where that number comes from)."""
-    measured = measured_measurement_cost(results).get(reacher)
-    if measured:
-        return measured[0], f"measured in {measured[1]} finished run(s)"
-    return study_grid.DEFAULT_MEASUREMENT_US[reacher] * 1e-6, "the planning default"
+    return measurement_rates(results)[reacher]
 
 
 def cost(config: dict, presets: dict, scale: str) -> dict:
@@ -103,15 +113,15 @@ def cost(config: dict, presets: dict, scale: str) -> dict:
     fixed = study_grid.study_runs(config, presets, scale, kind="fixed_policy")
     cells = {n: study_grid.experiment_members(config, n, presets, scale) for n in study_grid.experiment_names(config)}
     periods = study_grid.run_periods(config, presets, scale)
-    measured = [(r, study_grid.td3core.config.measurement_steps(periods[r], True, r.steps)) for r in train + fixed]
+    measure_at = study_grid.td3core.config.measurement_steps
     return {
         "groups": len(study_grid.study_groups(config, presets, scale)),
-        "measurements": sum(len(steps) for _, steps in measured),
+        "measurements": sum(len(measure_at(periods[r], True, r.steps)) for r in train + fixed),
         # Simulator copy-steps of those measurements, by task kind (Reacher: batched in C).
         "measurement_copy_steps": {
             reacher: sum(
                 measurement_copy_steps(config, r, periods[r], scale)
-                for r, _ in measured
+                for r in train + fixed
                 if study_grid.is_reacher(r.env) == reacher
             )
             for reacher in (True, False)
@@ -157,7 +167,7 @@ def announcement(config: dict, presets: dict, parallel: int, results: Path = Pat
     groups = study_grid.study_groups(config, presets, scale)
     runs = [r for g in groups for r in g.runs]
     sps, source = throughput(results)
-    rates = {k: measurement_rate(results, k) for k in (True, False)}
+    rates = measurement_rates(results)
     per_copy_step = {k: v[0] for k, v in rates.items()}
     # Core-seconds left per group (training, measurement): a group's job trains its unfinished members.
     todo = [
@@ -221,7 +231,7 @@ def main(argv=None) -> int:
     c = cost(config, study_grid.load_presets(), scale)
     sps, source = throughput(args.results, args.steps_per_second)
     train_h = c["learning_steps"] / sps / 3600
-    rates = {k: measurement_rate(args.results, k) for k in (True, False)}
+    rates = measurement_rates(args.results)
     if args.measurement_us:
         rates[True] = (args.measurement_us * 1e-6, "given with --measurement-us")
     measure_h = sum(c["measurement_copy_steps"][k] * rates[k][0] for k in (True, False)) / 3600

@@ -322,9 +322,9 @@ def missing_measurements(config: dict, presets: dict, scale: str | None = None) 
             measured = {int(line.split(",", 1)[0]) for line in (folder / "values.csv").read_text().splitlines()[1:]}
         except (OSError, ValueError):
             continue  # not finished (or unreadable: the train job reports that)
-        last = info.get("diverged_step") or run.steps  # a diverged run measures nothing from then on
+        stop = info.get("diverged_step")  # a diverged run measures nothing from its divergence on
         due = td3core.config.measurement_steps(periods, True, run.steps)
-        lacking = [s for s in due if s not in measured and (s < last or (s == last and not info.get("diverged")))]
+        lacking = [s for s in due if s not in measured and (stop is None or s < stop)]
         if lacking:
             missing[run] = lacking
     return missing

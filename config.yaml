@@ -88,6 +88,8 @@ scales:
 
 # Each experiment is a grid methods x tau x d x seeds at a number of steps, both per scale.
 # tau / d: "default" means the method's own preset value (td3: tau 0.005, d 2; ddpg: tau 0.001, d 1).
+# grid: more axes, any other TD3Config field and its values, e.g. {policy_noise: [0.1, 0.2, 0.4]}
+# (docs/workflow.md "Experiments, runs and de-duplication").
 # Seeds are 0 .. seeds-1. envs: the gymnasium MuJoCo tasks (default [Reacher-v5]; another task's
 # runs, tables and figures go to results/*/<task>/, see docs/workflow.md "Tasks other than Reacher").
 experiments:
@@ -148,3 +150,8 @@ experiments:
     tau: [0.001, 0.005, 0.01, 0.1]
     seeds: {paper: 3, verify: 1, quick: 1, smoke: 1}
     steps: {paper: 200000, verify: 10000, quick: 10000, smoke: 1000}
+  smoothing_noise:           # new: TD3's value error against target smoothing's noise sigma
+    methods: [td3]
+    grid: {policy_noise: [0.1, 0.2, 0.4]}   # any TD3Config field can be an axis (schema: grid)
+    seeds: {paper: 3, verify: 5, quick: 2, smoke: 1}
+    steps: {paper: 500000, verify: 30000, quick: 40000, smoke: 2000}

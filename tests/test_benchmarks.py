@@ -6,8 +6,6 @@ import subprocess
 import sys
 from pathlib import Path
 
-import pandas as pd
-
 ROOT = Path(__file__).resolve().parents[1]
 
 
@@ -126,16 +124,3 @@ def test_value_measurement_on_a_terminating_task_counts_its_copy_steps():
     row = next(line.split("|")[1:-1] for line in out.stdout.splitlines() if re.match(r"\| 1 \| ours \|", line))
     # Two rollout sets (plain and smoothed) of 5 rollouts, each ended by a fall or the horizon.
     assert 10 <= int(row[5].replace(",", "")) <= 2 * 5 * 50 and float(row[6]) > 0
-
-
-def test_smoothing_noise_sweep_prints_its_table(tmp_path):
-    cmd = [sys.executable, "benchmarks/smoothing_noise.py", "--out", str(tmp_path), "--sigmas", "0.1,0.3"]
-    cmd += ["--seeds", "0-1", "--steps", "1200", "--measure-every", "600", "--rollouts", "10"]
-    out = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=900)
-    assert out.returncode == 0, out.stderr[-2000:]
-    rows = [line.split("|")[1:-1] for line in out.stdout.splitlines() if re.match(r"\| 0\.\d \|", line)]
-    assert [float(r[0]) for r in rows] == [0.1, 0.3] and all(int(r[1]) == 2 for r in rows)
-    t = pd.read_csv(tmp_path / "smoothing_noise.csv")
-    # each sigma's runs measured their smoothed value with their own noise: different gaps
-    assert t["smoothing_gap"].notna().all() and t["smoothing_gap"].nunique() == 2
-    assert json.loads((tmp_path / "sigma0.3" / "seed1" / "run.json").read_text())["config"]["policy_noise"] == 0.3

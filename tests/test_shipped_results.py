@@ -22,7 +22,7 @@ import valuestats
 REPO = Path(__file__).resolve().parents[1]
 RESULTS = REPO / "docs" / "results"
 # The shipped scales, and their runs (what test_workflow's dry runs of each scale plan).
-SHIPPED_RUNS = {"verify": 103, "locomotion": 34}
+SHIPPED_RUNS = {"verify": 113, "locomotion": 34}
 TIDY = ("_evaluations.csv", "_values.csv", "_runs.csv")
 RENDERS = {"fig1_scene.png", "fig1_filmstrip.png"}  # drawn from a run's actor, not from tables
 
@@ -76,6 +76,12 @@ def test_provenance_agrees_with_the_shipped_runs(scale):
     assert ship_results.cost(shipped / "tables") == {k: info[k] for k in ship_results.cost(shipped / "tables")}
     runs = pd.concat([pd.read_csv(p) for p in (shipped / "tables").glob("**/*_runs.csv")]).drop_duplicates("run_dir")
     assert info["runs"] == len(runs) == SHIPPED_RUNS[scale]  # every run of the scale
+    # Experiments retrained later (ship_results --retrained): their runs' own cost, machine and commit.
+    for entry in info.get("retrained", []):
+        assert entry["wall_seconds"] > 0 and entry["machine"]["cpu"] and len(entry["commit"]) >= 40
+        assert ship_results.cost(shipped / "tables", entry["experiments"]) == {
+            k: entry[k] for k in ship_results.cost(shipped / "tables")
+        }
 
 
 def test_ship_copies_exhibits_and_tables_but_no_run_files(tmp_path):

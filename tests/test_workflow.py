@@ -37,6 +37,7 @@ FIGURES = [
     "fig5_target_learned_policy",
     "fig_value_error_methods",
     "fig_delay_tau_grid",
+    "fig_smoothing_noise",
 ]
 TABLES = [
     "table3_returns",
@@ -47,6 +48,7 @@ TABLES = [
     "table_delay_tau_grid",
     "value_findings",
     "table_value_error_methods",
+    "table_smoothing_noise",
 ]
 FIG1 = ["fig1_scene.png", "fig1_filmstrip.png", "fig1_reach.gif"]
 
@@ -119,10 +121,42 @@ def test_runs_are_named_by_parameters_and_deduplicated(presets):
     # No two runs compute the same thing.
     runs = study_grid.study_runs(cfg, presets)
     resolved = [
-        json.dumps(study_grid.resolve(presets, r.method, r.tau, r.d, r.steps), sort_keys=True) + str(r.seed)
+        json.dumps(study_grid.resolve(presets, r.method, r.tau, r.d, r.steps, r.params), sort_keys=True) + str(r.seed)
         for r in runs
     ]
     assert len(set(resolved)) == len(runs)
+
+
+def test_any_hyper_parameter_is_an_axis_named_in_the_folder_only_where_it_differs(presets, tmp_path):
+    """A grid on a field nobody sweeps (batch_size): no code names it. Its runs are identified by their
+    resolved parameters (td3 at DDPG's batch is its own folder, td3 at its own batch is td3's run; td3
+    with clipped double Q off is td3-cdq's run), and the train command sets the field."""
+    cfg = yaml.safe_load((REPO / "config.yaml").read_text())
+    cfg["experiments"]["ablations"]["grid"] = {"batch_size": [64, 256]}
+    cfg["experiments"]["ddpg_baseline"]["grid"] = {"clipped_double_q": [False]}
+    study_grid.check_config(cfg)
+    cfg["scale"] = "smoke"
+    runs = {
+        (m.method, dict(m.axes)["batch_size"]): m.run for m in study_grid.experiment_members(cfg, "ablations", presets)
+    }
+    assert runs[("td3", 64)].dir == "results/runs/td3/tau0.005_d2_batch_size64/steps2000/seed1"
+    assert runs[("td3", 64)].params == (("batch_size", 64),)
+    assert runs[("td3", 256)] == study_grid.Run("td3", 0.005, 2, 2000, 1)  # the shared default run
+    assert runs[("td3-dp", 64)].dir == "results/runs/td3/tau0.005_d1_batch_size64/steps2000/seed1"
+    ddpg = {m.method: m.run for m in study_grid.experiment_members(cfg, "ddpg_baseline", presets) if m.seed == 0}
+    assert ddpg["td3"] == study_grid.Run("td3-cdq", 0.005, 2, 2000, 0)
+    assert ddpg["ddpg"] == study_grid.Run("ddpg", 0.001, 1, 2000, 0)  # DDPG has one critic already
+    # The grid's column labels every row of the experiment's tables; other experiments keep theirs.
+    rows = [m.row() for m in study_grid.experiment_members(cfg, "ablations", presets)]
+    assert list(rows[0])[-2:] == ["batch_size", "run_dir"] and {r["batch_size"] for r in rows} == {64, 256}
+    assert "batch_size" not in study_grid.experiment_members(cfg, "learning_curve", presets)[0].row()
+    path = tmp_path / "grid.yaml"
+    path.write_text(yaml.safe_dump(cfg))
+    _, out = snakemake("-n", "--configfile", str(path), "--config", "scale=smoke", workdir=tmp_path / "wd")
+    cmd = re.search(r"python -m td3core train [^\n]*--out results/runs/td3/tau0.005_d2_batch_size64/[^\n]*", out)
+    assert cmd and "--batch-size 64 " in cmd.group(0)
+    assert out.count("--batch-size") == 4  # td3, td3-cdq, td3-dp (td3 at d = 1), td3-tps at 64
+    assert "--clipped-double-q" not in out
 
 
 def test_every_method_of_the_registry_has_a_colour_and_labels():
@@ -206,6 +240,27 @@ def test_fmt_float_is_stable():
             lambda c: c["experiments"]["overestimation"]["measure_every"].update(quick=0),
             "experiments.overestimation.measure_every.quick: 0 is less than the minimum of 1",
         ),
+        # a grid sweeps TD3Config fields, with values of their type, and not those with a key of their own
+        (
+            lambda c: c["experiments"]["ablations"].update(grid={"batch_sz": [64]}),
+            "experiments.ablations.grid.batch_sz: unknown hyper-parameter 'batch_sz' (TD3Config fields: actor_lr,",
+        ),
+        (
+            lambda c: c["experiments"]["ablations"].update(grid={"batch_size": [64, 100.5]}),
+            "experiments.ablations.grid.batch_size[1]: batch_size: cannot read 100.5 as int",
+        ),
+        (
+            lambda c: c["experiments"]["ablations"].update(grid={"policy_noise": []}),
+            "experiments.ablations.grid.policy_noise: [] should be non-empty",
+        ),
+        (
+            lambda c: c["experiments"]["ablations"].update(grid={"tau": [0.1]}),
+            "experiments.ablations.grid.tau: tau has its own key (experiments.ablations.tau)",
+        ),
+        (
+            lambda c: c["experiments"]["ablations"].update(grid={"eval_every": [100]}),
+            "experiments.ablations.grid.eval_every: eval_every is a setting of every run at a scale",
+        ),
     ],
 )
 def test_check_config_names_the_key(mutate, needle):
@@ -288,6 +343,24 @@ def test_finished_runs_lacking_measurements_are_named_not_retrained(presets, tmp
     text = study_cost.announcement(cfg, presets, 2)
     assert "WARNING: 1 finished run(s) lack value measurements" in text
     assert f"{cdq.dir} (steps 500, 1000, 1500)" in text and "not retrained" in text
+
+
+def test_the_start_up_message_costs_the_groups_this_invocation_runs(presets, tmp_path, monkeypatch):
+    """Naming one figure plans a few groups: the message counts their runs, beside the scale's."""
+    import study_cost
+
+    monkeypatch.chdir(tmp_path)
+    cfg = study_grid.load_config(scale="smoke")
+    groups = study_grid.study_groups(cfg, presets)
+    whole = study_cost.announcement(cfg, presets, 2)
+    n = sum(len(g.runs) for g in groups)
+    assert f"{n} training runs in {len(groups)} groups" in whole and f"0 finished, {n} to train: about" in whole
+    cdq = [g for g in groups if g.method == "td3-cdq"]
+    some = study_cost.announcement(cfg, presets, 2, planned={g.rule_name for g in cdq} | {"fig8_ablations"})
+    k = sum(len(g.runs) for g in cdq)
+    assert f"{n} training runs in {len(groups)} groups" in some
+    assert f"0 finished, {k} to train for this invocation's targets ({len(cdq)} group(s)): about" in some
+    assert study_cost.announcement(cfg, presets, 2, planned={g.rule_name for g in groups}) == whole
 
 
 def test_cost_counts_each_runs_measurements_at_their_measured_cost(presets, tmp_path):
@@ -415,7 +488,7 @@ def test_verify_dry_run_plans_ten_seeds_of_every_table3_method(tmp_path):
     """The verify scale (docs/results/verify): what config.yaml asks for, de-duplicated by hand here."""
     _, out = snakemake("-n", "--config", "scale=verify", workdir=tmp_path)
     dirs = planned_train_dirs(out)
-    assert len(dirs) == len(set(dirs)) == 103
+    assert len(dirs) == len(set(dirs)) == 113
     seeds = Counter(d.rsplit("/seed", 1)[0] for d in dirs)
     # Table 3's six methods and Figure 6's d = 4: td3-dp is td3 at d = 1, Figure 3 reuses td3 and ourddpg.
     ten = ["td3/tau0.005_d2", "td3/tau0.005_d1", "td3/tau0.005_d4", "td3-cdq/tau0.005_d2", "td3-tps/tau0.005_d2"]
@@ -427,11 +500,15 @@ def test_verify_dry_run_plans_ten_seeds_of_every_table3_method(tmp_path):
     grid = {
         f"results/runs/td3/tau{t}_d{d}/steps10000": 1 for t in ("0.001", "0.005", "0.01", "0.1") for d in (1, 2, 4, 8)
     }
-    assert dict(seeds) == {**{f"results/runs/{c}/steps30000": 10 for c in ten}, **learned, **fixed, **grid}
+    # The sigma sweep: td3 at policy_noise 0.1 and 0.4 (5 seeds); 0.2 is td3's own run.
+    sigma = {f"results/runs/td3/tau0.005_d2_policy_noise{s}/steps30000": 5 for s in ("0.1", "0.4")}
+    assert dict(seeds) == {**{f"results/runs/{c}/steps30000": 10 for c in ten}, **learned, **fixed, **grid, **sigma}
     # Groups of at most 5 seeds: two jobs per 10-seed configuration.
     groups = re.findall(r"--seeds (\S+) --out results/runs/\S+/steps30000/", out)
-    assert sorted(groups) == sorted(["0-4", "5-9"] * len(ten))
-    assert len(train_jobs(planned_rules(out))) == 2 * len(ten) + len(learned) + len(fixed) + len(grid) == 37
+    assert sorted(groups) == sorted(["0-4", "5-9"] * len(ten) + ["0-4"] * len(sigma))
+    n_jobs = 2 * len(ten) + len(learned) + len(fixed) + len(grid) + len(sigma)
+    assert len(train_jobs(planned_rules(out))) == n_jobs == 39
+    assert "--policy-noise 0.4" in out and out.count("--policy-noise") == 2
     assert "--total-steps 30000" in out and "--precision auto" in out
 
 
@@ -733,6 +810,8 @@ def test_deleting_one_run_retrains_that_run_alone(smoke, presets):
         "all": 1,
     }, out
     _, out = snakemake("--cores", "2", *smoke_config(smoke), workdir=smoke)
+    # The start-up message costs what this invocation trains, not the scale.
+    assert "finished, 1 to train for this invocation's targets (1 group(s)): about" in out
     from td3core.runtime import cpu_kind  # torch: only where a test needs it
 
     assert (smoke / run.dir / "evaluations.csv").read_bytes() == original, f"retrained alone on {cpu_kind()}"

@@ -43,8 +43,6 @@ MEMBERS = {
     name: study_grid.experiment_members(config, name, PRESETS)
     for name in study_grid.experiment_names(config, enabled_only=False)
 }
-TRAIN_EXPERIMENTS = study_grid.experiment_names(config, kind="train")
-RUNS = study_grid.study_runs(config, PRESETS)
 # The training jobs: every enabled run (training and fixed-policy), grouped by configuration.
 GROUPS = study_grid.study_groups(config, PRESETS)
 
@@ -142,6 +140,7 @@ EXHIBITS = [
     (figure_files("fig_delay_tau_grid") + table_files("table_delay_tau_grid"), ["delay_tau_grid"]),
     (table_files("value_findings"), ["overestimation", "target_fixed_policy", "target_learned_policy"]),
     (figure_files("fig_value_error_methods") + table_files("table_value_error_methods"), ["returns_table"]),
+    (figure_files("fig_smoothing_noise") + table_files("table_smoothing_noise"), ["smoothing_noise"]),
 ]
 
 
@@ -176,7 +175,11 @@ def announce_cost():
     if workflow.remote_exec or workflow.subprocess_exec or TABLES_FROM:
         return  # a job of a cluster run, not the invocation the user started; or nothing trains
     parallel = workflow.cores if workflow.local_exec else workflow.nodes
-    print(study_cost.announcement(config, PRESETS, parallel), file=sys.stderr, flush=True)
+    try:  # the jobs this invocation runs (onstart: the DAG is built), so one figure costs what it trains
+        planned = {job.rule.name for job in workflow.dag.needrun_jobs()}
+    except AttributeError:  # another Snakemake's internals: cost the whole scale, and say so
+        planned = None
+    print(study_cost.announcement(config, PRESETS, parallel, planned=planned), file=sys.stderr, flush=True)
 
 
 def group_params(group):
@@ -198,11 +201,14 @@ def group_params(group):
 
 
 def train_extra_args(group):
-    """Scale settings other than the evaluation and measurement periods, as CLI options (None = preset default), and the
-    task unless it is the study's (so that the study's commands stay as they were)."""
+    """Scale settings other than the evaluation and measurement periods, as CLI options (None = preset default), the
+    task unless it is the study's, and a grid's hyper-parameters where they differ from the preset (so that the
+    study's commands stay as they were)."""
     m = SETTINGS["measurement"]
+    grid = {f"--{field.replace('_', '-')}": study_grid.cli_text(v) for field, v in group.runs[0].params}
     opts = {
         "--env-id": None if group.env == study_grid.DEFAULT_ENV else group.env,
+        **grid,
         "--precision": SETTINGS["precision"],
         "--eval-episodes": SETTINGS["eval_episodes"],
         "--start-steps": SETTINGS["start_steps"],

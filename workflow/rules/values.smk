@@ -11,6 +11,7 @@
 #   value_findings              the three above       results/tables/value_findings.{csv,md}
 #   value_error_methods         returns_table         every Table 3 method's value error, and what
 #                                                     target smoothing's noise explains of it
+#   smoothing_noise             smoothing_noise       the same decomposition against the noise sigma
 
 
 include: "values_common.smk"
@@ -24,6 +25,7 @@ localrules:
     fig_delay_tau_grid,
     value_findings,
     value_error_methods,
+    smoothing_noise,
 
 
 rule fig3_overestimation:
@@ -111,7 +113,7 @@ rule value_findings:
 rule value_error_methods:
     input:
         unpack(value_error_inputs),
-        code=VALUE_TABLE_CODE + [os.path.join(SCRIPTS, "plotting.py")],
+        code=DECOMPOSITION_CODE,
     output:
         **figure("fig_value_error_methods", "Value estimates"),
         csv=report(
@@ -126,3 +128,23 @@ rule value_error_methods:
         "../envs/td3.yaml"
     script:
         "../scripts/fig_value_error_methods.py"
+
+
+rule smoothing_noise:
+    input:
+        **value_tables("smoothing_noise"),
+        code=DECOMPOSITION_CODE,
+    output:
+        **figure("fig_smoothing_noise", "Value estimates"),
+        csv=report(
+            "results/tables/{envdir}table_smoothing_noise.csv",
+            caption="../report/table_smoothing_noise.rst",
+            category="Value estimates",
+        ),
+        md="results/tables/{envdir}table_smoothing_noise.md",
+    log:
+        "results/logs/figures/{envdir}fig_smoothing_noise.log",
+    conda:
+        "../envs/td3.yaml"
+    script:
+        "../scripts/fig_smoothing_noise.py"

@@ -2,6 +2,8 @@
 
 VALUE_CODE = PLOT_CODE + [os.path.join(SCRIPTS, f) for f in ("valuestats.py", "valueplots.py")]
 VALUE_TABLE_CODE = TABLE_CODE + [os.path.join(SCRIPTS, "valuestats.py")]
+# The value-error decomposition exhibits draw and tabulate.
+DECOMPOSITION_CODE = sorted(set(VALUE_CODE + VALUE_TABLE_CODE))
 
 
 def value_tables(experiment, kinds=("values", "runs")):

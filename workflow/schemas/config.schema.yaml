@@ -143,6 +143,14 @@ $defs:
           oneOf:
             - {type: integer, minimum: 1}
             - {type: string, const: default}
+      grid:
+        description: >
+          more axes, beside methods, tau and d: any other TD3Config hyper-parameter and the values
+          it takes, e.g. {policy_noise: [0.1, 0.2, 0.4]} (study_grid.check_config checks the fields
+          and the values' types). A run's folder names a field only where it differs from the
+          method's preset, so a cell equal to another experiment's run is that run
+        type: object
+        additionalProperties: {type: array, minItems: 1}
       seeds:
         description: number of seeds per scale (seeds 0 .. n-1)
         $ref: "#/$defs/per_scale_int"
@@ -198,3 +206,4 @@ properties:
       target_fixed_policy: {$ref: "#/$defs/experiment"}
       target_learned_policy: {$ref: "#/$defs/experiment"}
       delay_tau_grid: {$ref: "#/$defs/experiment"}
+      smoothing_noise: {$ref: "#/$defs/experiment"}

@@ -32,8 +32,11 @@ def flatten_run_json(info: dict) -> dict:
 
 def aggregate(members: list[dict]):
     evaluations, values, runs = [], [], []
+    # An experiment's grid fields (study_grid.Member.row) are id columns too, after d.
+    grid = [k for k in members[0] if k not in ID_COLUMNS and k != "run_dir"] if members else []
+    id_columns = ID_COLUMNS[:6] + grid + ID_COLUMNS[6:]
     for m in members:
-        ids = {k: m[k] for k in ID_COLUMNS}
+        ids = {k: m[k] for k in id_columns}
         run_dir = Path(m["run_dir"])
         ev = pd.read_csv(run_dir / "evaluations.csv")
         evaluations.append(ev.assign(**ids, run_dir=m["run_dir"]))
@@ -48,17 +51,17 @@ def aggregate(members: list[dict]):
         rest = [c for c in df.columns if c not in first]
         return df[first + rest]
 
-    ev = tidy(evaluations, ID_COLUMNS + ["step", "mean_return", "std_return"])
-    va = tidy(values, ID_COLUMNS + ["step", "kind", "value"]) if values else pd.DataFrame()
+    ev = tidy(evaluations, id_columns + ["step", "mean_return", "std_return"])
+    va = tidy(values, id_columns + ["step", "kind", "value"]) if values else pd.DataFrame()
     # Methods keep the experiment's order; rows sorted for stable, diffable tables.
     order = {name: i for i, name in enumerate(dict.fromkeys(m["method"] for m in members))}
     sort = lambda df, keys: df.sort_values(
         keys, key=lambda s: s.map(order) if s.name == "method" else s, kind="stable"
     ).reset_index(drop=True)
     return (
-        sort(ev, ["method", "tau", "d", "seed", "step"]),
-        sort(va, ["method", "tau", "d", "seed", "step", "kind"]),
-        sort(tidy([pd.DataFrame(runs)], ID_COLUMNS + ["run_dir"]), ["method", "tau", "d", "seed"]),
+        sort(ev, ["method", "tau", "d", *grid, "seed", "step"]),
+        sort(va, ["method", "tau", "d", *grid, "seed", "step", "kind"]),
+        sort(tidy([pd.DataFrame(runs)], id_columns + ["run_dir"]), ["method", "tau", "d", *grid, "seed"]),
     )
 
 

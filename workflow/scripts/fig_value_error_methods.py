@@ -21,7 +21,7 @@ import plotting
 import matplotlib.pyplot as plt
 # isort: on
 
-import comparison_tables
+import valueplots
 import valuestats
 
 OTHER_DELAY_COLOR = "#17becf"  # td3-d4: a colour no method has
@@ -59,11 +59,7 @@ def short(method: str) -> str:
     return plotting.METHOD_SHORT.get(method, method)
 
 
-def ci(row, name: str) -> str:
-    v, lo, hi = row[name], row[f"{name}_lo"], row[f"{name}_hi"]
-    if not np.isfinite(v):
-        return ""
-    return f"{v:+.2f} [{lo:+.2f}, {hi:+.2f}]" if np.isfinite(lo) else f"{v:+.2f}"
+ci = valuestats.ci_text
 
 
 def readings(t: pd.DataFrame) -> list[str]:
@@ -97,38 +93,15 @@ def readings(t: pd.DataFrame) -> list[str]:
 
 
 def write_tables(t: pd.DataFrame, csv: str, md: str, scale: str = "") -> None:
-    t.to_csv(csv, index=False)
-    show = pd.DataFrame(
-        {
-            "method": [short(m) for m in t["method"]],
-            "smoothing": t["target_policy_smoothing"].map({True: "yes", False: "no"}),
-            "CDQ": t["clipped_double_q"].map({True: "yes", False: "no"}),
-            "estimate": t["estimate"],
-            "true value": t["true_value"],
-            "bias [95% CI]": [ci(r, "bias") for _, r in t.iterrows()],
-            "smoothing gap [95% CI]": [ci(r, "smoothing_gap") for _, r in t.iterrows()],
-            "of it control cost": [ci(r, "smoothing_gap_ctrl") for _, r in t.iterrows()],
-            "residual = estimate − smoothed value": [ci(r, "residual") for _, r in t.iterrows()],
-            "min(Q1,Q2) − Q1": [ci(r, "cdq_min") for _, r in t.iterrows()],
-            "seeds": [f"{a}/{b}" for a, b in zip(t["n_measured"], t["n_seeds"])],
-        }
-    )
-    lines = [
-        f"# Value error of every method at its final measurement{f' (scale {scale})' if scale else ''}",
-        "",
-        "bias = estimate − true value on identical replay pairs (estimate: min(Q1, Q2), Q for one critic);"
-        " smoothing gap = value of the policy acting with target smoothing's clipped noise − true value"
-        " (the fixed point of the smoothed target lies there); residual = estimate − that smoothed value."
-        " Means over seeds, 95% bootstrap CI; seeds = measured/trained.",
-        "",
-        comparison_tables.to_markdown(show, float_format="{:.2f}").rstrip("\n"),
-        "",
-        "## What target smoothing explains",
-        "",
-    ]
-    lines += [f"- {r}" for r in readings(t)]
-    with open(md, "w", encoding="utf-8") as fh:
-        fh.write("\n".join(lines) + "\n")
+    lead = {
+        "method": [short(m) for m in t["method"]],
+        "smoothing": t["target_policy_smoothing"].map({True: "yes", False: "no"}),
+        "CDQ": t["clipped_double_q"].map({True: "yes", False: "no"}),
+        "estimate": t["estimate"],
+        "true value": t["true_value"],
+    }
+    title = f"Value error of every method at its final measurement{f' (scale {scale})' if scale else ''}"
+    valuestats.write_decomposition(t, lead, csv, md, title, "What target smoothing explains", readings(t))
 
 
 def make_figure(values: pd.DataFrame, t: pd.DataFrame, png: str, pdf: str | None = None) -> None:
@@ -157,16 +130,10 @@ def make_figure(values: pd.DataFrame, t: pd.DataFrame, png: str, pdf: str | None
         ("residual", "D", "estimate − smoothed-policy value"),
     ]
     for j, (name, marker, label) in enumerate(series):
-        off = (j - 1) * 0.22
-        lo, hi = t[f"{name}_lo"].to_numpy(float), t[f"{name}_hi"].to_numpy(float)
-        v = t[name].to_numpy(float)
-        err = np.where(np.isfinite(lo), [v - lo, hi - v], 0.0)
-        ax.errorbar(x + off, v, yerr=err, fmt=marker, capsize=3, label=label, mfc="white" if j == 2 else None)
-    ax.axhline(0, color="black", lw=0.8)
+        style = dict(fmt=marker, capsize=3, label=label, mfc="white" if j == 2 else None)
+        valueplots.ci_errorbar(ax, x + (j - 1) * 0.22, t, name, **style)
     ax.set_xticks(x, names)
-    ax.set_ylabel("value difference")
-    ax.set_title("What target smoothing's noise explains")
-    ax.legend(fontsize=7, loc="best")
+    valueplots.decomposition_panel(ax)
     plotting.save(fig, png, pdf)
 
 

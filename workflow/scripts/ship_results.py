@@ -7,6 +7,11 @@ every table as Markdown and CSV, and the tidy per-experiment tables that rebuild
 (snakemake --config tables_from=DEST/tables). Run folders, weights and checkpoints are never
 copied. DEST/provenance.json records the commit, the machine and the cost: core-hours from the
 runs' own run.json (a group's K members share one process, so each counts total_seconds / K).
+
+Some experiments retrained, the rest as shipped (--retrained EXP,...): RESULTS holds exhibits built
+from DEST's tables with those experiments' tables replaced (snakemake --config tables_from=...).
+provenance.json keeps the first training's commit, machine and wall time, and adds an entry under
+`retrained` with the experiments, this commit and machine, the wall time and their runs' cost.
 """
 
 import argparse
@@ -42,9 +47,13 @@ def git_commit(repo: Path) -> str:
         return "unknown"
 
 
-def cost(tables: Path) -> dict:
-    """Distinct runs, member-steps and core-hours over every experiment's runs table."""
-    runs = pd.concat([pd.read_csv(p) for p in sorted(tables.glob("**/*_runs.csv"))], ignore_index=True)
+def cost(tables: Path, experiments=None) -> dict:
+    """Distinct runs, member-steps and core-hours over every experiment's runs table (or those of
+    `experiments`, on every task)."""
+    paths = sorted(tables.glob("**/*_runs.csv"))
+    if experiments is not None:
+        paths = [p for p in paths if p.name.removesuffix("_runs.csv") in experiments]
+    runs = pd.concat([pd.read_csv(p) for p in paths], ignore_index=True)
     runs = runs.drop_duplicates("run_dir")
     members = runs.get("group.members", pd.Series(1, index=runs.index)).fillna(1).astype(float)
     core_s = (runs["total_seconds"].astype(float) / members).sum()
@@ -83,21 +92,38 @@ def main(argv=None) -> int:
     p.add_argument("--command", default="bash workflow/setup.sh && .venv/bin/snakemake --cores 2 --config scale=verify")
     p.add_argument("--wall-s", type=float, required=True, help="wall-clock seconds of the command")
     p.add_argument("--trained-commit", help="the commit the runs trained at, if the exhibits were built at a later one")
+    p.add_argument(
+        "--retrained",
+        help="comma-separated experiments retrained (the rest as DEST shipped them): adds a `retrained` entry",
+    )
     a = p.parse_args(argv)
     for sub in ("figures", "tables"):
         if not (a.results / sub).is_dir():
             sys.exit(f"--results {a.results}: no {sub}/ folder; run the scale first")
+    base = a.dest / "provenance.json"
+    if a.retrained and not base.exists():
+        sys.exit(f"--retrained: {base} does not exist (nothing shipped to add to)")
     written = ship(a.results, a.dest)
-    repo = a.results.resolve().parent
-    info = {
-        "scale": a.scale,
-        "command": a.command,
-        "commit": git_commit(repo),  # the exhibits' (and, unless trained_commit says otherwise, the runs')
-        "trained_commit": a.trained_commit or git_commit(repo),
-        "machine": {"cpu": cpu_model(), "cores": os.cpu_count(), "system": platform.platform()},
-        "wall_seconds": round(a.wall_s),
-        **cost(a.dest / "tables"),
-    }
+    repo = Path(__file__).resolve().parents[2]
+    commit = git_commit(repo)
+    machine = {"cpu": cpu_model(), "cores": os.cpu_count(), "system": platform.platform()}
+    if a.retrained:
+        experiments = a.retrained.split(",")
+        info = json.loads(base.read_text())
+        entry = {"experiments": experiments, "commit": commit, "machine": machine, "wall_seconds": round(a.wall_s)}
+        entry.update(cost(a.dest / "tables", experiments))
+        info["retrained"] = [*info.get("retrained", []), entry]
+        info.update(cost(a.dest / "tables"))
+    else:
+        info = {
+            "scale": a.scale,
+            "command": a.command,
+            "commit": commit,  # the exhibits' (and, unless trained_commit says otherwise, the runs')
+            "trained_commit": a.trained_commit or commit,
+            "machine": machine,
+            "wall_seconds": round(a.wall_s),
+            **cost(a.dest / "tables"),
+        }
     (a.dest / "provenance.json").write_text(json.dumps(info, indent=2) + "\n")
     size = sum(f.stat().st_size for f in written)
     print(f"shipped {len(written)} files ({size / 2**20:.1f} MiB) to {a.dest}; provenance: {json.dumps(info)}")

@@ -155,17 +155,24 @@ def run_seconds(config: dict, run: study_grid.Run, periods, scale: str, sps: flo
     return learning_steps(config, run, scale) / sps, copy_steps * per_copy_step[study_grid.is_reacher(run.env)]
 
 
-def announcement(config: dict, presets: dict, parallel: int, results: Path = Path("results")) -> str:
+def announcement(
+    config: dict, presets: dict, parallel: int, results: Path = Path("results"), planned: set | None = None
+) -> str:
     """What the workflow prints before its first job: scale, runs, estimated wall time, and the
     finished runs that lack measurements an experiment now reads.
 
     Runs whose run.json exists are finished; the others are costed at their full step count and
     measurements, in their groups, on `parallel` jobs of one core each (the wall time is at least the
-    longest group).
+    longest group). planned: the training rules this invocation runs (Group.rule_name), so that
+    naming one figure costs what it trains; None: every group of the scale.
     """
     scale = config["scale"]
     groups = study_grid.study_groups(config, presets, scale)
     runs = [r for g in groups for r in g.runs]
+    finished, n_groups = sum(Path(r.dir, "run.json").exists() for r in runs), len(groups)
+    subset = planned is not None and {g.rule_name for g in groups} - set(planned)
+    if subset:
+        groups = [g for g in groups if g.rule_name in planned]
     sps, source = throughput(results)
     rates = measurement_rates(results)
     per_copy_step = {k: v[0] for k, v in rates.items()}
@@ -185,9 +192,11 @@ def announcement(config: dict, presets: dict, parallel: int, results: Path = Pat
     wall_h = max(sum(per_group) / parallel, max(per_group, default=0)) / 3600
     wall = f"{wall_h:,.1f} h" if wall_h >= 1 else f"{wall_h * 60:.0f} min"
     reacher_us = 1e6 * per_copy_step[True]
+    # What this invocation trains: the scale's groups, or those its targets need.
+    todo_text = f"{n_todo} to train" + (f" for this invocation's targets ({len(groups)} group(s))" if subset else "")
     text = (
-        f"td3-reacher: the study at scale {scale}: {len(runs)} training runs in {len(groups)} groups, "
-        f"{sum(r.steps for r in runs):,} environment steps; {len(runs) - n_todo} finished, {n_todo} to train: "
+        f"td3-reacher: the study at scale {scale}: {len(runs)} training runs in {n_groups} groups, "
+        f"{sum(r.steps for r in runs):,} environment steps; {finished} finished, {todo_text}: "
         f"about {wall} wall on {parallel} parallel job(s) ({(train_s + measure_s) / 3600:,.1f} core-hours: "
         f"{train_s / 3600:,.1f} training at {sps:.0f} learning member-steps/s per core, {source}; "
         f"{measure_s / 3600:,.1f} value measurements at {reacher_us:.0f} us per Reacher copy-step, {rates[True][1]}).\n"

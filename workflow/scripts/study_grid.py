@@ -37,6 +37,7 @@ SCALES = ("paper", "verify", "quick", "smoke", "locomotion")
 # Preset keys that label a run rather than change what it computes.
 LABEL_KEYS = {"method", "seed"}
 # The files a finished run writes (docs/run-contract.md); never the checkpoint.
+RUNS_DIR = "results/runs"
 RUN_FILES = ("evaluations.csv", "values.csv", "run.json", "actor.pt", "critic.pt")
 # Planning throughput (environment steps per second per core, measurement included) used where
 # no finished run has measured it: study_cost.py and the scheduler's runtime hints.
@@ -47,6 +48,12 @@ DEFAULT_STEPS_PER_SECOND = 180.0
 # (benchmarks/value_measurement.py). Other tasks step through gymnasium one copy at a time: 100 us
 # is the locomotion scale's ~10 s per member-measurement (200 rollouts x 500 steps) on the AMD EPYC.
 DEFAULT_MEASUREMENT_US = {True: 30.0, False: 100.0}
+# TD3Config fields an experiment's `grid:` may not sweep: the ones with an axis of their own
+# (field -> its experiment key), and the ones every run of a scale shares (scales.<scale>).
+OWN_AXES = {"method": "methods", "seed": "seeds", "env_id": "envs", "total_steps": "steps", "tau": "tau"}
+OWN_AXES |= {"policy_delay": "d"}
+SCALE_FIELDS = ("eval_every", "eval_episodes", "start_steps", "checkpoint_every", "precision")
+SCALE_FIELDS += ("value_states", "true_value_rollouts", "true_value_horizon", *td3core.config.SCHEDULE_FIELDS)
 
 
 class ConfigError(ValueError):
@@ -93,8 +100,15 @@ def fmt_float(x: float) -> str:
     return text or "0"
 
 
-def resolve(presets: dict, method: str, tau="default", d="default", steps: int | None = None) -> dict:
-    """The method's preset with tau, policy_delay and total_steps overridden (labels dropped)."""
+def axis_value(field: str, value):
+    """A grid value of TD3Config `field` as presets hold it (checked and typed by td3core.config;
+    its ConfigError names the field)."""
+    return td3core.config.resolve("td3", {field: value}).to_dict()[field]
+
+
+def resolve(presets: dict, method: str, tau="default", d="default", steps: int | None = None, axes=()) -> dict:
+    """The method's preset with tau, policy_delay, total_steps and the grid's (field, value) pairs
+    overridden (labels dropped)."""
     cfg = {k: v for k, v in presets[method].items() if k not in LABEL_KEYS}
     if tau != "default":
         cfg["tau"] = float(tau)
@@ -102,7 +116,28 @@ def resolve(presets: dict, method: str, tau="default", d="default", steps: int |
         cfg["policy_delay"] = int(d)
     if steps is not None:
         cfg["total_steps"] = int(steps)
+    cfg.update((field, axis_value(field, value)) for field, value in axes)
     return cfg
+
+
+def _hashable(value):
+    return tuple(value) if isinstance(value, list) else value
+
+
+def _path_text(value) -> str:
+    """A hyper-parameter's value in a folder name: 0.1 -> '0.1', True -> 'true', (400, 300) -> '400-300'."""
+    if isinstance(value, bool):
+        return str(value).lower()
+    if isinstance(value, (list, tuple)):
+        return "-".join(map(_path_text, value))
+    return fmt_float(value) if isinstance(value, float) else str(value)
+
+
+def cli_text(value) -> str:
+    """A hyper-parameter's value on td3core's command line: True -> 'true', (400, 300) -> '400,300'."""
+    if isinstance(value, (list, tuple)):
+        return ",".join(map(cli_text, value))
+    return _path_text(value)
 
 
 # ----------------------------------------------------------------------------- runs
@@ -118,16 +153,25 @@ class Run:
     steps: int
     seed: int
     env: str = DEFAULT_ENV
+    # A grid's other hyper-parameters where they differ from the method's preset: ((field, value), ...).
+    params: tuple = ()
+
+    @property
+    def config_dir(self) -> str:
+        """The folder of every seed of this configuration: results/runs/[<task>/]<method>/tau<tau>_d<d>
+        [_<field><value>...]/steps<steps>; a field appears only where it differs from the preset, so
+        runs without a grid keep the paths they always had."""
+        cell = f"tau{fmt_float(self.tau)}_d{self.d}" + "".join(f"_{k}{_path_text(v)}" for k, v in self.params)
+        return f"{RUNS_DIR}/{envdir(self.env)}{self.method}/{cell}/steps{self.steps}"
 
     @property
     def dir(self) -> str:
-        cell = f"{self.method}/tau{fmt_float(self.tau)}_d{self.d}/steps{self.steps}/seed{self.seed}"
-        return f"results/runs/{envdir(self.env)}{cell}"
+        return f"{self.config_dir}/seed{self.seed}"
 
     @property
     def id(self) -> str:
         """The run's path below results/runs/, also used for its log and benchmark files."""
-        return self.dir[len("results/runs/") :]
+        return self.dir.removeprefix(f"{RUNS_DIR}/")
 
     def files(self) -> list[str]:
         return [f"{self.dir}/{f}" for f in RUN_FILES]
@@ -145,6 +189,7 @@ class Member:
     seed: int
     run: Run  # canonical run (e.g. td3, d = 1)
     actor_from: Run | None = None  # fixed_policy experiments: the run whose actor is fixed
+    axes: tuple = ()  # the experiment's grid cell, resolved: ((field, value), ...)
 
     @property
     def env(self) -> str:
@@ -161,18 +206,37 @@ class Member:
             "d": self.d,
             "steps": self.steps,
             "seed": self.seed,
+            **{field: _path_text(v) if isinstance(v, (list, tuple)) else v for field, v in self.axes},
             "run_dir": self.run.dir,
         }
 
 
-def canonical_run(presets: dict, method: str, tau, d, steps: int, seed: int, env: str = DEFAULT_ENV) -> Run:
-    """The run serving (method, tau, d, steps, seed) on `env` (presets: that task's), named by the first
-    equal method."""
-    target = resolve(presets, method, tau, d, steps)
-    for name in METHOD_ORDER:
-        if resolve(presets, name, target["tau"], target["policy_delay"], steps) == target:
-            return Run(name, float(target["tau"]), int(target["policy_delay"]), int(steps), int(seed), env)
-    raise AssertionError("unreachable: a method always equals itself")  # pragma: no cover
+def canonical_run(
+    presets: dict, method: str, tau, d, steps: int, seed: int, env: str = DEFAULT_ENV, axes=(), fixed=False
+) -> Run:
+    """The run serving (method, tau, d, steps, seed, grid cell `axes`) on `env` (presets: that task's).
+
+    Named by the method whose preset it differs from in the fewest fields other than tau, d and
+    steps (the first in METHOD_ORDER among equals), those fields in its folder: so the name depends
+    on the resolved parameters alone, and td3 with clipped_double_q off is td3-cdq's run. fixed: a
+    critic-only run of `method`'s own, named fixed-<method>."""
+    target = resolve(presets, method, tau, d, steps, axes)
+
+    def differing(name):
+        return tuple((f, _hashable(v)) for f, v in target.items() if f not in OWN_AXES and v != presets[name][f])
+
+    name = min([method] if fixed else METHOD_ORDER, key=lambda n: len(differing(n)))
+    tau_, d_ = float(target["tau"]), int(target["policy_delay"])
+    return Run(f"fixed-{name}" if fixed else name, tau_, d_, int(steps), int(seed), env, differing(name))
+
+
+def grid_cells(exp: dict) -> list[tuple]:
+    """The experiment's `grid:` as its cells, ((field, value), ...) each, in the order written
+    (one empty cell without a grid)."""
+    cells = [()]
+    for field, values in (exp.get("grid") or {}).items():
+        cells = [(*cell, (field, v)) for cell in cells for v in values]
+    return cells
 
 
 def at_scale(exp: dict, scale: str) -> bool:
@@ -203,22 +267,19 @@ def experiment_members(config: dict, name: str, presets: dict, scale: str | None
     members = []
     for env in experiment_envs(config, name, scale):
         task_presets = presets if env == DEFAULT_ENV else load_presets(env)
+        fixed = exp.get("kind", "train") == "fixed_policy"
+        # Critic-only runs (workflow/rules/values.smk) get their own folder; the fixed actor is the
+        # source experiment's first method's run with the same seed.
+        src = experiment_members(config, exp["actor_from"], presets, scale) if fixed else []
         for method in exp["methods"]:
             for tau in exp.get("tau", ["default"]):
                 for d in exp.get("d", ["default"]):
-                    for seed in range(n_seeds):
-                        if exp.get("kind", "train") == "fixed_policy":
-                            # Critic-only runs: trained by workflow/rules/values.smk, so they get their
-                            # own folder; the fixed actor is the source experiment's first method.
-                            src = experiment_members(config, exp["actor_from"], presets, scale)
-                            actor = next(m.run for m in src if m.seed == seed and m.env == env)
-                            cfg = resolve(task_presets, method, tau, d, steps)
-                            tau_, d_ = float(cfg["tau"]), int(cfg["policy_delay"])
-                            run = Run(f"fixed-{method}", tau_, d_, steps, seed, env)
-                            members.append(Member(name, method, run.tau, run.d, steps, seed, run, actor))
-                        else:
-                            run = canonical_run(task_presets, method, tau, d, steps, seed, env)
-                            members.append(Member(name, method, run.tau, run.d, steps, seed, run))
+                    for cell in grid_cells(exp):
+                        axes = tuple((f, _hashable(axis_value(f, v))) for f, v in cell)
+                        for seed in range(n_seeds):
+                            run = canonical_run(task_presets, method, tau, d, steps, seed, env, axes, fixed)
+                            actor = next(m.run for m in src if m.seed == seed and m.env == env) if fixed else None
+                            members.append(Member(name, method, run.tau, run.d, steps, seed, run, actor, axes))
     return members
 
 
@@ -250,12 +311,12 @@ class Group:
     @property
     def dir(self) -> str:
         """The folder holding the members' run folders (and, while it trains, the group's checkpoint)."""
-        return self.runs[0].dir.rsplit("/", 1)[0]
+        return self.runs[0].config_dir
 
     @property
     def id(self) -> str:
         """Below results/runs/, with the seeds: names the job's log and benchmark files."""
-        return f"{self.dir[len('results/runs/') :]}/seeds{td3core.config.seed_spec(self.seeds)}"
+        return f"{self.dir.removeprefix(f'{RUNS_DIR}/')}/seeds{td3core.config.seed_spec(self.seeds)}"
 
     @property
     def rule_name(self) -> str:
@@ -267,7 +328,7 @@ class Group:
 
     @property
     def fixed_actor(self) -> str | None:
-        return f"{self.actors[0].dir.rsplit('/', 1)[0]}/seed{{seed}}/actor.pt" if self.actors else None
+        return f"{self.actors[0].config_dir}/seed{{seed}}/actor.pt" if self.actors else None
 
     def files(self) -> list[str]:
         return [f for r in self.runs for f in r.files()]
@@ -290,7 +351,7 @@ def study_groups(config: dict, presets: dict, scale: str | None = None) -> list[
     measure at the same steps, at most `scales.<scale>.group_seeds` per group, seeds in ascending order
     (group_seeds 1: one job per run)."""
     scale = scale or config["scale"]
-    size = int(config["scales"][scale].get("group_seeds", 1))
+    size = int(config["scales"][scale]["group_seeds"])  # the schema's default where config.yaml names none
     periods = run_periods(config, presets, scale)
     by_config: dict[tuple, dict[int, tuple[Run, Run | None]]] = {}
     for kind in ("train", "fixed_policy"):
@@ -298,7 +359,7 @@ def study_groups(config: dict, presets: dict, scale: str | None = None) -> list[
             for m in experiment_members(config, name, presets, scale):
                 r, a = m.run, m.actor_from
                 # Members of a fixed-policy group fix actors of one source configuration.
-                key = (r.method, r.tau, r.d, r.steps, a.dir.rsplit("/", 1)[0] if a else None, r.env, periods[r])
+                key = (r.method, r.tau, r.d, r.params, r.steps, a.config_dir if a else None, r.env, periods[r])
                 by_config.setdefault(key, {})[r.seed] = (r, a)
     groups = []
     for key in sorted(by_config, key=lambda k: tuple(map(str, k))):
@@ -414,6 +475,7 @@ def check_config(config: dict, schema_path: Path = SCHEMA) -> None:
                 )
         if not isinstance(exp, dict):
             continue
+        problems += _grid_problems(name, exp.get("grid"))
         envs = exp.get("envs")
         for where, tasks in _task_lists(envs):
             for i, env in enumerate(tasks):
@@ -474,6 +536,27 @@ def check_config(config: dict, schema_path: Path = SCHEMA) -> None:
                     )
     if problems:
         raise ConfigError("invalid config:\n  " + "\n  ".join(problems))
+
+
+def _grid_problems(name: str, grid) -> list[str]:
+    """What is wrong with an experiment's `grid:` (the schema has checked it maps keys to lists)."""
+    problems = []
+    for field, values in grid.items() if isinstance(grid, dict) else ():
+        where = f"experiments.{name}.grid.{field}"
+        if field in OWN_AXES:
+            problems.append(f"{where}: {field} has its own key (experiments.{name}.{OWN_AXES[field]})")
+        elif field in SCALE_FIELDS:
+            problems.append(f"{where}: {field} is a setting of every run at a scale (scales.<scale>), not an axis")
+        elif field not in td3core.config.FIELDS:
+            fields = sorted(set(td3core.config.FIELDS) - set(OWN_AXES) - set(SCALE_FIELDS))
+            problems.append(f"{where}: unknown hyper-parameter {field!r} (TD3Config fields: {', '.join(fields)})")
+        else:
+            for i, value in enumerate(values if isinstance(values, list) else []):
+                try:
+                    axis_value(field, value)
+                except td3core.config.ConfigError as e:
+                    problems.append(f"{where}[{i}]: {e}")
+    return problems
 
 
 def _task_lists(envs) -> list[tuple[str, list]]:

@@ -148,3 +148,20 @@ def figure_job(snakemake, make_figure):
         snakemake.output.png,
         snakemake.output.pdf,
     )
+
+
+def ci_errorbar(ax, x, t: pd.DataFrame, name: str, **style):
+    """Column `name` of a table with _lo/_hi CIs at x, with its CI as error bars (none where not finite)."""
+    v, lo, hi = (t[c].to_numpy(float) for c in (name, f"{name}_lo", f"{name}_hi"))
+    err = np.where(np.isfinite(lo), [v - lo, hi - v], 0.0)
+    return ax.errorbar(x, v, yerr=err, **style)
+
+
+def decomposition_panel(ax, xlabel: str | None = None):
+    """The finish of a value-decomposition panel: the zero line, labels, title and legend."""
+    ax.axhline(0, color="black", lw=0.8)
+    if xlabel:
+        ax.set_xlabel(xlabel)
+    ax.set_ylabel("value difference")
+    ax.set_title("What target smoothing's noise explains")
+    ax.legend(fontsize=7, loc="best")

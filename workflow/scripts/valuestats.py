@@ -193,6 +193,50 @@ def smoothing_decomposition(values: pd.DataFrame, runs: pd.DataFrame) -> pd.Data
     return pd.DataFrame(rows)
 
 
+def ci_text(row, name: str) -> str:
+    """'+1.02 [+0.57, +1.82]': a row's `name` with its _lo/_hi CI ('' if not finite, no CI if one seed)."""
+    v, lo, hi = row[name], row[f"{name}_lo"], row[f"{name}_hi"]
+    if not np.isfinite(v):
+        return ""
+    return f"{v:+.2f} [{lo:+.2f}, {hi:+.2f}]" if np.isfinite(lo) else f"{v:+.2f}"
+
+
+def write_decomposition(t: pd.DataFrame, lead: dict, csv: str, md: str, title: str, section: str, readings) -> None:
+    """A smoothing_decomposition table as CSV, and as Markdown: the `lead` columns (label: values), the
+    decomposition's CIs and seeds, then `section` with one bullet per reading."""
+    import comparison_tables
+
+    t.to_csv(csv, index=False)
+    rows = list(t.iterrows())
+    show = pd.DataFrame(
+        {
+            **lead,
+            "bias [95% CI]": [ci_text(r, "bias") for _, r in rows],
+            "smoothing gap [95% CI]": [ci_text(r, "smoothing_gap") for _, r in rows],
+            "of it control cost": [ci_text(r, "smoothing_gap_ctrl") for _, r in rows],
+            "residual = estimate − smoothed value": [ci_text(r, "residual") for _, r in rows],
+            "min(Q1,Q2) − Q1": [ci_text(r, "cdq_min") for _, r in rows],
+            "seeds": [f"{a}/{b}" for a, b in zip(t["n_measured"], t["n_seeds"])],
+        }
+    )
+    lines = [
+        f"# {title}",
+        "",
+        "bias = estimate − true value on identical replay pairs (estimate: min(Q1, Q2), Q for one critic);"
+        " smoothing gap = value of the policy acting with target smoothing's clipped noise − true value"
+        " (the fixed point of the smoothed target lies there); residual = estimate − that smoothed value."
+        " Means over seeds, 95% bootstrap CI; seeds = measured/trained.",
+        "",
+        comparison_tables.to_markdown(show, float_format="{:.2f}").rstrip("\n"),
+        "",
+        f"## {section}",
+        "",
+    ]
+    lines += [f"- {r}" for r in readings]
+    with open(md, "w", encoding="utf-8") as fh:
+        fh.write("\n".join(lines) + "\n")
+
+
 def final_returns(evaluations: pd.DataFrame, fraction: float = FINAL_FRACTION) -> pd.DataFrame:
     """Per run (CELL + seed): mean return of its evaluations at step >= (1 - fraction) x its last step.
 

@@ -1,13 +1,10 @@
-# Figures and Table 3: one rule and one script per exhibit, each reading only the tidy tables of
+# Figures and Table 3: one rule per exhibit, each reading only the tidy tables of
 # its own experiment. Shared code (plotting.py, studystats.py, ...) is an input, so changing it
 # reruns these rules and nothing upstream. `rule all`'s list of them: EXHIBITS in common.smk.
 
 
 # Seconds each: on a cluster they run on the submitting host, not as jobs of their own.
 localrules:
-    fig7_learning_curve,
-    fig8_ablations,
-    fig9_ddpg,
     fig6_policy_delay,
     table3_returns,
     table3_extended,
@@ -15,43 +12,33 @@ localrules:
     reference_comparison,
 
 
-rule fig7_learning_curve:
-    input:
-        **curve_figure_rule_input("learning_curve"),
-    output:
-        **figure("fig7_learning_curve", "Learning curves"),
-    log:
-        "results/logs/figures/{envdir}fig7_learning_curve.log",
-    conda:
-        "../envs/td3.yaml"
-    script:
-        "../scripts/fig7_learning_curve.py"
+# The curve figures that differ only in their experiment, title and published references: one
+# script, workflow/scripts/fig_curves.py, one generated rule each (named after the figure).
+CURVE_FIGURES = {  # figure: (experiment, title before " on <task>", published algorithms overlaid)
+    "fig7_learning_curve": ("learning_curve", "Learning curve of TD3", ["td3"]),
+    "fig8_ablations": ("ablations", "TD3 and its ablations", ["td3"]),
+    "fig9_ddpg": ("ddpg_baseline", "TD3 against DDPG", ["td3", "ddpg"]),
+}
 
+for _figure, (_experiment, _title, _algorithms) in CURVE_FIGURES.items():
 
-rule fig8_ablations:
-    input:
-        **curve_figure_rule_input("ablations"),
-    output:
-        **figure("fig8_ablations", "Learning curves"),
-    log:
-        "results/logs/figures/{envdir}fig8_ablations.log",
-    conda:
-        "../envs/td3.yaml"
-    script:
-        "../scripts/fig8_ablations.py"
-
-
-rule fig9_ddpg:
-    input:
-        **curve_figure_rule_input("ddpg_baseline"),
-    output:
-        **figure("fig9_ddpg", "Learning curves"),
-    log:
-        "results/logs/figures/{envdir}fig9_ddpg.log",
-    conda:
-        "../envs/td3.yaml"
-    script:
-        "../scripts/fig9_ddpg.py"
+    rule:
+        name:
+            _figure
+        input:
+            **curve_figure_rule_input(_experiment),
+        output:
+            **figure(_figure, "Learning curves"),
+        log:
+            f"results/logs/figures/{{envdir}}{_figure}.log",
+        localrule: True
+        conda:
+            "../envs/td3.yaml"
+        params:
+            title=_title,
+            reference_algorithms=_algorithms,
+        script:
+            "../scripts/fig_curves.py"
 
 
 rule fig6_policy_delay:

@@ -19,55 +19,39 @@ include: "values_common.smk"
 
 # Seconds each: on a cluster they run on the submitting host, not as jobs of their own.
 localrules:
-    fig3_overestimation,
-    fig4_target_fixed_policy,
-    fig5_target_learned_policy,
     fig_delay_tau_grid,
     value_findings,
     value_error_methods,
     smoothing_noise,
 
 
-rule fig3_overestimation:
-    input:
-        **value_tables("overestimation"),
-        code=VALUE_CODE,
-    output:
-        **figure("fig3_overestimation", "Value estimates"),
-    log:
-        "results/logs/figures/{envdir}fig3_overestimation.log",
-    conda:
-        "../envs/td3.yaml"
-    script:
-        "../scripts/fig3_overestimation.py"
+# Figures 3-5 read one experiment's value tables each, drawn by the script named after the figure.
+VALUE_FIGURES = {
+    "fig3_overestimation": "overestimation",
+    "fig4_target_fixed_policy": "target_fixed_policy",
+    "fig5_target_learned_policy": "target_learned_policy",
+}
 
+for _figure, _experiment in VALUE_FIGURES.items():
 
-rule fig4_target_fixed_policy:
-    input:
-        **value_tables("target_fixed_policy"),
-        code=VALUE_CODE,
-    output:
-        **figure("fig4_target_fixed_policy", "Value estimates"),
-    log:
-        "results/logs/figures/{envdir}fig4_target_fixed_policy.log",
-    conda:
-        "../envs/td3.yaml"
-    script:
-        "../scripts/fig4_target_fixed_policy.py"
-
-
-rule fig5_target_learned_policy:
-    input:
-        **value_tables("target_learned_policy"),
-        code=VALUE_CODE,
-    output:
-        **figure("fig5_target_learned_policy", "Value estimates"),
-    log:
-        "results/logs/figures/{envdir}fig5_target_learned_policy.log",
-    conda:
-        "../envs/td3.yaml"
-    script:
-        "../scripts/fig5_target_learned_policy.py"
+    rule:
+        name:
+            _figure
+        input:
+            **value_tables(_experiment),
+            code=VALUE_CODE,
+        output:
+            **figure(_figure, "Value estimates"),
+        log:
+            f"results/logs/figures/{{envdir}}{_figure}.log",
+        localrule: True
+        conda:
+            "../envs/td3.yaml"
+        params:
+            # The script path is read when the job runs (the loop has moved on): from params.
+            figure=_figure,
+        script:
+            "../scripts/{params.figure}.py"
 
 
 rule fig_delay_tau_grid:

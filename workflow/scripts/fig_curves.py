@@ -1,4 +1,9 @@
-"""Figure 8: TD3 against TD3 without each of its components (CDQ, DP, TPS)."""
+"""Figures 7-9: the experiment's methods over seeds (its order), the published curves overlaid.
+
+The rule (workflow/rules/figures.smk, CURVE_FIGURES) gives the title and which published
+algorithms to overlay: Figure 7 TD3's learning curve, Figure 8 TD3 against its ablations (CDQ,
+DP, TPS), Figure 9 TD3 settings against the DDPG baselines.
+"""
 
 import sys
 
@@ -15,8 +20,8 @@ methods = list(dict.fromkeys(ev["method"]))  # the experiment's order
 fig, ax = plotting.curve_figure(
     ev,
     plotting.method_groups(ev, methods),
-    f"TD3 and its ablations on {task}",
+    f"{snakemake.params.title} on {task}",  # noqa: F821
     refs,
-    ("td3",),
+    tuple(snakemake.params.reference_algorithms),  # noqa: F821
 )
 plotting.save(fig, snakemake.output.png, snakemake.output.pdf)  # noqa: F821

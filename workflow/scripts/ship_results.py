@@ -25,6 +25,8 @@ from pathlib import Path
 
 import pandas as pd
 
+TIDY = ("_evaluations.csv", "_values.csv", "_runs.csv")  # an experiment's tidy tables (aggregate_runs.py)
+
 
 def cpu_model() -> str:
     try:
@@ -103,7 +105,14 @@ def main(argv=None) -> int:
     base = a.dest / "provenance.json"
     if a.retrained and not base.exists():
         sys.exit(f"--retrained: {base} does not exist (nothing shipped to add to)")
+    # A rebuild from tables (tables_from) copies only the tidy tables an exhibit reads: keep the rest.
+    tidy = {f: f.read_bytes() for f in (a.dest / "tables").glob("**/*_*.csv") if f.name.endswith(TIDY)}
     written = ship(a.results, a.dest)
+    if a.retrained:
+        for f, data in tidy.items():
+            if f not in written:
+                f.write_bytes(data)
+                written.append(f)
     repo = Path(__file__).resolve().parents[2]
     commit = git_commit(repo)
     machine = {"cpu": cpu_model(), "cores": os.cpu_count(), "system": platform.platform()}

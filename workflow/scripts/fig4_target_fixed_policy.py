@@ -13,13 +13,9 @@ import valueplots as vp
 
 
 def make_figure(values: pd.DataFrame, runs: pd.DataFrame, png: str, pdf: str | None = None):
-    taus = sorted(set(runs["tau"]) | set(values["tau"]), reverse=True)
-    fig, (ax, bx) = vp.axes_row(
-        2, ["average value estimate, fixed policy", "bias on identical pairs: estimate − true value"]
-    )
+    fig, (ax, bx), cells = vp.per_tau(values, runs, "fixed")
     n_div, seen = 0, []
-    for tau in taus:
-        v, r = values[values["tau"] == tau], runs[runs["tau"] == tau]
+    for tau, v, r in cells:
         b = vp.kind_band(ax, v, "estimate_min", f"estimate, {vp.tau_label(tau)}", vp.tau_color(tau))
         seen.append(b["mean"] if b is not None else [])
         vp.bias_band(bx, v, vp.tau_label(tau), vp.tau_color(tau))
@@ -30,19 +26,7 @@ def make_figure(values: pd.DataFrame, runs: pd.DataFrame, png: str, pdf: str | N
     pooled["kind"] = "true_value"
     b = vp.kind_band(ax, pooled, "true_value", "true value of the fixed policy", "black", ls="--")
     seen.append(b["mean"] if b is not None else [])
-    ax.set_ylabel("average value (discounted return)")
-    bx.axhline(0, color="black", lw=0.8)
-    bx.set_ylabel("estimate − true value")
-    vp.maybe_symlog(ax, seen)
-    vp.maybe_symlog(bx, [ln.get_ydata() for ln in bx.get_lines()])
-    for a in (ax, bx):
-        handles, _ = a.get_legend_handles_labels()
-        if n_div and a is ax:
-            handles.append(vp.divergence_legend_handle(n_div))
-        if handles:
-            a.legend(handles=handles, fontsize=7, loc="best")
-    vp.steps_xlim((ax, bx), runs)
-    vp.save(fig, png, pdf)
+    vp.finish_value_pair(fig, ax, bx, seen, runs, png, pdf, n_div, divergence_in_both=False)
 
 
 if __name__ == "__main__":

@@ -14,13 +14,9 @@ import valuestats
 
 
 def make_figure(values: pd.DataFrame, runs: pd.DataFrame, png: str, pdf: str | None = None):
-    taus = sorted(set(runs["tau"]) | set(values["tau"]), reverse=True)
-    fig, (ax, bx) = vp.axes_row(
-        2, ["average value estimate, learned policy", "bias on identical pairs: estimate − true value"]
-    )
+    fig, (ax, bx), cells = vp.per_tau(values, runs, "learned")
     n_div, seen = 0, []
-    for tau in taus:
-        v, r = values[values["tau"] == tau], runs[runs["tau"] == tau]
+    for tau, v, r in cells:
         color = vp.tau_color(tau)
         k = int(valuestats.divergence(r)["diverged"].sum())
         note = f", {k}/{len(r)} diverged" if k else ""
@@ -31,19 +27,7 @@ def make_figure(values: pd.DataFrame, runs: pd.DataFrame, png: str, pdf: str | N
         vp.bias_band(bx, v, vp.tau_label(tau), color, estimate="estimate_q1_paired")
         n_div += vp.mark_divergence(ax, v, r, "estimate_q1", color)
         vp.mark_divergence(bx, _bias_as_kind(v), r, "bias", color)
-    ax.set_ylabel("average value (discounted return)")
-    bx.axhline(0, color="black", lw=0.8)
-    bx.set_ylabel("estimate − true value")
-    vp.maybe_symlog(ax, seen)
-    vp.maybe_symlog(bx, [ln.get_ydata() for ln in bx.get_lines()])
-    for a in (ax, bx):
-        handles, _ = a.get_legend_handles_labels()
-        if n_div:
-            handles.append(vp.divergence_legend_handle(n_div))
-        if handles:
-            a.legend(handles=handles, fontsize=7, loc="best")
-    vp.steps_xlim((ax, bx), runs)
-    vp.save(fig, png, pdf)
+    vp.finish_value_pair(fig, ax, bx, seen, runs, png, pdf, n_div, divergence_in_both=True)
 
 
 def _bias_as_kind(v: pd.DataFrame) -> pd.DataFrame:

@@ -165,3 +165,30 @@ def decomposition_panel(ax, xlabel: str | None = None):
     ax.set_ylabel("value difference")
     ax.set_title("What target smoothing's noise explains")
     ax.legend(fontsize=7, loc="best")
+
+
+def finish_value_pair(fig, ax, bx, seen, runs, png, pdf, n_div: int, divergence_in_both: bool) -> None:
+    """Finish Figures 4-5's two panels (a: estimates, b: bias) and save: labels, zero line, symlog
+    where values blow up, legends (with the divergence marker's entry where a run diverged)."""
+    ax.set_ylabel("average value (discounted return)")
+    bx.axhline(0, color="black", lw=0.8)
+    bx.set_ylabel("estimate − true value")
+    maybe_symlog(ax, seen)
+    maybe_symlog(bx, [ln.get_ydata() for ln in bx.get_lines()])
+    for a in (ax, bx):
+        handles, _ = a.get_legend_handles_labels()
+        if n_div and (divergence_in_both or a is ax):
+            handles.append(divergence_legend_handle(n_div))
+        if handles:
+            a.legend(handles=handles, fontsize=7, loc="best")
+    steps_xlim((ax, bx), runs)
+    save(fig, png, pdf)
+
+
+def per_tau(values: pd.DataFrame, runs: pd.DataFrame, policy: str):
+    """Figures 4-5's two panels for a `policy` ('fixed', 'learned'), and each tau's (tau, values,
+    runs), fastest tau first."""
+    taus = sorted(set(runs["tau"]) | set(values["tau"]), reverse=True)
+    titles = [f"average value estimate, {policy} policy", "bias on identical pairs: estimate − true value"]
+    fig, axes = axes_row(2, titles)
+    return fig, axes, [(tau, values[values["tau"] == tau], runs[runs["tau"] == tau]) for tau in taus]

@@ -4,7 +4,8 @@
 #   snakemake --cores 2 results/figures/fig7_learning_curve.png   # one figure and what it needs
 #   snakemake -n                                        # the plan;  --report report.html
 #
-# config.yaml -> common.smk (experiments -> de-duplicated runs) -> train -> aggregate -> figures.
+# config.yaml -> common.smk (experiments -> de-duplicated runs) -> train -> aggregate -> exhibits
+# (one rule per entry of workflow/scripts/exhibits.py).
 
 
 configfile: os.path.join(workflow.basedir, "config.yaml")
@@ -13,10 +14,8 @@ configfile: os.path.join(workflow.basedir, "config.yaml")
 include: "workflow/rules/common.smk"
 include: "workflow/rules/train.smk"
 include: "workflow/rules/aggregate.smk"
-include: "workflow/rules/figures.smk"
 include: "workflow/rules/exhibits.smk"
 include: "workflow/rules/report.smk"
-include: "workflow/rules/values.smk"
 
 
 # Before the first job, never for dry runs, --lint or "Nothing to be done": what this invocation

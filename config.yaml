@@ -25,24 +25,18 @@ device: cpu
 # (curves and value-estimate figures read the same run).
 #   group_seeds: the runs of one configuration that differ only in seed train together, this many
 #     at most per job (one process, batched networks; each still writes its own run folder);
-#     1 = one job per run. Default 10.
+#     1 = one job per run.
 #   precision: fp32 (default), bf16 (the update's wide products on bf16 operands) or auto (bf16
 #     on CPUs with bf16 instructions, AMX or avx512_bf16, where it is 1.65-1.7x faster; fp32 on
 #     CPUs without them, where bf16 is emulated; runtime.choose_precision; run.json records it).
 scales:
-  paper:
-    eval_every: 5000          # study and TD3 paper: evaluate every 5000 steps, 10 episodes
-    eval_episodes: 10
-    checkpoint_every: 50000   # a killed group resumes from its last checkpoint
-    group_seeds: 10
+  paper:                      # the TD3 paper's protocol: what a scale leaves out is TD3Config's
+    # default (td3core/config.py: evaluate every 5000 steps over 10 episodes, checkpoint every
+    # 50000, measure over 10000 replay states and 1000 rollouts), group_seeds and reference_steps
+    # the schema's.
     # bf16 groups learn as fp32 ones do (10 seeds x 50k, paired difference +0.11 [-0.09, +0.30],
     # benchmarks/group_quality.py) and train 1.65x faster where the CPU has bf16 instructions.
     precision: auto
-    reference_steps: [100000, 200000, 500000]   # steps of the published-curve comparison table
-    measurement:              # value estimate vs true value (study's Fig 3-5): how, not when
-      value_states: 10000     # replay pairs averaged for the estimate (study: 10000)
-      true_value_rollouts: 1000   # Monte Carlo rollouts for the true value (study: 1000)
-      true_value_horizon: 500     # 0.99^500 = 0.0066: the tail is negligible
   verify:                     # 10 seeds of every Table 3 method, sized to ~2 h on 2 cores
     eval_every: 1000          # the last 10 evaluations (final score) are the last third of a run
     eval_episodes: 10
@@ -86,6 +80,13 @@ scales:
       true_value_rollouts: 200    # a rollout steps the task's own gymnasium step (no C batch):
       true_value_horizon: 500     # ~10 s per member per measurement; falls end rollouts early
 
+# The study's budgets: seeds and steps per scale, each written once and named by the experiments
+# that share it (experiments.<name>.budget); an experiment's own seeds/steps add or replace scales.
+budgets:
+  table3:                    # the study's Table 3: 10 seeds x 0.5M steps (verify: 10 x 30k)
+    seeds: {paper: 10, verify: 10, quick: 3, smoke: 2}
+    steps: {paper: 500000, verify: 30000, quick: 40000, smoke: 2000}
+
 # Each experiment is a grid methods x tau x d x seeds at a number of steps, both per scale.
 # tau / d: "default" means the method's own preset value (td3: tau 0.005, d 2; ddpg: tau 0.001, d 1).
 # grid: more axes, any other TD3Config field and its values, e.g. {policy_noise: [0.1, 0.2, 0.4]}
@@ -96,27 +97,24 @@ experiments:
   learning_curve:            # Fig 7: learning curve of TD3
     methods: [td3]
     envs: {locomotion: [Hopper-v5, Walker2d-v5]}
-    seeds: {paper: 10, verify: 10, quick: 3, smoke: 2, locomotion: 5}
-    steps: {paper: 500000, verify: 30000, quick: 40000, smoke: 2000, locomotion: 125000}
+    budget: table3
+    seeds: {locomotion: 5}   # and the locomotion scale
+    steps: {locomotion: 125000}
   ablations:                 # Fig 8: TD3 against TD3 without CDQ, DP or TPS
     methods: [td3, td3-cdq, td3-dp, td3-tps]
-    seeds: {paper: 10, verify: 10, quick: 3, smoke: 2}
-    steps: {paper: 500000, verify: 30000, quick: 40000, smoke: 2000}
+    budget: table3
   ddpg_baseline:             # Fig 9: TD3 settings against DDPG (paper settings) and OurDDPG
     methods: [td3, ourddpg, ddpg]
-    seeds: {paper: 10, verify: 10, quick: 3, smoke: 2}
-    steps: {paper: 500000, verify: 30000, quick: 40000, smoke: 2000}
+    budget: table3
   policy_delay:              # Fig 6: TD3 with policy delay d in {1, 2, 4}
     methods: [td3]
     d: [1, 2, 4]
-    seeds: {paper: 10, verify: 10, quick: 3, smoke: 2}
-    steps: {paper: 500000, verify: 30000, quick: 40000, smoke: 2000}
+    budget: table3
   returns_table:             # Table 3 (and its extended columns, PoI figure, reference table)
     methods: [td3, td3-cdq, td3-dp, td3-tps, ddpg, ourddpg]
-    seeds: {paper: 10, verify: 10, quick: 3, smoke: 2}
-    steps: {paper: 500000, verify: 30000, quick: 40000, smoke: 2000}
+    budget: table3
 
-  # Value-estimation experiments (issue 4; rules in workflow/rules/values.smk). Their runs are
+  # Value-estimation experiments (issue 4; exhibits in workflow/scripts/exhibits.py). Their runs are
   # ordinary training runs with the measurement above, so they share runs with the curves.
   # measure_every: the steps an experiment's exhibits read measurements at (Figures 3-5 draw
   # curves); without it, the final step only (every run measures its last step: the d x tau grid
@@ -124,8 +122,9 @@ experiments:
   overestimation:            # Fig 3: value estimate vs true value, TD3 and OurDDPG
     methods: [td3, ourddpg]
     envs: {locomotion: [Hopper-v5, Walker2d-v5]}   # the TD3 paper's Figure 1
-    seeds: {paper: 10, verify: 10, quick: 3, smoke: 2, locomotion: 5}
-    steps: {paper: 500000, verify: 30000, quick: 40000, smoke: 2000, locomotion: 125000}
+    budget: table3
+    seeds: {locomotion: 5}
+    steps: {locomotion: 125000}
     measure_every: {paper: 10000, verify: 10000, quick: 5000, smoke: 500, locomotion: 25000}
   target_fixed_policy:       # Fig 4: critic-only training of a fixed actor, per tau
     kind: fixed_policy
@@ -153,5 +152,5 @@ experiments:
   smoothing_noise:           # new: TD3's value error against target smoothing's noise sigma
     methods: [td3]
     grid: {policy_noise: [0.1, 0.2, 0.4]}   # any TD3Config field can be an axis (schema: grid)
+    budget: table3           # its steps; fewer seeds
     seeds: {paper: 3, verify: 5, quick: 2, smoke: 1}
-    steps: {paper: 500000, verify: 30000, quick: 40000, smoke: 2000}

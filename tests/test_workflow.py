@@ -23,34 +23,12 @@ import yaml
 
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO / "workflow" / "scripts"))
+import exhibits  # noqa: E402
 import study_grid  # noqa: E402
 import td3core.config  # noqa: E402
 
-FIGURES = [
-    "fig7_learning_curve",
-    "fig8_ablations",
-    "fig9_ddpg",
-    "fig6_policy_delay",
-    "poi_pairwise",
-    "fig3_overestimation",
-    "fig4_target_fixed_policy",
-    "fig5_target_learned_policy",
-    "fig_value_error_methods",
-    "fig_delay_tau_grid",
-    "fig_smoothing_noise",
-]
-TABLES = [
-    "table3_returns",
-    "table3_extended",
-    "reference_comparison",
-    "table1_hyperparameters",
-    "table2_architecture",
-    "table_delay_tau_grid",
-    "value_findings",
-    "table_value_error_methods",
-    "table_smoothing_noise",
-]
-FIG1 = ["fig1_scene.png", "fig1_filmstrip.png", "fig1_reach.gif"]
+# Every exhibit's files (folder, file, caption stem), from the registry the workflow builds them from.
+EXHIBIT_FILES = [f for ex in exhibits.EXHIBITS for f in ex.files()]
 
 
 def wrong_python_first(workdir: Path) -> dict:
@@ -134,7 +112,7 @@ def test_any_hyper_parameter_is_an_axis_named_in_the_folder_only_where_it_differ
     cfg = yaml.safe_load((REPO / "config.yaml").read_text())
     cfg["experiments"]["ablations"]["grid"] = {"batch_size": [64, 256]}
     cfg["experiments"]["ddpg_baseline"]["grid"] = {"clipped_double_q": [False]}
-    study_grid.check_config(cfg)
+    study_grid.prepare(cfg)  # checked, budgets and defaults filled in
     cfg["scale"] = "smoke"
     runs = {
         (m.method, dict(m.axes)["batch_size"]): m.run for m in study_grid.experiment_members(cfg, "ablations", presets)
@@ -182,7 +160,15 @@ def test_fmt_float_is_stable():
     [
         (lambda c: c.update(colour="red"), "colour"),
         (lambda c: c["experiments"]["ablations"].update(seed=3), "experiments.ablations.seed"),
-        (lambda c: c["experiments"]["ablations"]["seeds"].update(paper="ten"), "experiments.ablations.seeds.paper"),
+        (lambda c: c["budgets"]["table3"]["seeds"].update(paper="ten"), "budgets.table3.seeds.paper"),
+        (
+            lambda c: c["experiments"]["ddpg_baseline"].update(seeds={"paper": "ten"}),
+            "experiments.ddpg_baseline.seeds.paper",
+        ),
+        (
+            lambda c: c["experiments"]["ablations"].update(budget="table4"),
+            "experiments.ablations.budget: unknown budget 'table4' (budgets: table3)",
+        ),
         (
             lambda c: c["experiments"]["ablations"]["methods"].append("td4"),
             "experiments.ablations.methods[4]: unknown method 'td4' (methods: td3, td3-cdq,",
@@ -224,8 +210,8 @@ def test_fmt_float_is_stable():
         ),
         # when to measure: per experiment, at scales it runs at, within its runs
         (
-            lambda c: c["scales"]["paper"]["measurement"].update(measure_every=10000),
-            "scales.paper.measurement.measure_every: unknown key 'measure_every' (allowed here: true_value_horizon, "
+            lambda c: c["scales"]["verify"]["measurement"].update(measure_every=10000),
+            "scales.verify.measurement.measure_every: unknown key 'measure_every' (allowed here: true_value_horizon, "
             "true_value_rollouts, value_states) (when to measure is now per experiment",
         ),
         (
@@ -268,6 +254,33 @@ def test_check_config_names_the_key(mutate, needle):
     mutate(cfg)
     with pytest.raises(study_grid.ConfigError, match=re.escape(needle)):
         study_grid.check_config(cfg)
+
+
+def test_a_budget_is_written_once_and_each_scale_default_once(presets, tmp_path):
+    """Experiments that name a budget take its seeds and steps (their own scales added on top), and a
+    scale's protocol settings that config.yaml leaves out are TD3Config's defaults."""
+    raw = yaml.safe_load((REPO / "config.yaml").read_text())
+    assert "eval_every" not in raw["scales"]["paper"] and "measurement" not in raw["scales"]["paper"]
+    raw["budgets"]["table3"]["steps"]["smoke"] = 3000
+    raw["budgets"]["table3"]["seeds"]["smoke"] = 3
+    path = tmp_path / "config.yaml"
+    path.write_text(yaml.safe_dump(raw))
+    cfg = study_grid.load_config(path, scale="smoke")
+    sharing = [n for n, e in raw["experiments"].items() if e.get("budget") == "table3"]
+    assert {"ablations", "returns_table", "overestimation", "smoothing_noise"} <= set(sharing)
+    for name in sharing:
+        members = study_grid.experiment_members(cfg, name, presets)
+        assert {m.steps for m in members} == {3000}, name
+    assert {m.seed for m in study_grid.experiment_members(cfg, "ablations", presets)} == {0, 1, 2}
+    # smoothing_noise's own seeds replace the budget's; learning_curve's locomotion scale is its own
+    assert {m.seed for m in study_grid.experiment_members(cfg, "smoothing_noise", presets)} == {0}
+    assert cfg["experiments"]["learning_curve"]["steps"] == {**raw["budgets"]["table3"]["steps"], "locomotion": 125000}
+    paper = cfg["scales"]["paper"]
+    for field in study_grid.PROTOCOL_FIELDS:
+        if field not in raw["scales"]["paper"]:
+            assert paper[field] == td3core.config.FIELDS[field].default, field
+    assert paper["measurement"] == {f: td3core.config.FIELDS[f].default for f in study_grid.MEASUREMENT_FIELDS}
+    assert cfg["scales"]["verify"]["eval_every"] == raw["scales"]["verify"]["eval_every"] != paper["eval_every"]
 
 
 def test_cost_command(presets):
@@ -459,6 +472,26 @@ def test_aggregate_labels_rows_by_the_experiments_method(tmp_path, monkeypatch):
 # ----------------------------------------------------------------------------- the DAG
 
 
+def test_the_registry_owns_every_caption_and_exhibit_script():
+    """Adding an exhibit is one registry entry: a caption or a fig*/table* script that no entry names
+    is an exhibit the workflow would never build or show."""
+    captions = {caption for _, _, caption in EXHIBIT_FILES if caption}
+    assert captions == {p.stem for p in (REPO / "workflow" / "report").glob("*.rst")} - {"workflow"}
+    scripts = {ex.script_path() for ex in exhibits.EXHIBITS if not ex.from_actors}
+    assert all(p.exists() for p in scripts)
+    folder = REPO / "workflow" / "scripts"
+    assert scripts == set(folder.glob("fig*.py")) | set(folder.glob("table*.py"))
+    # Its shared code is what the script imports, through helpers too: value figures rerun on
+    # valuestats.py (through valueplots), Table 3 not on plotting.py.
+    code = {
+        ex.name: {Path(p).name for p in exhibits.shared_code(ex.script_path())}
+        for ex in exhibits.EXHIBITS
+        if not ex.from_actors
+    }
+    assert {"valueplots.py", "valuestats.py", "plotting.py", "joblog.py"} <= code["fig4_target_fixed_policy"]
+    assert "plotting.py" not in code["table3_returns"] and "comparison_tables.py" in code["table3_returns"]
+
+
 def test_lint_reports_nothing(tmp_path):
     code, out = snakemake("--lint", workdir=tmp_path, check=False)
     assert code == 0, out
@@ -468,10 +501,8 @@ def test_lint_reports_nothing(tmp_path):
 def test_paper_dry_run_schedules_each_run_once(tmp_path, presets):
     cfg = study_grid.load_config(scale="paper")
     train = {r.dir for r in study_grid.study_runs(cfg, presets)}
-    # Critic-only runs of the fixed-policy figure are trained by values.smk, when it exists.
+    # The critic-only runs of the fixed-policy figure (Figure 4) train as groups of their own.
     fixed = {r.dir for r in study_grid.study_runs(cfg, presets, kind="fixed_policy")}
-    if not (REPO / "workflow" / "rules" / "values.smk").exists():
-        fixed = set()
     _, out = snakemake("-n", "--config", "scale=paper", workdir=tmp_path)
     assert "td3-reacher: the study" not in out  # the cost is said before real runs only
     dirs = planned_train_dirs(out)
@@ -682,14 +713,9 @@ def smoke_study(workdir: Path) -> dict:
 
 @pytest.mark.slow
 def test_smoke_produces_every_figure_and_table(smoke):
-    for name in FIGURES:
-        for ext in ("png", "pdf"):
-            assert (smoke / "results/figures" / f"{name}.{ext}").stat().st_size > 0
-    for name in FIG1:
-        assert (smoke / "results/figures" / name).stat().st_size > 0
-    for name in TABLES:
-        for ext in ("csv", "md"):
-            assert (smoke / "results/tables" / f"{name}.{ext}").stat().st_size > 0
+    assert len(EXHIBIT_FILES) >= 30  # the study's 17 exhibits, not an empty registry
+    for folder, name, _ in EXHIBIT_FILES:
+        assert (smoke / "results" / folder / name).stat().st_size > 0, name
     t1 = pd.read_csv(smoke / "results/tables/table1_hyperparameters.csv")
     assert set(t1.columns) >= set(study_grid.METHOD_ORDER)
 
@@ -887,5 +913,7 @@ def test_killed_run_resumes_from_its_checkpoint(tmp_path, presets):
 def test_report_has_every_exhibit(smoke):
     snakemake("--report", "report.html", *smoke_config(smoke), workdir=smoke)
     html = (smoke / "report.html").read_text()
-    for name in FIGURES + FIG1 + [f"{t}.csv" for t in TABLES]:
+    shown = [name for _, name, caption in EXHIBIT_FILES if caption]
+    assert len(shown) >= 20
+    for name in shown:
         assert name in html, name

@@ -6,23 +6,23 @@ import shlex
 import sys
 
 from snakemake.exceptions import WorkflowError
-from snakemake.utils import min_version, validate
+from snakemake.utils import min_version
 
 min_version("9.0")
 
 REPO = workflow.basedir
 # study_grid and the figure scripts' helpers live in workflow/scripts/.
 sys.path.insert(0, os.path.join(REPO, "workflow", "scripts"))
+import exhibits
 import references
 import study_cost
 import study_grid
 
-# A short message naming the bad key first; then snakemake's validate fills in the defaults.
+# A short message naming the bad key first; then budgets and defaults filled in (study_grid.prepare).
 try:
-    study_grid.check_config(config)
+    study_grid.prepare(config)
 except study_grid.ConfigError as e:
     raise WorkflowError(f"config.yaml (or --config/--configfile): {e}") from None
-validate(config, "../schemas/config.schema.yaml")
 
 # Jobs run `python -m td3core` from wherever --directory points, with the interpreter that runs
 # snakemake (.venv/bin after workflow/setup.sh), never whichever python3 is first on PATH: its
@@ -46,10 +46,6 @@ MEMBERS = {
 # The training jobs: every enabled run (training and fixed-policy), grouped by configuration.
 GROUPS = study_grid.study_groups(config, PRESETS)
 
-# Shared code that figure/table rules list as input, so that changing it reruns only them.
-SCRIPTS = os.path.join(REPO, "workflow", "scripts")
-PLOT_CODE = [os.path.join(SCRIPTS, f) for f in ("plotting.py", "studystats.py", "references.py")]
-TABLE_CODE = [os.path.join(SCRIPTS, f) for f in ("studystats.py", "comparison_tables.py")]
 REFERENCE_DIR = os.path.join(REPO, "workflow", "resources", "reference")
 REFERENCE_CSVS = sorted(glob.glob(os.path.join(REFERENCE_DIR, "*.csv")))
 
@@ -91,13 +87,6 @@ def references_for(env):
     return references.files_for_task(env, REFERENCE_CSVS)
 
 
-def reference_curves(wildcards):
-    """The tidy evaluations compared with the published curves: Table 3's runs where the task has
-    them (every scale of the study), else TD3's learning curve (the locomotion scale)."""
-    env = env_of(wildcards)
-    return tables("returns_table" if enabled("returns_table", env) else "learning_curve", env)["evaluations"]
-
-
 def train_runtime_min(group):
     """Scheduler hint for a group's job: its member-steps at 1/1.5 of the planning throughput per
     member (a group is never slower per member than its runs alone), plus measurement slack."""
@@ -112,54 +101,22 @@ def train_mem_mb(group):
     return 1500 + len(group.runs) * (100 + steps * 164 // 2**20)
 
 
-# Exhibit files as templates of {envdir} (expanded per task by final_targets).
-def figure_files(name):
-    return [f"results/figures/{{envdir}}{name}.{ext}" for ext in ("png", "pdf")]
-
-
-def table_files(name):
-    return [f"results/tables/{{envdir}}{name}.{ext}" for ext in ("csv", "md")]
-
-
-# Figure 1: rendered from a run's actor (not from tables).
-RENDER_FILES = [f"results/figures/{{envdir}}{f}" for f in ("fig1_scene.png", "fig1_filmstrip.png", "fig1_reach.gif")]
-# Every exhibit: its files, and the experiments it shows (built when any of them is enabled).
-EXHIBITS = [
-    (figure_files("fig7_learning_curve"), ["learning_curve"]),
-    (figure_files("fig8_ablations"), ["ablations"]),
-    (figure_files("fig9_ddpg"), ["ddpg_baseline"]),
-    (figure_files("fig6_policy_delay"), ["policy_delay"]),
-    (figure_files("poi_pairwise") + ["results/tables/{envdir}poi_pairwise.csv"], ["returns_table"]),
-    (table_files("table3_returns") + table_files("table3_extended"), ["returns_table"]),
-    (table_files("reference_comparison"), ["returns_table", "learning_curve"]),
-    (table_files("table1_hyperparameters") + table_files("table2_architecture"), ["returns_table"]),
-    (RENDER_FILES, ["learning_curve"]),
-    (figure_files("fig3_overestimation"), ["overestimation"]),
-    (figure_files("fig4_target_fixed_policy"), ["target_fixed_policy"]),
-    (figure_files("fig5_target_learned_policy"), ["target_learned_policy"]),
-    (figure_files("fig_delay_tau_grid") + table_files("table_delay_tau_grid"), ["delay_tau_grid"]),
-    (table_files("value_findings"), ["overestimation", "target_fixed_policy", "target_learned_policy"]),
-    (figure_files("fig_value_error_methods") + table_files("table_value_error_methods"), ["returns_table"]),
-    (figure_files("fig_smoothing_noise") + table_files("table_smoothing_noise"), ["smoothing_noise"]),
-]
-
-
 def final_targets():
     """The final targets (of `all`), every enabled experiment's runs, tidy tables and exhibits.
 
     The run files are targets too: snakemake does not rebuild a deleted intermediate file while
     everything downstream is up to date, so a deleted run would otherwise never be retrained.
     """
-    exhibits = [
-        f.format(envdir=study_grid.envdir(env))
-        for files, exps in EXHIBITS
-        if not (TABLES_FROM and files == RENDER_FILES)  # no runs: no actors to film
+    exhibit_files = [
+        path.format(envdir=study_grid.envdir(env))
+        for ex in exhibits.EXHIBITS
+        if not (TABLES_FROM and ex.from_actors)  # no runs: no actors to film
         for env in TASKS
-        if any(enabled(e, env) for e in exps)
-        for f in files
+        if any(enabled(e, env) for e in ex.experiments)
+        for path, _ in ex.outputs().values()
     ]
     if TABLES_FROM:  # nothing trains: the exhibits alone
-        return exhibits
+        return exhibit_files
     targets = [f for group in GROUPS for f in group.files()]
     targets += [
         f
@@ -167,7 +124,7 @@ def final_targets():
         for env in study_grid.experiment_envs(config, e)
         for f in tables(e, env).values()
     ]
-    return targets + exhibits
+    return targets + exhibit_files
 
 
 def announce_cost():
@@ -182,9 +139,24 @@ def announce_cost():
     print(study_cost.announcement(config, PRESETS, parallel, planned=planned), file=sys.stderr, flush=True)
 
 
-def group_params(group):
-    """The command-line values of one group's job (simple values, so that snakemake tracks them)."""
+def train_params(group):
+    """Every value of one group's command (train.smk's shell), in one place. Each is a param, so that
+    Snakemake reruns a job whose command changed; simple values, so that it can track them."""
     run = group.runs[0]
+    m = SETTINGS["measurement"]
+    # Options where the study's commands have none unless set (None: left out): a scale's settings,
+    # the task unless it is the study's, a grid's hyper-parameters where they differ from the preset.
+    extra = {
+        "--env-id": None if group.env == study_grid.DEFAULT_ENV else group.env,
+        **{f"--{field.replace('_', '-')}": study_grid.cli_text(v) for field, v in run.params},
+        "--precision": SETTINGS["precision"],
+        "--eval-episodes": SETTINGS["eval_episodes"],
+        "--start-steps": SETTINGS["start_steps"],
+        "--checkpoint-every": SETTINGS["checkpoint_every"],
+        "--value-states": m["value_states"],
+        "--true-value-rollouts": m["true_value_rollouts"],
+        "--true-value-horizon": m["true_value_horizon"],
+    }
     fixed = f" --fixed-actor {group.fixed_actor}" if group.fixed_actor else ""
     return {
         "method": group.method,
@@ -197,47 +169,32 @@ def group_params(group):
         "d": run.d,
         # The steps its experiments read measurements at (study_grid.run_periods); 0 = the last only.
         "measure_every": ",".join(map(str, group.measure_every)) or "0",
+        "eval_every": SETTINGS["eval_every"],
+        "extra": " ".join(f"{k} {v}" for k, v in extra.items() if v is not None),
+        "device": config["device"],
     }
 
 
-def train_extra_args(group):
-    """Scale settings other than the evaluation and measurement periods, as CLI options (None = preset default), the
-    task unless it is the study's, and a grid's hyper-parameters where they differ from the preset (so that the
-    study's commands stay as they were)."""
-    m = SETTINGS["measurement"]
-    grid = {f"--{field.replace('_', '-')}": study_grid.cli_text(v) for field, v in group.runs[0].params}
-    opts = {
-        "--env-id": None if group.env == study_grid.DEFAULT_ENV else group.env,
-        **grid,
-        "--precision": SETTINGS["precision"],
-        "--eval-episodes": SETTINGS["eval_episodes"],
-        "--start-steps": SETTINGS["start_steps"],
-        "--checkpoint-every": SETTINGS["checkpoint_every"],
-        "--value-states": m["value_states"],
-        "--true-value-rollouts": m["true_value_rollouts"],
-        "--true-value-horizon": m["true_value_horizon"],
-    }
-    return " ".join(f"{k} {v}" for k, v in opts.items() if v is not None)
+def exhibit_inputs(ex, env):
+    """An exhibit's tidy tables on task env (exhibits.Exhibit: reads, combine, also) and published curves."""
+    shown = [e for e in ex.experiments if enabled(e, env)]
+    if ex.combine == "all":
+        inputs = {kind: [tables(e, env)[kind] for e in shown] for kind in ex.reads}
+    else:  # 'one' or 'first': the first experiment the task has
+        inputs = {kind: tables(shown[0], env)[kind] for kind in ex.reads}
+    for prefix, other in ex.also:
+        if enabled(other, env):
+            inputs.update({f"{prefix}_{kind}": tables(other, env)[kind] for kind in ex.reads})
+    if ex.references:
+        inputs["references"] = references_for(env)
+    return inputs
 
 
-def curve_figure_rule_input(experiment):
+def exhibit_outputs(ex):
+    """An exhibit's outputs by key, those with a caption in the report (workflow/report/<stem>.rst)."""
     return {
-        "evaluations": tables(experiment)["evaluations"],
-        "references": lambda wildcards: references_for(env_of(wildcards)),
-        "code": PLOT_CODE,
-    }
-
-
-def figure(name, category, subcategory=None):
-    """PNG (in the report, caption workflow/report/<name>.rst) and PDF of one figure, per task."""
-    return {
-        "png": report(
-            f"results/figures/{{envdir}}{name}.png",
-            caption=f"../report/{name}.rst",
-            category=category,
-            subcategory=subcategory,
-        ),
-        "pdf": f"results/figures/{{envdir}}{name}.pdf",
+        key: report(path, caption=f"../report/{caption}.rst", category=ex.category) if caption else path
+        for key, (path, caption) in ex.outputs().items()
     }
 
 

@@ -1,36 +1,47 @@
-# The study's other exhibits: Figure 1 (the Reacher-v5 scene and a trained TD3 policy reaching
-# its target) and Tables 1-2 (hyper-parameters and architectures, read from the runs' run.json).
+# Every figure and table of the study: one rule per entry of the registry, workflow/scripts/exhibits.py
+# (which also gives `rule all` its targets, the report its captions and the tests their files). A rule
+# reads only the tidy tables of its own experiments; the shared modules its script imports are inputs
+# too, so changing one reruns the exhibits that use it and nothing upstream. All run in seconds: on a
+# cluster they run on the submitting host (localrule), not as jobs of their own.
 
 
-# Seconds each (8 rendered frames; two small tables): on a cluster they run on the submitting
-# host, which workflow/setup.sh gave the offscreen OpenGL libraries.
-localrules:
-    fig1_render,
-    tables_hyperparameters,
+for _exhibit in exhibits.EXHIBITS:
+    if _exhibit.from_actors:
+        continue  # Figure 1, below
+
+    rule:
+        name:
+            _exhibit.name
+        input:
+            unpack(lambda wildcards, ex=_exhibit: exhibit_inputs(ex, env_of(wildcards))),
+            code=exhibits.shared_code(_exhibit.script_path()),
+        output:
+            **exhibit_outputs(_exhibit),
+        log:
+            f"results/logs/exhibits/{{envdir}}{_exhibit.name}.log",
+        localrule: True
+        conda:
+            "../envs/td3.yaml"
+        params:
+            **dict(_exhibit.params),
+            **{key: SETTINGS[key] for key in _exhibit.settings},
+            # The script path is read when the job runs (the loop has moved on): from params.
+            script=_exhibit.script or _exhibit.name,
+        script:
+            "../scripts/{params.script}.py"
 
 
+# Figure 1: the Reacher-v5 scene and the learning curve's first TD3 run reaching a target (its actor).
+# The submitting host has workflow/setup.sh's offscreen OpenGL libraries.
 rule fig1_render:
     input:
         actor=lambda wildcards: f"{render_run(env_of(wildcards)).dir}/actor.pt",
         run_json=lambda wildcards: f"{render_run(env_of(wildcards)).dir}/run.json",
     output:
-        scene=report(
-            "results/figures/{envdir}fig1_scene.png",
-            caption="../report/fig1_scene.rst",
-            category="Environment",
-        ),
-        filmstrip=report(
-            "results/figures/{envdir}fig1_filmstrip.png",
-            caption="../report/fig1_filmstrip.rst",
-            category="Environment",
-        ),
-        gif=report(
-            "results/figures/{envdir}fig1_reach.gif",
-            caption="../report/fig1_reach.rst",
-            category="Environment",
-        ),
+        **exhibit_outputs(exhibits.BY_NAME["fig1_render"]),
     log:
-        "results/logs/figures/{envdir}fig1_render.log",
+        "results/logs/exhibits/{envdir}fig1_render.log",
+    localrule: True
     conda:
         "../envs/td3.yaml"
     threads: 1
@@ -40,30 +51,6 @@ rule fig1_render:
     shell:
         # MuJoCo's offscreen renderer without a display: EGL (Mesa, software) by default.
         "MUJOCO_GL=${{MUJOCO_GL:-egl}} python -m td3core render"
-        " --out-scene {output.scene} --actor {input.actor}"
-        " --out-filmstrip {output.filmstrip} --gif {output.gif}"
+        " --out-scene {output.fig1_scene_png} --actor {input.actor}"
+        " --out-filmstrip {output.fig1_filmstrip_png} --gif {output.gif}"
         " --seed {params.seed} --frames {params.frames} > {log} 2>&1"
-
-
-rule tables_hyperparameters:
-    input:
-        runs=tables("returns_table")["runs"],
-    output:
-        table1_csv=report(
-            "results/tables/{envdir}table1_hyperparameters.csv",
-            caption="../report/table1_hyperparameters.rst",
-            category="Tables",
-        ),
-        table1_md="results/tables/{envdir}table1_hyperparameters.md",
-        table2_csv=report(
-            "results/tables/{envdir}table2_architecture.csv",
-            caption="../report/table2_architecture.rst",
-            category="Tables",
-        ),
-        table2_md="results/tables/{envdir}table2_architecture.md",
-    log:
-        "results/logs/tables/{envdir}tables_hyperparameters.log",
-    conda:
-        "../envs/td3.yaml"
-    script:
-        "../scripts/table_hyperparameters.py"

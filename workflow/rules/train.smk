@@ -36,10 +36,7 @@ for _group in GROUPS:
             runtime=train_runtime_min(_group),
             mem_mb=train_mem_mb(_group),
         params:
-            **group_params(_group),
-            eval_every=SETTINGS["eval_every"],
-            extra=train_extra_args(_group),
-            device=config["device"],
+            **train_params(_group),
         shell:
             "python -m td3core train --method {params.method} --seeds {params.seeds}"
             " --out {params.out} --total-steps {params.steps}"

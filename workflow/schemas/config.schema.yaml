@@ -46,14 +46,16 @@ $defs:
     type: object
     additionalProperties: false
     properties:
-      eval_every: {type: integer, minimum: 1, default: 5000, description: "--eval-every"}
-      eval_episodes: {type: integer, minimum: 1, default: 10, description: "--eval-episodes"}
+      # eval_every, eval_episodes, checkpoint_every, precision and measurement's three: not named,
+      # td3core.config.TD3Config's default (the TD3 paper's protocol; study_grid.prepare fills it in)
+      eval_every: {type: integer, minimum: 1, description: "--eval-every"}
+      eval_episodes: {type: integer, minimum: 1, description: "--eval-episodes"}
       start_steps:
         description: "--start-steps; omitted (null) = the method's preset (1000)"
         type: [integer, "null"]
         minimum: 0
         default: null
-      checkpoint_every: {type: integer, minimum: 0, default: 50000, description: "--checkpoint-every (0 = never)"}
+      checkpoint_every: {type: integer, minimum: 0, description: "--checkpoint-every (0 = never)"}
       group_seeds:
         description: >
           runs of one configuration that differ only in seed are trained together, at most this
@@ -67,7 +69,6 @@ $defs:
           (the faster of the two on the CPU a run starts on, recorded in its run.json). No enum:
           the names are td3core.config.PRECISIONS, checked by study_grid.check_config
         type: string
-        default: fp32
       reference_steps:
         description: steps at which the reference comparison table compares with published curves
         type: array
@@ -81,9 +82,9 @@ $defs:
         additionalProperties: false
         default: {}
         properties:
-          value_states: {type: integer, minimum: 1, default: 10000, description: "--value-states"}
-          true_value_rollouts: {type: integer, minimum: 1, default: 1000, description: "--true-value-rollouts"}
-          true_value_horizon: {type: integer, minimum: 1, default: 500, description: "--true-value-horizon"}
+          value_states: {type: integer, minimum: 1, description: "--value-states"}
+          true_value_rollouts: {type: integer, minimum: 1, description: "--true-value-rollouts"}
+          true_value_horizon: {type: integer, minimum: 1, description: "--true-value-horizon"}
   experiment:
     type: object
     additionalProperties: false
@@ -151,6 +152,11 @@ $defs:
           method's preset, so a cell equal to another experiment's run is that run
         type: object
         additionalProperties: {type: array, minItems: 1}
+      budget:
+        description: >
+          a budget of config `budgets` that gives the experiment's seeds and steps; its own seeds
+          and steps, if any, add scales to it (or replace one)
+        type: string
       seeds:
         description: number of seeds per scale (seeds 0 .. n-1)
         $ref: "#/$defs/per_scale_int"
@@ -192,6 +198,19 @@ properties:
       quick: {$ref: "#/$defs/scale_settings", default: {}}
       smoke: {$ref: "#/$defs/scale_settings", default: {}}
       locomotion: {$ref: "#/$defs/scale_settings", default: {}}
+  budgets:
+    description: >
+      the study's budgets, seeds and steps per scale, each shared by the experiments that name it
+      (experiments.<name>.budget), so that a budget is written once
+    type: object
+    default: {}
+    additionalProperties:
+      type: object
+      additionalProperties: false
+      required: [seeds, steps]
+      properties:
+        seeds: {$ref: "#/$defs/per_scale_int"}
+        steps: {$ref: "#/$defs/per_scale_int"}
   experiments:
     description: the study's experiments; names are fixed because rules and figures refer to them
     type: object

@@ -15,6 +15,8 @@ from pathlib import Path
 
 import pandas as pd
 
+import joblog
+
 ID_COLUMNS = ["experiment", "env", "method", "run_method", "tau", "d", "steps", "seed"]
 
 
@@ -66,7 +68,7 @@ def aggregate(members: list[dict]):
 
 
 if __name__ == "__main__":
-    sys.stderr = open(snakemake.log[0], "w")  # noqa: F821 (snakemake script)
+    joblog.to_log(snakemake)  # noqa: F821 (snakemake script)
     ev, va, runs = aggregate(snakemake.params.members)  # noqa: F821
     ev.to_csv(snakemake.output.evaluations, index=False)  # noqa: F821
     va.to_csv(snakemake.output.values, index=False)  # noqa: F821

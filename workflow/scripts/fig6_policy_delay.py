@@ -1,13 +1,12 @@
 """Figure 6: TD3 with policy delay d in {1, 2, 4} (tau = 0.005)."""
 
-import sys
-
 import pandas as pd
 
+import joblog
 import plotting
 import references
 
-sys.stderr = open(snakemake.log[0], "w")  # noqa: F821 (snakemake script)
+joblog.to_log(snakemake)  # noqa: F821 (snakemake script)
 ev = pd.read_csv(snakemake.input.evaluations)  # noqa: F821
 task = plotting.task_of(snakemake.output.png)  # noqa: F821
 refs = references.load_references(snakemake.input.references)  # noqa: F821

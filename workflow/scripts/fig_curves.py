@@ -1,18 +1,17 @@
 """Figures 7-9: the experiment's methods over seeds (its order), the published curves overlaid.
 
-The rule (workflow/rules/figures.smk, CURVE_FIGURES) gives the title and which published
+The registry (workflow/scripts/exhibits.py, _curve_figure) gives the title and which published
 algorithms to overlay: Figure 7 TD3's learning curve, Figure 8 TD3 against its ablations (CDQ,
 DP, TPS), Figure 9 TD3 settings against the DDPG baselines.
 """
 
-import sys
-
 import pandas as pd
 
+import joblog
 import plotting
 import references
 
-sys.stderr = open(snakemake.log[0], "w")  # noqa: F821 (snakemake script)
+joblog.to_log(snakemake)  # noqa: F821 (snakemake script)
 ev = pd.read_csv(snakemake.input.evaluations)  # noqa: F821
 task = plotting.task_of(snakemake.output.png)  # noqa: F821
 refs = references.load_references(snakemake.input.references)  # noqa: F821

@@ -6,14 +6,13 @@ the mean over seeds of estimate_min_paired - true_value at the seed's last measu
 shows its value and n (seeds); a cell with diverged runs is hatched and says how many.
 """
 
-import sys
-
 import numpy as np
 import pandas as pd
 from matplotlib.colors import TwoSlopeNorm
 from matplotlib.patches import Rectangle
 
 import comparison_tables
+import joblog
 import valueplots as vp
 import valuestats
 
@@ -87,6 +86,6 @@ def make_outputs(evaluations, values, runs, png, pdf, csv, md):
 
 
 if __name__ == "__main__":
-    sys.stderr = open(snakemake.log[0], "w")  # noqa: F821 (snakemake script)
+    joblog.to_log(snakemake)  # noqa: F821 (snakemake script)
     i, o = snakemake.input, snakemake.output  # noqa: F821
     make_outputs(pd.read_csv(i.evaluations), pd.read_csv(i.values), pd.read_csv(i.runs), o.png, o.pdf, o.csv, o.md)

@@ -4,14 +4,13 @@ PoI = P(final score of a random TD3 seed > that of a random seed of the other me
 score = mean of a seed's last 10 evaluations; 95% CI by bootstrap over seeds of both groups.
 """
 
-import sys
-
 import pandas as pd
 
 import comparison_tables
+import joblog
 import plotting
 
-sys.stderr = open(snakemake.log[0], "w")  # noqa: F821 (snakemake script)
+joblog.to_log(snakemake)  # noqa: F821 (snakemake script)
 ev = pd.read_csv(snakemake.input.evaluations)  # noqa: F821
 poi = comparison_tables.pairwise_poi(ev[["method", "seed", "step", "mean_return"]], "td3", k=10)
 poi.to_csv(snakemake.output.csv, index=False)  # noqa: F821

@@ -7,12 +7,11 @@ E|clip(eps)|^2 x sum of gamma^t. Per sigma (the experiment's grid axis policy_no
 seed's final measurement: valuestats.smoothing_decomposition, means over seeds with 95% bootstrap CIs.
 """
 
-import sys
-
 import numpy as np
 import pandas as pd
 
 # isort: off
+import joblog
 import plotting
 import matplotlib.pyplot as plt
 # isort: on
@@ -103,7 +102,7 @@ def make_figure(values: pd.DataFrame, t: pd.DataFrame, png: str, pdf: str | None
 
 
 if __name__ == "__main__":
-    sys.stderr = open(snakemake.log[0], "w")  # noqa: F821 (snakemake script)
+    joblog.to_log(snakemake)  # noqa: F821 (snakemake script)
     i, o = snakemake.input, snakemake.output  # noqa: F821
     values, runs = pd.read_csv(i.values), pd.read_csv(i.runs)
     t = table(values, runs)

@@ -11,12 +11,11 @@ Means over seeds with 95% bootstrap CIs (valuestats.smoothing_decomposition). Po
 policy_delay experiment that no Table 3 method has (d = 4) join as td3-d<d>.
 """
 
-import sys
-
 import numpy as np
 import pandas as pd
 
 # isort: off
+import joblog
 import plotting
 import matplotlib.pyplot as plt
 # isort: on
@@ -138,7 +137,7 @@ def make_figure(values: pd.DataFrame, t: pd.DataFrame, png: str, pdf: str | None
 
 
 if __name__ == "__main__":
-    sys.stderr = open(snakemake.log[0], "w")  # noqa: F821 (snakemake script)
+    joblog.to_log(snakemake)  # noqa: F821 (snakemake script)
     i, o = snakemake.input, snakemake.output  # noqa: F821
     values, runs = pd.read_csv(i.values), pd.read_csv(i.runs)
     if hasattr(i, "delay_values"):  # a Namedlist: names are attributes, `in` looks at paths

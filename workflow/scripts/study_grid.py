@@ -13,6 +13,7 @@ imports td3core.config, which imports no torch.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import json
 import sys
@@ -276,8 +277,10 @@ def experiment_members(config: dict, name: str, presets: dict, scale: str | None
                 for d in exp.get("d", ["default"]):
                     for cell in grid_cells(exp):
                         axes = tuple((f, _hashable(axis_value(f, v))) for f, v in cell)
+                        # Resolved and named once per cell: a run's name does not depend on its seed.
+                        cell_run = canonical_run(task_presets, method, tau, d, steps, 0, env, axes, fixed)
                         for seed in range(n_seeds):
-                            run = canonical_run(task_presets, method, tau, d, steps, seed, env, axes, fixed)
+                            run = dataclasses.replace(cell_run, seed=seed)
                             actor = next(m.run for m in src if m.seed == seed and m.env == env) if fixed else None
                             members.append(Member(name, method, run.tau, run.d, steps, seed, run, actor, axes))
     return members
@@ -436,7 +439,8 @@ def check_config(config: dict, schema_path: Path = SCHEMA) -> None:
 
     schema = yaml.safe_load(Path(schema_path).read_text())
     validator = jsonschema.validators.validator_for(schema)(schema)
-    problems = []
+    problems = _budget_problems(config) if isinstance(config, dict) else []
+    config = with_budgets(config)  # an experiment's budget gives its seeds and steps
     for err in sorted(validator.iter_errors(config), key=lambda e: list(map(str, e.absolute_path))):
         where = _where(err.absolute_path)
         if err.validator == "additionalProperties":
@@ -587,16 +591,64 @@ def _describe(option: dict) -> str:
     return " ".join([str(option.get("type", "value"))] + ([", ".join(bounds)] if bounds else []))
 
 
-def load_config(path: Path = CONFIG, scale: str | None = None, overrides: dict | None = None) -> dict:
-    """config.yaml checked and with the schema's defaults filled in (as the Snakefile sees it)."""
-    import yaml
+# The protocol settings of every run at a scale that TD3Config defaults (the TD3 paper's protocol):
+# a scale that does not name one gets TD3Config's value, written once in td3core/config.py.
+PROTOCOL_FIELDS = ("eval_every", "eval_episodes", "checkpoint_every", "precision")
+MEASUREMENT_FIELDS = ("value_states", "true_value_rollouts", "true_value_horizon")
+
+
+def with_budgets(config: dict) -> dict:
+    """A copy of config whose experiments carry their budget's seeds and steps (`budget: name` refers to
+    config `budgets`), the experiment's own per-scale entries added on top (e.g. a locomotion scale)."""
+    import copy
+
+    config = copy.deepcopy(config)
+    budgets = config.get("budgets") if isinstance(config, dict) else None
+    for exp in (config.get("experiments") or {}).values() if isinstance(config, dict) else ():
+        budget = budgets.get(exp.get("budget")) if isinstance(exp, dict) and isinstance(budgets, dict) else None
+        for key in ("seeds", "steps") if isinstance(budget, dict) else ():
+            own = exp.get(key)
+            if isinstance(budget.get(key), dict) and (own is None or isinstance(own, dict)):
+                exp[key] = {**budget[key], **(own or {})}
+    return config
+
+
+def _budget_problems(config: dict) -> list[str]:
+    budgets = config.get("budgets") or {}
+    names = sorted(budgets) if isinstance(budgets, dict) else []
+    return [
+        f"experiments.{name}.budget: unknown budget {exp['budget']!r} (budgets: {', '.join(names) or 'none'})"
+        for name, exp in (config.get("experiments") or {}).items()
+        if isinstance(exp, dict) and "budget" in exp and exp["budget"] not in names
+    ]
+
+
+def prepare(config: dict) -> None:
+    """config as the workflow reads it, in place: checked (check_config, naming the bad key), budgets
+    expanded into experiments, and defaults filled in: the schema's, then TD3Config's protocol."""
     from snakemake.utils import validate
+
+    check_config(config)
+    expanded = with_budgets(config)
+    config.clear()
+    config.update(expanded)
+    validate(config, str(SCHEMA), set_default=True)
+    defaults = {f: td3core.config.FIELDS[f].default for f in PROTOCOL_FIELDS + MEASUREMENT_FIELDS}
+    for settings in config["scales"].values():
+        for f in PROTOCOL_FIELDS:
+            settings.setdefault(f, defaults[f])
+        for f in MEASUREMENT_FIELDS:
+            settings["measurement"].setdefault(f, defaults[f])
+
+
+def load_config(path: Path = CONFIG, scale: str | None = None, overrides: dict | None = None) -> dict:
+    """config.yaml checked, with budgets and defaults filled in (prepare: as the Snakefile sees it)."""
+    import yaml
 
     config = yaml.safe_load(Path(path).read_text()) or {}
     if overrides:
         config.update(overrides)
     if scale is not None:
         config["scale"] = scale
-    check_config(config)
-    validate(config, str(SCHEMA), set_default=True)
+    prepare(config)
     return config

@@ -5,11 +5,10 @@ std across seeds at that evaluation. With params.extended, also the IQM of per-s
 scores (mean of each seed's last 10 evaluations) with a 95% bootstrap CI (issue 7).
 """
 
-import sys
-
 import pandas as pd
 
 import comparison_tables
+import joblog
 import study_grid
 
 # The study's own Table 3 (Reacher-v2, 10 seeds x 0.5M steps), for comparison; OurDDPG absent.
@@ -47,7 +46,7 @@ def table3(ev: pd.DataFrame, extended: bool, study: bool = True) -> tuple[pd.Dat
 
 
 if __name__ == "__main__":
-    sys.stderr = open(snakemake.log[0], "w")  # noqa: F821 (snakemake script)
+    joblog.to_log(snakemake)  # noqa: F821 (snakemake script)
     ev = pd.read_csv(snakemake.input.evaluations)  # noqa: F821
     on_reacher = study_grid.task_of_path(snakemake.output.csv).startswith("Reacher-")  # noqa: F821
     numeric, show = table3(ev, snakemake.params.extended, study=on_reacher)  # noqa: F821

@@ -4,11 +4,10 @@ Read from the runs' run.json (flattened into <experiment>_runs.csv by aggregate_
 typed by hand: a preset or CLI change shows up here.
 """
 
-import sys
-
 import pandas as pd
 
 import comparison_tables
+import joblog
 
 # Display names for run.json config fields; fields not listed appear under their own name.
 LABELS = {
@@ -98,10 +97,10 @@ def table2(runs: pd.DataFrame) -> pd.DataFrame:
 
 
 if __name__ == "__main__":
-    sys.stderr = open(snakemake.log[0], "w")  # noqa: F821 (snakemake script)
+    joblog.to_log(snakemake)  # noqa: F821 (snakemake script)
     runs = pd.read_csv(snakemake.input.runs)  # noqa: F821
     t1, t2 = table1(runs), table2(runs)
-    t1.to_csv(snakemake.output.table1_csv, index=False)  # noqa: F821
-    comparison_tables.to_markdown(t1, snakemake.output.table1_md, float_format="{:g}")  # noqa: F821
-    t2.to_csv(snakemake.output.table2_csv, index=False)  # noqa: F821
-    comparison_tables.to_markdown(t2, snakemake.output.table2_md)  # noqa: F821
+    t1.to_csv(snakemake.output.table1_hyperparameters_csv, index=False)  # noqa: F821
+    comparison_tables.to_markdown(t1, snakemake.output.table1_hyperparameters_md, float_format="{:g}")  # noqa: F821
+    t2.to_csv(snakemake.output.table2_architecture_csv, index=False)  # noqa: F821
+    comparison_tables.to_markdown(t2, snakemake.output.table2_architecture_md)  # noqa: F821

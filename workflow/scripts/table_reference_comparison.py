@@ -9,15 +9,16 @@ import sys
 import pandas as pd
 
 import comparison_tables
+import joblog
 import references
 
-sys.stderr = open(snakemake.log[0], "w")  # noqa: F821 (snakemake script)
+joblog.to_log(snakemake)  # noqa: F821 (snakemake script)
 ev = pd.read_csv(snakemake.input.evaluations)  # noqa: F821
 refs = references.load_references(snakemake.input.references)  # noqa: F821
 table = comparison_tables.reference_comparison(
-    ev[["method", "seed", "step", "mean_return"]], refs, steps=tuple(snakemake.params.steps)
+    ev[["method", "seed", "step", "mean_return"]], refs, steps=tuple(snakemake.params.reference_steps)
 )  # noqa: F821
 table.to_csv(snakemake.output.csv, index=False)  # noqa: F821
 comparison_tables.to_markdown(table, snakemake.output.md)  # noqa: F821
 if table.empty:
-    print("no step of", snakemake.params.steps, "was reached by all seeds", file=sys.stderr)  # noqa: F821
+    print("no step of", snakemake.params.reference_steps, "was reached by all seeds", file=sys.stderr)  # noqa: F821

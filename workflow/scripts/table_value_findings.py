@@ -6,12 +6,11 @@ with Q1), bias_std, n_seeds, n_measured, n_overestimating, n_diverged. The markd
 mechanical verdict on each of the study's findings, with the numbers it rests on.
 """
 
-import sys
-
 import numpy as np
 import pandas as pd
 
 import comparison_tables
+import joblog
 import valuestats
 
 COLUMNS = [
@@ -136,7 +135,7 @@ def write(t: pd.DataFrame, csv: str, md: str, scale: str = ""):
 
 
 if __name__ == "__main__":
-    sys.stderr = open(snakemake.log[0], "w")  # noqa: F821 (snakemake script)
+    joblog.to_log(snakemake)  # noqa: F821 (snakemake script)
     i, o = snakemake.input, snakemake.output  # noqa: F821
     t = table([pd.read_csv(p) for p in i.values], [pd.read_csv(p) for p in i.runs])
     write(t, o.csv, o.md, snakemake.config.get("scale", ""))  # noqa: F821

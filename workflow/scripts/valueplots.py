@@ -7,8 +7,6 @@ step and, when values span orders of magnitude, the y axis becomes symlog.
 
 from __future__ import annotations
 
-import sys
-
 import numpy as np
 import pandas as pd
 
@@ -18,6 +16,7 @@ import matplotlib.pyplot as plt
 from matplotlib.lines import Line2D
 # isort: on
 
+import joblog
 import valuestats
 
 # Target update rates, slow to fast (light to dark would hide tau = 1; use distinct hues).
@@ -141,7 +140,7 @@ def save(fig, png: str, pdf: str | None = None):
 
 def figure_job(snakemake, make_figure):
     """A value figure's Snakemake job: its values and runs tables -> make_figure -> png, pdf."""
-    sys.stderr = open(snakemake.log[0], "w")  # the job's log  # noqa: SIM115
+    joblog.to_log(snakemake)
     make_figure(
         pd.read_csv(snakemake.input.values),
         pd.read_csv(snakemake.input.runs),

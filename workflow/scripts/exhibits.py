@@ -1,0 +1,225 @@
+"""The study's exhibits, one entry each: the one list from which the workflow generates each exhibit's
+rule (workflow/rules/exhibits.smk), `rule all` its targets, the report its captions and categories, and
+the tests their expected files.
+
+Adding an exhibit is one entry here and one script, workflow/scripts/<script>.py, that reads
+`snakemake.input.<kind>` (the tidy tables of `reads`) and writes `snakemake.output.<key>` (see
+`Exhibit.outputs`), plus one caption per report file in workflow/report/<stem>.rst. The shared modules a
+script imports are found by reading it (`shared_code`), so that changing one reruns exactly the
+exhibits that use it.
+"""
+
+from __future__ import annotations
+
+import ast
+from dataclasses import dataclass
+from pathlib import Path
+
+SCRIPTS = Path(__file__).resolve().parent
+KINDS = ("evaluations", "values", "runs")  # an experiment's tidy tables (aggregate_runs.py)
+
+
+@dataclass(frozen=True)
+class Exhibit:
+    name: str
+    """The rule's name (and its log's)."""
+    experiments: tuple[str, ...]
+    """The experiments it shows: it is built on a task where any of them is enabled."""
+    category: str
+    """The report's category of its files."""
+    figures: tuple[str, ...] = ()
+    """Figures it draws: results/figures/<name>.png (in the report) and .pdf each."""
+    tables: tuple[str, ...] = ()
+    """Tables it writes: results/tables/<name>.csv (in the report) and .md each; '<name>.csv' for the CSV alone."""
+    renders: tuple[str, ...] = ()
+    """Other files under results/figures, each in the report (Figure 1's images)."""
+    reads: tuple[str, ...] = ("evaluations",)
+    """The tidy tables of its experiment it reads (KINDS), each as the input of that name."""
+    combine: str = "one"
+    """Several experiments: 'first' enabled on the task is read, or 'all' of them, as lists."""
+    also: tuple[tuple[str, str], ...] = ()
+    """(prefix, experiment): another experiment's `reads` where enabled, as inputs <prefix>_<kind>."""
+    references: bool = False
+    """Whether it reads the task's published curves (input 'references')."""
+    params: tuple[tuple[str, object], ...] = ()
+    """Constant parameters of its script (name, value)."""
+    settings: tuple[str, ...] = ()
+    """Scale settings (config scales.<scale>.<key>) its script reads, as params of the same name."""
+    script: str = ""
+    """Its script, workflow/scripts/<script>.py (default: its name)."""
+    from_actors: bool = False
+    """Drawn from a trained actor, not from tidy tables: a rule of its own in exhibits.smk, and not built
+    from shipped tables (tables_from), which hold no actors."""
+
+    def files(self) -> list[tuple[str, str, str | None]]:
+        """(folder, file, caption stem or None) of every output; the report shows those with a caption."""
+        out = [("figures", f"{f}.{ext}", f if ext == "png" else None) for f in self.figures for ext in ("png", "pdf")]
+        for t in self.tables:
+            stem, _, only = t.partition(".")
+            caption = f"{stem}_table" if stem in self.figures else stem  # a figure's own table
+            for ext in (only,) if only else ("csv", "md"):
+                out.append(("tables", f"{stem}.{ext}", caption if ext == "csv" else None))
+        return out + [("figures", f, f.rsplit(".", 1)[0]) for f in self.renders]
+
+    def outputs(self) -> dict[str, tuple[str, str | None]]:
+        """Output key -> (path template of {envdir}, caption stem or None). A file's key is its extension
+        where the exhibit has one file of that extension (png, pdf, csv, md), else <stem>_<extension>."""
+        files = self.files()
+        exts = [f.rsplit(".", 1)[1] for _, f, _ in files]
+        out = {}
+        for (folder, f, caption), ext in zip(files, exts):
+            key = ext if exts.count(ext) == 1 else f.replace(".", "_")
+            out[key] = (f"results/{folder}/{{envdir}}{f}", caption)
+        return out
+
+    def script_path(self) -> Path:
+        return SCRIPTS / f"{self.script or self.name}.py"
+
+
+def shared_code(script: Path) -> list[str]:
+    """The workflow/scripts modules that a script imports, directly or through each other (sorted paths)."""
+    seen: set[Path] = set()
+    todo = [script]
+    while todo:
+        tree = ast.parse(todo.pop().read_text())
+        for node in ast.walk(tree):
+            names = [a.name for a in node.names] if isinstance(node, ast.Import) else []
+            if isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+                names = [node.module]
+            for name in names:
+                path = SCRIPTS / f"{name.split('.')[0]}.py"
+                if path.exists() and path != script and path not in seen:
+                    seen.add(path)
+                    todo.append(path)
+    return sorted(str(p) for p in seen)
+
+
+CURVES, TABLES, COMPARISONS, VALUES = "Learning curves", "Tables", "Comparisons", "Value estimates"
+VALUE_READS = ("values", "runs")
+
+
+def _curve_figure(name, experiment, title, algorithms):
+    """Figures 7-9: one script (fig_curves.py) with a title and the published algorithms overlaid."""
+    return Exhibit(
+        name,
+        (experiment,),
+        CURVES,
+        figures=(name,),
+        references=True,
+        params=(("title", title), ("reference_algorithms", list(algorithms))),
+        script="fig_curves",
+    )
+
+
+EXHIBITS = [
+    # Figure 1: the Reacher-v5 scene and a trained TD3 policy reaching its target.
+    Exhibit(
+        "fig1_render",
+        ("learning_curve",),
+        "Environment",
+        renders=("fig1_scene.png", "fig1_filmstrip.png", "fig1_reach.gif"),
+        from_actors=True,
+    ),
+    _curve_figure("fig7_learning_curve", "learning_curve", "Learning curve of TD3", ["td3"]),
+    _curve_figure("fig8_ablations", "ablations", "TD3 and its ablations", ["td3"]),
+    _curve_figure("fig9_ddpg", "ddpg_baseline", "TD3 against DDPG", ["td3", "ddpg"]),
+    Exhibit("fig6_policy_delay", ("policy_delay",), CURVES, figures=("fig6_policy_delay",), references=True),
+    Exhibit(
+        "table3_returns",
+        ("returns_table",),
+        TABLES,
+        tables=("table3_returns",),
+        params=(("extended", False),),
+    ),
+    Exhibit(
+        "table3_extended",
+        ("returns_table",),
+        TABLES,
+        tables=("table3_extended",),
+        params=(("extended", True),),
+        script="table3_returns",
+    ),
+    Exhibit(
+        "tables_hyperparameters",
+        ("returns_table",),
+        TABLES,
+        tables=("table1_hyperparameters", "table2_architecture"),
+        reads=("runs",),
+        script="table_hyperparameters",
+    ),
+    Exhibit(
+        "poi_pairwise",
+        ("returns_table",),
+        COMPARISONS,
+        figures=("poi_pairwise",),
+        tables=("poi_pairwise.csv",),
+        script="fig_poi_pairwise",
+    ),
+    # Table 3's runs where the task has them (every scale of the study), else TD3's learning curve.
+    Exhibit(
+        "reference_comparison",
+        ("returns_table", "learning_curve"),
+        COMPARISONS,
+        tables=("reference_comparison",),
+        combine="first",
+        references=True,
+        settings=("reference_steps",),
+        script="table_reference_comparison",
+    ),
+    Exhibit("fig3_overestimation", ("overestimation",), VALUES, figures=("fig3_overestimation",), reads=VALUE_READS),
+    Exhibit(
+        "fig4_target_fixed_policy",
+        ("target_fixed_policy",),
+        VALUES,
+        figures=("fig4_target_fixed_policy",),
+        reads=VALUE_READS,
+    ),
+    Exhibit(
+        "fig5_target_learned_policy",
+        ("target_learned_policy",),
+        VALUES,
+        figures=("fig5_target_learned_policy",),
+        reads=VALUE_READS,
+    ),
+    Exhibit(
+        "fig_delay_tau_grid",
+        ("delay_tau_grid",),
+        VALUES,
+        figures=("fig_delay_tau_grid",),
+        tables=("table_delay_tau_grid",),
+        reads=KINDS,
+    ),
+    # The three value experiments' findings, each where the task has it.
+    Exhibit(
+        "value_findings",
+        ("overestimation", "target_fixed_policy", "target_learned_policy"),
+        VALUES,
+        tables=("value_findings",),
+        reads=VALUE_READS,
+        combine="all",
+        script="table_value_findings",
+    ),
+    # Every Table 3 method's value error and what target smoothing's noise explains of it; policy_delay's
+    # other delays (d = 4) join it as td3-d4 where the task has them.
+    Exhibit(
+        "value_error_methods",
+        ("returns_table",),
+        VALUES,
+        figures=("fig_value_error_methods",),
+        tables=("table_value_error_methods",),
+        reads=VALUE_READS,
+        also=(("delay", "policy_delay"),),
+        script="fig_value_error_methods",
+    ),
+    Exhibit(
+        "smoothing_noise",
+        ("smoothing_noise",),
+        VALUES,
+        figures=("fig_smoothing_noise",),
+        tables=("table_smoothing_noise",),
+        reads=VALUE_READS,
+        script="fig_smoothing_noise",
+    ),
+]
+BY_NAME = {e.name: e for e in EXHIBITS}
+assert len(BY_NAME) == len(EXHIBITS), "two exhibits of one name"

@@ -184,6 +184,38 @@ def test_returns_table_and_pairwise_poi():
         comparison_tables.pairwise_poi(curves, reference_method="sac")
 
 
+def test_poi_over_steps_on_running_final_scores():
+    """TD3 climbs past a flat ablation: with running final scores over the last 2 evaluations its PoI is
+    0 while the mean is below the ablation's and 1 from step 3, where its CI leaves 0.5 for good; a step
+    that a seed has not reached is not compared."""
+    steps = [0, 1, 2, 3, 4]
+    td3 = curves_from([[t + 0.1 * s for t in steps] for s in range(4)], steps=steps).assign(method="td3")
+    flat = curves_from([[2.0] * 5 for _ in range(4)], steps=steps).assign(method="td3-cdq")
+    curves = pd.concat([td3, flat], ignore_index=True)
+    scores = comparison_tables.running_final_scores(curves, "td3", k=2)
+    assert scores[2].tolist() == pytest.approx([1.5, 1.6, 1.7, 1.8])  # mean of steps 1 and 2
+    assert scores[0].tolist() == pytest.approx([0.0, 0.1, 0.2, 0.3])  # one evaluation so far
+    poi = comparison_tables.poi_over_steps(curves, "td3", k=2, n_resamples=500)
+    assert poi["step"].tolist() == steps and poi["window"].tolist() == [1, 2, 2, 2, 2]
+    assert poi["poi"].tolist() == [0.0, 0.0, 0.0, 1.0, 1.0]
+    summary = comparison_tables.resolved_from(poi).iloc[0]
+    assert (summary["resolved_from"], summary["direction"], summary["final_step"]) == (3, "better", 4)
+    # A seed of the ablation stops at step 3: step 4 is not compared; unresolved at the end if it sways.
+    short = curves[~((curves.method == "td3-cdq") & (curves.seed == 3) & (curves.step == 4))]
+    assert comparison_tables.poi_over_steps(short, "td3", k=2, n_resamples=500)["step"].max() == 3
+    sways = poi.assign(lo=[0.1, 0.6, 0.2, 0.3, 0.3], hi=[0.9, 0.9, 0.8, 0.7, 0.7])
+    assert comparison_tables.resolved_from(sways).iloc[0]["direction"] == "unresolved"
+
+
+def test_poi_over_steps_ends_at_the_pairwise_poi():
+    curves = study(np.random.default_rng(1), {"td3": -4.0, "td3-cdq": -4.2, "td3-tps": -3.9})
+    over = comparison_tables.poi_over_steps(curves, n_resamples=1000)
+    last = over[over["step"] == over["step"].max()].reset_index(drop=True)
+    pairwise = comparison_tables.pairwise_poi(curves, n_resamples=1000)
+    cols = ["method_b", "poi", "lo", "hi"]
+    pd.testing.assert_frame_equal(last[cols], pairwise[cols])
+
+
 def test_reference_comparison_only_at_reached_steps():
     ours = pd.concat(
         [

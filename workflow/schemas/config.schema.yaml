@@ -14,7 +14,8 @@ $defs:
   per_scale_int:
     description: >
       an integer for each of the study's scales; locomotion (the study's experiments on other
-      tasks) is optional: an experiment runs at the locomotion scale only if it names it
+      tasks) and horizon (TD3 and its ablations trained longer) are optional: an experiment runs
+      at such a scale only if it names it
     type: object
     additionalProperties: false
     required: [paper, verify, quick, smoke]
@@ -24,6 +25,7 @@ $defs:
       quick: {type: integer, minimum: 1}
       smoke: {type: integer, minimum: 1}
       locomotion: {type: integer, minimum: 1}
+      horizon: {type: integer, minimum: 1}
   per_scale_period:
     description: >
       steps between value measurements, per scale; a scale not named measures at the run's last
@@ -36,6 +38,7 @@ $defs:
       quick: {type: integer, minimum: 1}
       smoke: {type: integer, minimum: 1}
       locomotion: {type: integer, minimum: 1}
+      horizon: {type: integer, minimum: 1}
   task_list:
     type: array
     minItems: 1
@@ -126,6 +129,7 @@ $defs:
               quick: {$ref: "#/$defs/task_list"}
               smoke: {$ref: "#/$defs/task_list"}
               locomotion: {$ref: "#/$defs/task_list"}
+              horizon: {$ref: "#/$defs/task_list"}
       tau:
         description: target update rates; "default" = the method's preset
         type: array
@@ -172,9 +176,9 @@ $defs:
 
 properties:
   scale:
-    description: scale preset, chosen with --config scale=paper|verify|quick|smoke|locomotion
+    description: scale preset, chosen with --config scale=paper|verify|quick|smoke|locomotion|horizon
     type: string
-    enum: [paper, verify, quick, smoke, locomotion]
+    enum: [paper, verify, quick, smoke, locomotion, horizon]
     default: paper
   tables_from:
     description: >
@@ -198,6 +202,7 @@ properties:
       quick: {$ref: "#/$defs/scale_settings", default: {}}
       smoke: {$ref: "#/$defs/scale_settings", default: {}}
       locomotion: {$ref: "#/$defs/scale_settings", default: {}}
+      horizon: {$ref: "#/$defs/scale_settings", default: {}}
   budgets:
     description: >
       the study's budgets, seeds and steps per scale, each shared by the experiments that name it

@@ -60,6 +60,14 @@ def returns_table(
     return pd.DataFrame(rows)
 
 
+def _others(curves: pd.DataFrame, reference_method: str) -> list:
+    """The methods compared with the reference (display order); an error if it is not in the curves."""
+    methods = _methods(curves)
+    if reference_method not in methods:
+        raise ValueError(f"reference method {reference_method!r} not in curves ({methods})")
+    return [m for m in methods if m != reference_method]
+
+
 def pairwise_poi(
     curves: pd.DataFrame,
     reference_method: str = "td3",
@@ -72,14 +80,10 @@ def pairwise_poi(
 
     Rows: method_a (the reference), method_b, poi = P(final_a > final_b), lo, hi, n_a, n_b.
     """
-    methods = _methods(curves)
-    if reference_method not in methods:
-        raise ValueError(f"reference method {reference_method!r} not in curves ({methods})")
+    others = _others(curves, reference_method)
     a = _final_scores(curves, reference_method, k)
     rows = []
-    for method in methods:
-        if method == reference_method:
-            continue
+    for method in others:
         b = _final_scores(curves, method, k)
         poi, lo, hi = studystats.poi_ci(a, b, confidence=confidence, n_resamples=n_resamples, seed=seed)
         rows.append(
@@ -94,6 +98,70 @@ def pairwise_poi(
             }
         )
     return pd.DataFrame(rows, columns=["method_a", "method_b", "poi", "lo", "hi", "n_a", "n_b"])
+
+
+def running_final_scores(curves: pd.DataFrame, method, k: int = 10) -> pd.DataFrame:
+    """Each seed's final score as training goes: at every evaluation step, the mean of its last k
+    evaluations up to that step (fewer at the start, where it has fewer). Seeds x steps, NaN where
+    a seed has not reached the step."""
+    c = curves[curves["method"] == method]
+    wide = c.pivot_table(index="seed", columns="step", values="mean_return", aggfunc="mean").sort_index(axis=1)
+    # A rolling mean along each seed's own evaluations (NaN after its last one stays NaN).
+    return wide.T.rolling(k, min_periods=1).mean().T.where(wide.notna())
+
+
+def poi_over_steps(curves: pd.DataFrame, reference_method: str = "td3", k: int = 10, **ci) -> pd.DataFrame:
+    """PoI of ``reference_method`` over each other method at every evaluation step that all seeds of
+    both reached, on running final scores (running_final_scores): the PoI the study's final score
+    would give had training stopped there. ``ci``: studystats.poi_ci's confidence, n_resamples, seed.
+
+    Rows: method_a, method_b, step, poi, lo, hi (bootstrap CI over seeds of both, as pairwise_poi's: at
+    the last step they are its numbers), window (evaluations averaged), n_a, n_b.
+    """
+    others = _others(curves, reference_method)
+    a = running_final_scores(curves, reference_method, k)
+    counts = curves[curves["method"] == reference_method].groupby("step")["seed"].nunique()
+    rows = []
+    for method in others:
+        b = running_final_scores(curves, method, k)
+        for step in (s for s in a.columns if s in b.columns):
+            sa, sb = a[step].dropna().to_numpy(float), b[step].dropna().to_numpy(float)
+            if len(sa) < len(a) or len(sb) < len(b):
+                continue  # a seed has not reached this step: compare where all have
+            poi, lo, hi = studystats.poi_ci(sa, sb, **ci)
+            window = int(min(k, (counts.index <= step).sum()))
+            rows.append([reference_method, method, int(step), poi, lo, hi, window, len(sa), len(sb)])
+    columns = ["method_a", "method_b", "step", "poi", "lo", "hi", "window", "n_a", "n_b"]
+    return pd.DataFrame(rows, columns=columns)
+
+
+def resolved_from(poi: pd.DataFrame) -> pd.DataFrame:
+    """Per other method: its PoI at the last step, and the first step from which the CI excludes 0.5
+    at every later step (NaN: not resolved at the end), with the direction it resolved in."""
+    rows = []
+    for method, t in poi.groupby("method_b", sort=False):
+        t = t.sort_values("step")
+        above, below = (t["lo"] > 0.5).to_numpy(), (t["hi"] < 0.5).to_numpy()
+        last = t.iloc[-1]
+        side = above if above[-1] else below if below[-1] else None
+        start = np.nan
+        if side is not None:
+            run = len(side) - np.argmin(side[::-1]) if not side.all() else 0
+            start = int(t["step"].iloc[run])
+        direction = "better" if above[-1] else "worse" if below[-1] else "unresolved"
+        rows.append(
+            {
+                "method_a": last["method_a"],
+                "method_b": method,
+                "final_step": int(last["step"]),
+                "poi": last["poi"],
+                "lo": last["lo"],
+                "hi": last["hi"],
+                "resolved_from": start,
+                "direction": direction,
+            }
+        )
+    return pd.DataFrame(rows)
 
 
 def _at_step(curves: pd.DataFrame, step: int):

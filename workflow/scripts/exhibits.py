@@ -124,18 +124,21 @@ EXHIBITS = [
     _curve_figure("fig8_ablations", "ablations", "TD3 and its ablations", ["td3"]),
     _curve_figure("fig9_ddpg", "ddpg_baseline", "TD3 against DDPG", ["td3", "ddpg"]),
     Exhibit("fig6_policy_delay", ("policy_delay",), CURVES, figures=("fig6_policy_delay",), references=True),
+    # Table 3 of every method where the scale has them, else of TD3 and its ablations (the horizon scale).
     Exhibit(
         "table3_returns",
-        ("returns_table",),
+        ("returns_table", "ablations"),
         TABLES,
         tables=("table3_returns",),
+        combine="first",
         params=(("extended", False),),
     ),
     Exhibit(
         "table3_extended",
-        ("returns_table",),
+        ("returns_table", "ablations"),
         TABLES,
         tables=("table3_extended",),
+        combine="first",
         params=(("extended", True),),
         script="table3_returns",
     ),
@@ -155,10 +158,20 @@ EXHIBITS = [
         tables=("poi_pairwise.csv",),
         script="fig_poi_pairwise",
     ),
-    # Table 3's runs where the task has them (every scale of the study), else TD3's learning curve.
+    # Does TD3 pull away from its ablations as training goes, and from when? PoI at every evaluation step.
+    Exhibit(
+        "poi_steps",
+        ("ablations",),
+        COMPARISONS,
+        figures=("fig_poi_steps",),
+        tables=("table_poi_steps",),
+        script="fig_poi_steps",
+    ),
+    # Table 3's runs where the task has them (every scale of the study), else TD3's learning curve, else
+    # TD3's among its ablations (the horizon scale).
     Exhibit(
         "reference_comparison",
-        ("returns_table", "learning_curve"),
+        ("returns_table", "learning_curve", "ablations"),
         COMPARISONS,
         tables=("reference_comparison",),
         combine="first",

@@ -20,6 +20,8 @@ import sys
 from dataclasses import dataclass
 from pathlib import Path
 
+import yaml
+
 REPO = Path(__file__).resolve().parents[2]
 if str(REPO) not in sys.path:  # td3core from this checkout, also when it is not installed
     sys.path.insert(0, str(REPO))
@@ -27,6 +29,8 @@ import td3core.config  # noqa: E402
 
 SCHEMA = REPO / "workflow" / "schemas" / "config.schema.yaml"
 CONFIG = REPO / "config.yaml"
+# The scales, as the schema's `scale` enum names them (written there once).
+SCALES = tuple(yaml.safe_load(SCHEMA.read_text())["properties"]["scale"]["enum"])
 
 # The study's methods, in display and naming order: td3core.config.METHODS is the one registry.
 METHOD_ORDER = tuple(td3core.config.METHODS)
@@ -34,7 +38,6 @@ METHOD_ORDER = tuple(td3core.config.METHODS)
 # dimension (results/runs/td3/..., results/figures/fig7_learning_curve.png); any other task's
 # live one folder down (results/runs/Hopper-v5/td3/..., results/figures/Hopper-v5/...).
 DEFAULT_ENV = td3core.config.FIELDS["env_id"].default
-SCALES = ("paper", "verify", "quick", "smoke", "locomotion")
 # Preset keys that label a run rather than change what it computes.
 LABEL_KEYS = {"method", "seed"}
 # The files a finished run writes (docs/run-contract.md); never the checkpoint.

@@ -150,8 +150,9 @@ experiments:
     envs: {locomotion: [Walker2d-v5]}   # the TD3 paper's Figure 3 (left)
     seeds: {paper: 3, verify: 2, quick: 2, smoke: 1, locomotion: 2}
     # locomotion: the fixed actor acts from step 0; the critic learns after the 25,000 start steps
-    steps: {paper: 500000, verify: 20000, quick: 20000, smoke: 1000, locomotion: 50000}
-    measure_every: {paper: 10000, verify: 10000, quick: 5000, smoke: 500, locomotion: 25000}
+    # verify: 40k measured every 5k, to see whether each tau's estimate settles at the true value
+    steps: {paper: 500000, verify: 40000, quick: 20000, smoke: 1000, locomotion: 50000}
+    measure_every: {paper: 10000, verify: 5000, quick: 5000, smoke: 500, locomotion: 25000}
   target_learned_policy:     # Fig 5: DDPG-style learner with tau in {1, 0.1, 0.01}
     methods: [ourddpg]
     tau: [1, 0.1, 0.01]

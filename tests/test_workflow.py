@@ -527,7 +527,7 @@ def test_verify_dry_run_plans_ten_seeds_of_every_table3_method(tmp_path):
     assert {c: n for c, n in seeds.items() if n == 10} == {f"results/runs/{c}/steps30000": 10 for c in ten}
     # Reduced seeds: target networks with a learned (3) and a fixed policy (2), the d x tau grid (1).
     learned = {f"results/runs/ourddpg/tau{t}_d1/steps20000": 3 for t in ("1", "0.1", "0.01")}
-    fixed = {f"results/runs/fixed-td3/tau{t}_d2/steps20000": 2 for t in ("1", "0.1", "0.01", "0.005")}
+    fixed = {f"results/runs/fixed-td3/tau{t}_d2/steps40000": 2 for t in ("1", "0.1", "0.01", "0.005")}
     grid = {
         f"results/runs/td3/tau{t}_d{d}/steps10000": 1 for t in ("0.001", "0.005", "0.01", "0.1") for d in (1, 2, 4, 8)
     }

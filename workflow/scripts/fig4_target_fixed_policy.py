@@ -4,12 +4,16 @@ The actor is the final actor of a finished TD3 run (experiment actor_from, same 
 changes, so every tau of a seed collects the same transitions and measures the same pairs: the
 true value is one reference (black, pooled over tau) and the curves differ only by tau.
 Panel a: average estimate min(Q1, Q2) over value_states replay pairs per tau, with the
-true value; panel b: estimate - true value on the identical pairs. Mean over seeds, 95% band.
+true value, and at the last step the value of the policy acting with target smoothing's noise
+(the smoothed target's fixed point, a star); panel b: estimate - true value on the identical
+pairs. Mean over seeds, 95% band.
 """
 
+import numpy as np
 import pandas as pd
 
 import valueplots as vp
+import valuestats
 
 
 def make_figure(values: pd.DataFrame, runs: pd.DataFrame, png: str, pdf: str | None = None):
@@ -26,6 +30,15 @@ def make_figure(values: pd.DataFrame, runs: pd.DataFrame, png: str, pdf: str | N
     pooled["kind"] = "true_value"
     b = vp.kind_band(ax, pooled, "true_value", "true value of the fixed policy", "black", ls="--")
     seen.append(b["mean"] if b is not None else [])
+    # Where TD3's target leads a critic: the value of the policy acting with target smoothing's
+    # noise (the smoothed Bellman target's fixed point), measured at the last step.
+    smoothed = values[values["kind"] == valuestats.SMOOTHED].groupby(["seed", "step"], as_index=False)["value"].mean()
+    if len(smoothed):
+        s = valuestats.band(smoothed.assign(kind=valuestats.SMOOTHED), valuestats.SMOOTHED)
+        err = np.nan_to_num([s["mean"] - s["lo"], s["hi"] - s["mean"]])  # no CI from one seed
+        label = f"value with target smoothing's noise (n={int(s['n_seeds'].max())})"
+        ax.errorbar(s["step"], s["mean"], yerr=err, fmt="*", color="black", ms=9, capsize=3, label=label)
+        seen.append(s["mean"])
     vp.finish_value_pair(fig, ax, bx, seen, runs, png, pdf, n_div, divergence_in_both=False)
 
 

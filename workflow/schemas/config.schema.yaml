@@ -96,7 +96,7 @@ $defs:
       kind:
         description: >
           train: ordinary training runs (workflow/rules/train.smk);
-          fixed_policy: critic-only runs on the final actor of `actor_from` (workflow/rules/values.smk)
+          fixed_policy: critic-only runs on the final actor of `actor_from` (trained as groups of their own, workflow/rules/train.smk)
         type: string
         enum: [train, fixed_policy]
         default: train

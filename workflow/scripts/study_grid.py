@@ -272,7 +272,7 @@ def experiment_members(config: dict, name: str, presets: dict, scale: str | None
     for env in experiment_envs(config, name, scale):
         task_presets = presets if env == DEFAULT_ENV else load_presets(env)
         fixed = exp.get("kind", "train") == "fixed_policy"
-        # Critic-only runs (workflow/rules/values.smk) get their own folder; the fixed actor is the
+        # Critic-only runs (fixed-<method>) get their own folder; the fixed actor is the
         # source experiment's first method's run with the same seed.
         src = experiment_members(config, exp["actor_from"], presets, scale) if fixed else []
         for method in exp["methods"]:

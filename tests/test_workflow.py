@@ -838,10 +838,12 @@ def test_deleting_one_run_retrains_that_run_alone(smoke, presets):
     _, out = snakemake("-n", *smoke_config(smoke), workdir=smoke)
     rules = planned_rules(out)
     assert train_jobs(rules) == {group.rule_name: 1}, out
-    # td3-cdq is in the ablations and the returns table (and its value error exhibit), nowhere else.
+    # td3-cdq is in the ablations (Figure 8, PoI against steps) and the returns table (and its value
+    # error exhibit), nowhere else.
     assert {r: n for r, n in rules.items() if not r.startswith("train_")} == {
         "aggregate": 2,
         "fig8_ablations": 1,
+        "poi_steps": 1,
         "table3_returns": 1,
         "table3_extended": 1,
         "poi_pairwise": 1,

@@ -176,11 +176,11 @@ def train_params(group):
 
 
 def exhibit_inputs(ex, env):
-    """An exhibit's tidy tables on task env (exhibits.Exhibit: reads, combine, also) and published curves."""
+    """An exhibit's tidy tables on task env (exhibits.Exhibit: reads, read_all, also) and published curves."""
     shown = [e for e in ex.experiments if enabled(e, env)]
-    if ex.combine == "all":
+    if ex.read_all:
         inputs = {kind: [tables(e, env)[kind] for e in shown] for kind in ex.reads}
-    else:  # 'one' or 'first': the first experiment the task has
+    else:  # the first of its experiments that the task has
         inputs = {kind: tables(shown[0], env)[kind] for kind in ex.reads}
     for prefix, other in ex.also:
         if enabled(other, env):

@@ -120,7 +120,6 @@ def poi_over_steps(curves: pd.DataFrame, reference_method: str = "td3", k: int =
     """
     others = _others(curves, reference_method)
     a = running_final_scores(curves, reference_method, k)
-    counts = curves[curves["method"] == reference_method].groupby("step")["seed"].nunique()
     rows = []
     for method in others:
         b = running_final_scores(curves, method, k)
@@ -129,7 +128,7 @@ def poi_over_steps(curves: pd.DataFrame, reference_method: str = "td3", k: int =
             if len(sa) < len(a) or len(sb) < len(b):
                 continue  # a seed has not reached this step: compare where all have
             poi, lo, hi = studystats.poi_ci(sa, sb, **ci)
-            window = int(min(k, (counts.index <= step).sum()))
+            window = int(min(k, (a.columns <= step).sum()))  # the reference's evaluations so far
             rows.append([reference_method, method, int(step), poi, lo, hi, window, len(sa), len(sb)])
     columns = ["method_a", "method_b", "step", "poi", "lo", "hi", "window", "n_a", "n_b"]
     return pd.DataFrame(rows, columns=columns)

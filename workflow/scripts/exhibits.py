@@ -35,8 +35,8 @@ class Exhibit:
     """Other files under results/figures, each in the report (Figure 1's images)."""
     reads: tuple[str, ...] = ("evaluations",)
     """The tidy tables of its experiment it reads (KINDS), each as the input of that name."""
-    combine: str = "one"
-    """Several experiments: 'first' enabled on the task is read, or 'all' of them, as lists."""
+    read_all: bool = False
+    """Of several experiments, read every one enabled on the task (inputs as lists), not only the first."""
     also: tuple[tuple[str, str], ...] = ()
     """(prefix, experiment): another experiment's `reads` where enabled, as inputs <prefix>_<kind>."""
     references: bool = False
@@ -111,6 +111,11 @@ def _curve_figure(name, experiment, title, algorithms):
     )
 
 
+def _value_figure(name, experiment):
+    """Figures 3-5: one experiment's value tables, drawn by the script named after the figure."""
+    return Exhibit(name, (experiment,), VALUES, figures=(name,), reads=VALUE_READS)
+
+
 EXHIBITS = [
     # Figure 1: the Reacher-v5 scene and a trained TD3 policy reaching its target.
     Exhibit(
@@ -130,7 +135,6 @@ EXHIBITS = [
         ("returns_table", "ablations"),
         TABLES,
         tables=("table3_returns",),
-        combine="first",
         params=(("extended", False),),
     ),
     Exhibit(
@@ -138,7 +142,6 @@ EXHIBITS = [
         ("returns_table", "ablations"),
         TABLES,
         tables=("table3_extended",),
-        combine="first",
         params=(("extended", True),),
         script="table3_returns",
     ),
@@ -174,26 +177,13 @@ EXHIBITS = [
         ("returns_table", "learning_curve", "ablations"),
         COMPARISONS,
         tables=("reference_comparison",),
-        combine="first",
         references=True,
         settings=("reference_steps",),
         script="table_reference_comparison",
     ),
-    Exhibit("fig3_overestimation", ("overestimation",), VALUES, figures=("fig3_overestimation",), reads=VALUE_READS),
-    Exhibit(
-        "fig4_target_fixed_policy",
-        ("target_fixed_policy",),
-        VALUES,
-        figures=("fig4_target_fixed_policy",),
-        reads=VALUE_READS,
-    ),
-    Exhibit(
-        "fig5_target_learned_policy",
-        ("target_learned_policy",),
-        VALUES,
-        figures=("fig5_target_learned_policy",),
-        reads=VALUE_READS,
-    ),
+    _value_figure("fig3_overestimation", "overestimation"),
+    _value_figure("fig4_target_fixed_policy", "target_fixed_policy"),
+    _value_figure("fig5_target_learned_policy", "target_learned_policy"),
     Exhibit(
         "fig_delay_tau_grid",
         ("delay_tau_grid",),
@@ -209,7 +199,7 @@ EXHIBITS = [
         VALUES,
         tables=("value_findings",),
         reads=VALUE_READS,
-        combine="all",
+        read_all=True,
         script="table_value_findings",
     ),
     # Every Table 3 method's value error and what target smoothing's noise explains of it; policy_delay's

@@ -16,6 +16,13 @@ import valueplots as vp
 import valuestats
 
 
+def pooled(values: pd.DataFrame, kind: str) -> pd.DataFrame:
+    """A policy value per seed and step, pooled over tau: per seed the transitions and measured pairs
+    are the same for every tau, so the fixed policy's values are too."""
+    p = values[values["kind"] == kind].groupby(["seed", "step"], as_index=False)["value"].mean()
+    return p.assign(kind=kind)
+
+
 def make_figure(values: pd.DataFrame, runs: pd.DataFrame, png: str, pdf: str | None = None):
     fig, (ax, bx), cells = vp.per_tau(values, runs, "fixed")
     n_div, seen = 0, []
@@ -24,17 +31,16 @@ def make_figure(values: pd.DataFrame, runs: pd.DataFrame, png: str, pdf: str | N
         seen.append(b["mean"] if b is not None else [])
         vp.bias_band(bx, v, vp.tau_label(tau), vp.tau_color(tau))
         n_div += vp.mark_divergence(ax, v, r, "estimate_min", vp.tau_color(tau))
-    # One reference: the fixed policy's true value (seeds' runs pooled over tau; per seed the
-    # transitions and measured pairs are the same for every tau).
-    pooled = values[values["kind"] == "true_value"].groupby(["seed", "step"], as_index=False)["value"].mean()
-    pooled["kind"] = "true_value"
-    b = vp.kind_band(ax, pooled, "true_value", "true value of the fixed policy", "black", ls="--")
+    # One reference: the fixed policy's true value.
+    b = vp.kind_band(
+        ax, pooled(values, valuestats.TRUE), valuestats.TRUE, "true value of the fixed policy", "black", ls="--"
+    )
     seen.append(b["mean"] if b is not None else [])
     # Where TD3's target leads a critic: the value of the policy acting with target smoothing's
     # noise (the smoothed Bellman target's fixed point), measured at the last step.
-    smoothed = values[values["kind"] == valuestats.SMOOTHED].groupby(["seed", "step"], as_index=False)["value"].mean()
+    smoothed = pooled(values, valuestats.SMOOTHED)
     if len(smoothed):
-        s = valuestats.band(smoothed.assign(kind=valuestats.SMOOTHED), valuestats.SMOOTHED)
+        s = valuestats.band(smoothed, valuestats.SMOOTHED)
         err = np.nan_to_num([s["mean"] - s["lo"], s["hi"] - s["mean"]])  # no CI from one seed
         label = f"value with target smoothing's noise (n={int(s['n_seeds'].max())})"
         ax.errorbar(s["step"], s["mean"], yerr=err, fmt="*", color="black", ms=9, capsize=3, label=label)

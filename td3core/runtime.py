@@ -43,9 +43,13 @@ class CpuKind:
     amx: bool  # AMX tiles (bf16 products at several times the vector rate)
     avx512_bf16: bool  # bf16 dot-product instructions; without them bf16 products are emulated
 
+    @property
+    def matrix_engine(self) -> str:
+        """What multiplies bf16 here: AMX tiles, avx512_bf16's dot products, or nothing (emulated)."""
+        return "AMX" if self.amx else "avx512_bf16, no AMX" if self.avx512_bf16 else "no bf16 instructions"
+
     def __str__(self) -> str:
-        engines = "AMX" if self.amx else "avx512_bf16, no AMX" if self.avx512_bf16 else "no bf16 instructions"
-        return f"{self.model} ({self.capability}; {engines})"
+        return f"{self.model} ({self.capability}; {self.matrix_engine})"
 
 
 @cache
@@ -65,6 +69,13 @@ def cpu_kind() -> CpuKind:
         amx=bool(torch.cpu._is_amx_tile_supported()),
         avx512_bf16=bool(torch.cpu._is_avx512_bf16_supported()),
     )
+
+
+def machine(device: torch.device) -> str:
+    """What computes a run's numbers: the CPU kind, or the GPU (results are reproducible per machine)."""
+    if device.type == "cuda":
+        return f"CUDA {torch.cuda.get_device_name(device)}"
+    return str(cpu_kind())
 
 
 def choose_precision(device: torch.device, cpu: CpuKind | None = None) -> tuple[str, str]:

@@ -27,7 +27,7 @@ from td3core import checkpoint as ckpt
 from td3core.agent import TD3Agent
 from td3core.config import SCHEDULE_FIELDS, TD3Config, measurement_due, seed_spec
 from td3core.group import Group, History
-from td3core.runtime import choose_precision, cpu_kind, resolve_device
+from td3core.runtime import choose_precision, cpu_kind, machine, resolve_device
 
 CHECKPOINT_FORMAT = 2
 # Hyper-parameters that may differ between a checkpoint and the command that resumes it: they
@@ -118,7 +118,7 @@ def config_differences(saved: dict, cfg: TD3Config, ignore=RESUMABLE_CHANGES) ->
     return [f"{k} (saved {saved.get(k)!r}, now {now[k]!r})" for k in now if k not in ignore and saved.get(k) != now[k]]
 
 
-def save_checkpoint(path: Path, group: Group, opts: RunOptions, elapsed_s: float) -> None:
+def save_checkpoint(path: Path, group: Group, opts: RunOptions, elapsed_s: float, trained_on: list[dict]) -> None:
     """Everything a killed group needs to go on as if uninterrupted (load_checkpoint reads it back)."""
     ckpt.save_torch(
         path,
@@ -128,8 +128,29 @@ def save_checkpoint(path: Path, group: Group, opts: RunOptions, elapsed_s: float
             "group": group.state_dict(),
             "fixed_actor": str(opts.fixed_actor) if opts.fixed_actor else None,
             "elapsed_s": elapsed_s,
+            "trained_on": trained_on,
         },
     )
+
+
+def machines_so_far(state: dict | None, here: str, step: int, log) -> list[dict]:
+    """The machines a group has trained on, each with the step and the group's elapsed seconds at
+    which it took over: `here` appended when it differs from the last. Numbers are reproducible per
+    machine only, so a group resumed on another one says so (its later steps match neither
+    machine's uninterrupted run)."""
+    if state is None:
+        return [{"machine": here, "from_step": 0, "from_seconds": 0.0}]
+    # Checkpoints written before machines were recorded (same format otherwise) say nothing.
+    before = state.get("trained_on") or [{"machine": None, "from_step": 0, "from_seconds": 0.0}]
+    if before[-1]["machine"] == here:
+        return before
+    wrote = before[-1]["machine"] or "a machine the checkpoint does not record"
+    log(
+        f"WARNING: resuming at step {step} on {here}; the checkpoint was written on {wrote}. From here"
+        " on this run's numbers are not those an uninterrupted run on either machine gives (run.json"
+        " records both: trained_on)"
+    )
+    return [*before, {"machine": here, "from_step": step, "from_seconds": float(state["elapsed_s"])}]
 
 
 def load_checkpoint(path: Path, cfg: TD3Config, seeds: list[int], opts: RunOptions, log) -> dict | None:
@@ -246,7 +267,12 @@ def train(cfg: TD3Config, seeds: list[int], opts: RunOptions, log: Callable[[str
         group.load_state_dict(state["group"])
         timer, resumed_from = Timer(float(state["elapsed_s"])), group.step
         log(f"resumed from {path} at step {group.step}")
-    provenance = {"precision_choice": precision_choice, "group_seeds": group_seeds, "resumed_from": resumed_from}
+    provenance = {
+        "precision_choice": precision_choice,
+        "group_seeds": group_seeds,
+        "resumed_from": resumed_from,
+        "trained_on": machines_so_far(state, machine(device), group.step, log),
+    }
     return Trainer(group, opts, timer, log, checkpoint=path, **provenance).run()
 
 
@@ -283,7 +309,7 @@ class Trainer:
         self.path = checkpoint
         # For run.json: why this precision, the seeds the command asked for, the step it resumed from.
         self.precision_choice, self.group_seeds = provenance["precision_choice"], provenance["group_seeds"]
-        self.resumed_from = provenance["resumed_from"]
+        self.resumed_from, self.trained_on = provenance["resumed_from"], provenance["trained_on"]
         self.start_step = group.step
         self.infos: dict[int, dict] = {}
         self.meter = None
@@ -327,7 +353,7 @@ class Trainer:
     def save_checkpoint(self) -> None:
         if self.live:  # what the view shows up to the checkpoint survives a kill, as the checkpoint does
             self.live.flush()
-        save_checkpoint(self.path, self.group, self.opts, self.timer.elapsed())
+        save_checkpoint(self.path, self.group, self.opts, self.timer.elapsed(), self.trained_on)
 
     def act_store_update(self) -> None:
         """One environment step of every member, and the update when it was a learning step."""
@@ -439,6 +465,8 @@ def run_info(trainer: Trainer, k: int) -> dict:
         "precision": cfg.precision,
         "precision_choice": trainer.precision_choice,
         "cpu": str(cpu_kind()),
+        # Each machine that trained it and the step it took over from (one entry unless resumed elsewhere).
+        "trained_on": trainer.trained_on,
         "fixed_actor": str(opts.member_fixed_actor(seed)) if opts.fixed_actor else None,
         # What the fixed actor held: a run whose actor file has changed since is stale.
         "fixed_actor_sha256": file_sha256(opts.member_fixed_actor(seed)) if opts.fixed_actor else None,

@@ -2,6 +2,7 @@
 
 import json
 
+import pandas as pd
 import pytest
 import torch
 from test_train import _partial_checkpoint
@@ -95,3 +96,46 @@ def test_a_resumed_auto_run_keeps_its_checkpoints_precision(tmp_path):
     p = cli(out, "--total-steps", "600", "--checkpoint-every", "300", "--precision", "auto")
     assert "resumed from" in p.stdout and "precision bf16 (auto: the checkpoint's)" in p.stdout
     assert json.loads((out / "run.json").read_text())["precision"] == "bf16"
+
+
+def test_a_run_resumed_on_another_machine_says_so_and_records_both(tmp_path, monkeypatch):
+    """Numbers are reproducible per machine: a checkpoint resumed on another CPU kind warns, and
+    run.json's trained_on (and the shipped provenance, machine by machine) holds both machines."""
+    import aggregate_runs
+    import ship_results
+
+    out = _partial_checkpoint(tmp_path)  # written on this machine, stopped at step 300
+    here, there = str(cpu_kind()), str(KINDS["avx2 only"])
+    monkeypatch.setattr(train_module, "machine", lambda device: there)
+    cfg = resolve("td3", {"hidden": "32,32", "batch_size": 32, "start_steps": 200, "eval_every": 500})
+    cfg = resolve("td3", {**cfg.to_dict(), "eval_episodes": 2, "total_steps": 600, "checkpoint_every": 300})
+    lines = []
+    (info,) = train(cfg, [0], RunOptions(out=out), log=lines.append)
+    (warning,) = [line for line in lines if line.startswith("WARNING")]
+    assert f"resuming at step 300 on {there}" in warning and f"written on {here}" in warning
+    first, second = info["trained_on"]
+    assert first == {"machine": here, "from_step": 0, "from_seconds": 0.0}
+    assert second["machine"] == there and second["from_step"] == 300
+    assert 0 < second["from_seconds"] < info["total_seconds"]
+
+    tables = tmp_path / "tables"
+    tables.mkdir()
+    row = {**aggregate_runs.flatten_run_json(info), "run_dir": str(out)}
+    pd.DataFrame([row]).to_csv(tables / "ablations_runs.csv", index=False)
+    machines = {m["machine"]: m for m in ship_results.trained_on(tables)}
+    assert machines.keys() == {here, there}
+    assert (machines[here]["resumed_here"], machines[there]["resumed_here"]) == (0, 1)
+    assert machines[here]["runs"] == machines[there]["runs"] == 1
+    hours = machines[here]["core_hours"] + machines[there]["core_hours"]
+    assert hours == pytest.approx(ship_results.cost(tables)["core_hours"], abs=0.011)
+    assert machines[there]["precision"] == [info["precision"]]
+
+
+def test_a_run_resumed_on_its_own_machine_has_one_machine():
+    state = {"trained_on": [{"machine": "A", "from_step": 0, "from_seconds": 0.0}], "elapsed_s": 5.0}
+    lines = []
+    assert train_module.machines_so_far(state, "A", 300, lines.append) == state["trained_on"] and not lines
+    # A checkpoint from before the record: the earlier steps' machine is unknown, and the log says so.
+    (old, new) = train_module.machines_so_far({"elapsed_s": 5.0}, "A", 300, lines.append)
+    assert old["machine"] is None and new == {"machine": "A", "from_step": 300, "from_seconds": 5.0}
+    assert "does not record" in lines[0]

@@ -76,12 +76,17 @@ def test_provenance_agrees_with_the_shipped_runs(scale):
     assert ship_results.cost(shipped / "tables") == {k: info[k] for k in ship_results.cost(shipped / "tables")}
     runs = pd.concat([pd.read_csv(p) for p in (shipped / "tables").glob("**/*_runs.csv")]).drop_duplicates("run_dir")
     assert info["runs"] == len(runs) == SHIPPED_RUNS[scale]  # every run of the scale
+    # The machines the runs record (ships since run.json's trained_on): what their tables say.
+    if "trained_on" in info:
+        assert info["machine"]["matrix_engine"] and info["trained_on"] == ship_results.trained_on(shipped / "tables")
     # Experiments retrained later (ship_results --retrained): their runs' own cost, machine and commit.
     for entry in info.get("retrained", []):
         assert entry["wall_seconds"] > 0 and entry["machine"]["cpu"] and len(entry["commit"]) >= 40
         assert ship_results.cost(shipped / "tables", entry["experiments"]) == {
             k: entry[k] for k in ship_results.cost(shipped / "tables")
         }
+        if "trained_on" in entry:
+            assert entry["trained_on"] == ship_results.trained_on(shipped / "tables", entry["experiments"])
 
 
 def test_ship_copies_exhibits_and_tables_but_no_run_files(tmp_path):

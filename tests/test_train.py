@@ -58,6 +58,7 @@ def test_killed_run_resumes_to_the_same_evaluations(tmp_path):
     assert "resumed from" in p.stdout
     info = json.loads((out / "run.json").read_text())
     assert info["resumed_from"] in (500, 1000, 1500, 2000)
+    assert [m["machine"] for m in info["trained_on"]] == [info["cpu"]]  # resumed where it started
     for name in ("evaluations.csv", "values.csv"):
         assert (out / name).read_bytes() == (tmp_path / "whole" / name).read_bytes(), name
     for name in ("actor.pt", "critic.pt"):

@@ -27,6 +27,8 @@ def flatten_run_json(info: dict) -> dict:
             for k, v in value.items():
                 # Lists as "256,256"; an empty one (measure_every of a run measured at its end only) as "none".
                 row[f"{key}.{k}"] = (",".join(map(str, v)) or "none") if isinstance(v, (list, tuple)) else v
+        elif isinstance(value, list):  # trained_on: a list of records, kept whole as JSON
+            row[key] = json.dumps(value)
         else:
             row[key] = value
     return row

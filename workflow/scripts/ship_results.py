@@ -5,8 +5,11 @@
 Ships every figure as PNG (PDFs and Figure 1's GIF are left out: they only repeat the PNGs),
 every table as Markdown and CSV, and the tidy per-experiment tables that rebuild them all
 (snakemake --config tables_from=DEST/tables). Run folders, weights and checkpoints are never
-copied. DEST/provenance.json records the commit, the machine and the cost: core-hours from the
-runs' own run.json (a group's K members share one process, so each counts total_seconds / K).
+copied. DEST/provenance.json records the commit, the machine (CPU kind and matrix engine) and the
+cost: core-hours from the runs' own run.json (a group's K members share one process, so each
+counts total_seconds / K), and, where the runs record it, `trained_on`: the machines that trained
+them, with their runs, precision and core-hours (a scale trained over several sessions, or resumed
+on another machine, says so there).
 
 Some experiments retrained, the rest as shipped (--retrained EXP,...): RESULTS holds exhibits built
 from DEST's tables with those experiments' tables replaced (snakemake --config tables_from=...).
@@ -28,14 +31,53 @@ import pandas as pd
 TIDY = ("_evaluations.csv", "_values.csv", "_runs.csv")  # an experiment's tidy tables (aggregate_runs.py)
 
 
-def cpu_model() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "unknown"
+def this_machine() -> dict:
+    """The machine shipping (and, for a scale run start to end here, training): CPU kind and matrix engine."""
+    from td3core.runtime import cpu_kind  # torch: imported only when shipping
+
+    kind = cpu_kind()
+    return {
+        "cpu": kind.model,
+        "isa": kind.capability,
+        "matrix_engine": kind.matrix_engine,
+        "cores": os.cpu_count(),
+        "system": platform.platform(),
+    }
+
+
+def trained_on(tables: Path, experiments=None) -> list[dict] | None:
+    """Per machine the runs record (run.json's trained_on: a CPU kind with its matrix engine, or a
+    GPU): the runs it trained (`resumed_here`: of them, those it took over from another machine),
+    their precision and its share of their core-hours. None when the runs record no machine."""
+    runs = _runs(tables, experiments)
+    if "trained_on" not in runs and "cpu" not in runs:
+        return None
+    members = runs.get("group.members", pd.Series(1, index=runs.index)).fillna(1).astype(float)
+    by_machine: dict[str, dict] = {}
+    for (_, run), k in zip(runs.iterrows(), members):
+        segments = _segments(run)
+        ends = [seg["from_seconds"] for seg in segments[1:]] + [float(run["total_seconds"])]
+        for i, (seg, end) in enumerate(zip(segments, ends)):
+            entry = by_machine.setdefault(
+                str(seg["machine"]), {"runs": 0, "resumed_here": 0, "core_hours": 0.0, "precision": set()}
+            )
+            entry["runs"] += 1
+            entry["resumed_here"] += i > 0
+            entry["precision"].add(str(run["precision"]))
+            entry["core_hours"] += (end - seg["from_seconds"]) / k / 3600  # a group's K members share a core
+    return [
+        {"machine": m, **e, "core_hours": round(e["core_hours"], 2), "precision": sorted(e["precision"])}
+        for m, e in sorted(by_machine.items())
+    ]
+
+
+def _segments(run: pd.Series) -> list[dict]:
+    """A run's machines with the elapsed seconds each took over at (run.json's trained_on)."""
+    if isinstance(run.get("trained_on"), str):
+        return json.loads(run["trained_on"])
+    # A run from before the record: its CPU kind where one process trained it all, else unknown.
+    cpu = run.get("cpu") if pd.isna(run.get("resumed_from")) else None
+    return [{"machine": cpu if isinstance(cpu, str) else None, "from_seconds": 0.0}]
 
 
 def git_commit(repo: Path) -> str:
@@ -49,14 +91,19 @@ def git_commit(repo: Path) -> str:
         return "unknown"
 
 
-def cost(tables: Path, experiments=None) -> dict:
-    """Distinct runs, member-steps and core-hours over every experiment's runs table (or those of
-    `experiments`, on every task)."""
+def _runs(tables: Path, experiments=None) -> pd.DataFrame:
+    """Every distinct run in the experiments' runs tables (all experiments', on every task, by default)."""
     paths = sorted(tables.glob("**/*_runs.csv"))
     if experiments is not None:
         paths = [p for p in paths if p.name.removesuffix("_runs.csv") in experiments]
     runs = pd.concat([pd.read_csv(p) for p in paths], ignore_index=True)
-    runs = runs.drop_duplicates("run_dir")
+    return runs.drop_duplicates("run_dir")
+
+
+def cost(tables: Path, experiments=None) -> dict:
+    """Distinct runs, member-steps and core-hours over every experiment's runs table (or those of
+    `experiments`, on every task)."""
+    runs = _runs(tables, experiments)
     members = runs.get("group.members", pd.Series(1, index=runs.index)).fillna(1).astype(float)
     core_s = (runs["total_seconds"].astype(float) / members).sum()
     return {
@@ -115,12 +162,14 @@ def main(argv=None) -> int:
                 written.append(f)
     repo = Path(__file__).resolve().parents[2]
     commit = git_commit(repo)
-    machine = {"cpu": cpu_model(), "cores": os.cpu_count(), "system": platform.platform()}
+    machine = this_machine()
     if a.retrained:
         experiments = a.retrained.split(",")
         info = json.loads(base.read_text())
         entry = {"experiments": experiments, "commit": commit, "machine": machine, "wall_seconds": round(a.wall_s)}
         entry.update(cost(a.dest / "tables", experiments))
+        if (where := trained_on(a.dest / "tables", experiments)) is not None:
+            entry["trained_on"] = where
         info["retrained"] = [*info.get("retrained", []), entry]
         info.update(cost(a.dest / "tables"))
     else:
@@ -133,6 +182,8 @@ def main(argv=None) -> int:
             "wall_seconds": round(a.wall_s),
             **cost(a.dest / "tables"),
         }
+        if (where := trained_on(a.dest / "tables")) is not None:
+            info["trained_on"] = where  # what the runs themselves record, machine by machine
     (a.dest / "provenance.json").write_text(json.dumps(info, indent=2) + "\n")
     size = sum(f.stat().st_size for f in written)
     print(f"shipped {len(written)} files ({size / 2**20:.1f} MiB) to {a.dest}; provenance: {json.dumps(info)}")

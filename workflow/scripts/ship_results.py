@@ -52,7 +52,7 @@ def trained_on(tables: Path, experiments=None) -> list[dict] | None:
     runs = _runs(tables, experiments)
     if "trained_on" not in runs and "cpu" not in runs:
         return None
-    members = runs.get("group.members", pd.Series(1, index=runs.index)).fillna(1).astype(float)
+    members = _members(runs)
     by_machine: dict[str, dict] = {}
     for (_, run), k in zip(runs.iterrows(), members):
         segments = _segments(run)
@@ -100,11 +100,16 @@ def _runs(tables: Path, experiments=None) -> pd.DataFrame:
     return runs.drop_duplicates("run_dir")
 
 
+def _members(runs: pd.DataFrame) -> pd.Series:
+    """K of each run's group (1 for runs from before groups): its K members shared one core."""
+    return runs.get("group.members", pd.Series(1, index=runs.index)).fillna(1).astype(float)
+
+
 def cost(tables: Path, experiments=None) -> dict:
     """Distinct runs, member-steps and core-hours over every experiment's runs table (or those of
     `experiments`, on every task)."""
     runs = _runs(tables, experiments)
-    members = runs.get("group.members", pd.Series(1, index=runs.index)).fillna(1).astype(float)
+    members = _members(runs)
     core_s = (runs["total_seconds"].astype(float) / members).sum()
     return {
         "runs": int(len(runs)),

@@ -8,6 +8,7 @@ reproducible under the same entry: `python -m td3core train` always sets it.
 from __future__ import annotations
 
 import platform
+import subprocess
 from dataclasses import dataclass
 from functools import cache
 from pathlib import Path
@@ -76,6 +77,30 @@ def machine(device: torch.device) -> str:
     if device.type == "cuda":
         return f"CUDA {torch.cuda.get_device_name(device)}"
     return str(cpu_kind())
+
+
+def git_commit(path: Path, only: str | None = None) -> str | None:
+    """The commit checked out at `path`, "-dirty" when tracked files (those under `only`, if given)
+    have uncommitted changes; None outside a git checkout or without git."""
+    spec = ["--", only] if only else []
+    try:
+        head = subprocess.run(["git", "-C", str(path), "rev-parse", "HEAD"], capture_output=True, text=True, check=True)
+        dirty = subprocess.run(
+            ["git", "-C", str(path), "status", "--porcelain", "--untracked-files=no", *spec],
+            capture_output=True,
+            text=True,
+            check=True,
+        )
+    except (OSError, subprocess.CalledProcessError):
+        return None
+    return head.stdout.strip() + ("-dirty" if dirty.stdout.strip() else "")
+
+
+@cache
+def code_commit() -> str | None:
+    """The commit of the td3core computing this process's numbers ("-dirty": td3core itself has
+    uncommitted changes; other files cannot change a run). A run records it with its machine."""
+    return git_commit(Path(__file__).resolve().parent, only=".")
 
 
 def choose_precision(device: torch.device, cpu: CpuKind | None = None) -> tuple[str, str]:

@@ -27,7 +27,7 @@ from td3core import checkpoint as ckpt
 from td3core.agent import TD3Agent
 from td3core.config import SCHEDULE_FIELDS, TD3Config, measurement_due, seed_spec
 from td3core.group import Group, History
-from td3core.runtime import choose_precision, cpu_kind, machine, resolve_device
+from td3core.runtime import choose_precision, code_commit, cpu_kind, machine, resolve_device
 
 CHECKPOINT_FORMAT = 2
 # Hyper-parameters that may differ between a checkpoint and the command that resumes it: they
@@ -133,24 +133,33 @@ def save_checkpoint(path: Path, group: Group, opts: RunOptions, elapsed_s: float
     )
 
 
-def machines_so_far(state: dict | None, here: str, step: int, log) -> list[dict]:
-    """The machines a group has trained on, each with the step and the group's elapsed seconds at
-    which it took over: `here` appended when it differs from the last. Numbers are reproducible per
-    machine only, so a group resumed on another one says so (its later steps match neither
-    machine's uninterrupted run)."""
+def trained_on_so_far(state: dict | None, here: dict, step: int, log) -> list[dict]:
+    """What has trained a group: each machine and td3core commit (`here`: {"machine", "commit"}),
+    with the step and the group's elapsed seconds at which it took over; `here` is appended when it
+    differs from the last. Numbers are reproducible per machine and code only, so a group resumed
+    on another machine warns (its later steps match neither machine's uninterrupted run), and one
+    resumed by another commit says so (they match only if that commit trains the same)."""
     if state is None:
-        return [{"machine": here, "from_step": 0, "from_seconds": 0.0}]
-    # Checkpoints written before machines were recorded (same format otherwise) say nothing.
+        return [{**here, "from_step": 0, "from_seconds": 0.0}]
+    # Checkpoints written before machines (or commits) were recorded, same format otherwise, say nothing.
     before = state.get("trained_on") or [{"machine": None, "from_step": 0, "from_seconds": 0.0}]
-    if before[-1]["machine"] == here:
+    last = before[-1]
+    if last["machine"] == here["machine"] and last.get("commit") == here["commit"]:
         return before
-    wrote = before[-1]["machine"] or "a machine the checkpoint does not record"
-    log(
-        f"WARNING: resuming at step {step} on {here}; the checkpoint was written on {wrote}. From here"
-        " on this run's numbers are not those an uninterrupted run on either machine gives (run.json"
-        " records both: trained_on)"
-    )
-    return [*before, {"machine": here, "from_step": step, "from_seconds": float(state["elapsed_s"])}]
+    if last["machine"] != here["machine"]:
+        wrote = last["machine"] or "a machine the checkpoint does not record"
+        log(
+            f"WARNING: resuming at step {step} on {here['machine']}; the checkpoint was written on {wrote}."
+            " From here on this run's numbers are not those an uninterrupted run on either machine gives"
+            " (run.json records both: trained_on)"
+        )
+    else:
+        log(
+            f"resuming at step {step} with td3core at {here['commit'] or 'no recorded commit'}; the checkpoint"
+            f" was written at {last.get('commit') or 'a commit it does not record'} (run.json records both:"
+            " trained_on)"
+        )
+    return [*before, {**here, "from_step": step, "from_seconds": float(state["elapsed_s"])}]
 
 
 def load_checkpoint(path: Path, cfg: TD3Config, seeds: list[int], opts: RunOptions, log) -> dict | None:
@@ -271,7 +280,7 @@ def train(cfg: TD3Config, seeds: list[int], opts: RunOptions, log: Callable[[str
         "precision_choice": precision_choice,
         "group_seeds": group_seeds,
         "resumed_from": resumed_from,
-        "trained_on": machines_so_far(state, machine(device), group.step, log),
+        "trained_on": trained_on_so_far(state, {"machine": machine(device), "commit": code_commit()}, group.step, log),
     }
     return Trainer(group, opts, timer, log, checkpoint=path, **provenance).run()
 

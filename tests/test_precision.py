@@ -1,6 +1,7 @@
 """--precision auto: the CPU kind picks the path, a run records it, and a run keeps the one it chose."""
 
 import json
+import subprocess
 
 import pandas as pd
 import pytest
@@ -11,7 +12,7 @@ from train_cli import train_cli as cli
 from td3core import train as train_module
 from td3core.agent import TD3Agent
 from td3core.config import ConfigError, resolve
-from td3core.runtime import CpuKind, choose_precision, cpu_kind
+from td3core.runtime import CpuKind, choose_precision, code_commit, cpu_kind, git_commit
 from td3core.train import RunOptions, train
 
 CPU = torch.device("cpu")
@@ -114,8 +115,8 @@ def test_a_run_resumed_on_another_machine_says_so_and_records_both(tmp_path, mon
     (warning,) = [line for line in lines if line.startswith("WARNING")]
     assert f"resuming at step 300 on {there}" in warning and f"written on {here}" in warning
     first, second = info["trained_on"]
-    assert first == {"machine": here, "from_step": 0, "from_seconds": 0.0}
-    assert second["machine"] == there and second["from_step"] == 300
+    assert first == {"machine": here, "commit": code_commit(), "from_step": 0, "from_seconds": 0.0}
+    assert second["machine"] == there and second["from_step"] == 300 and second["commit"] == code_commit()
     assert 0 < second["from_seconds"] < info["total_seconds"]
 
     tables = tmp_path / "tables"
@@ -129,13 +130,38 @@ def test_a_run_resumed_on_another_machine_says_so_and_records_both(tmp_path, mon
     hours = machines[here]["core_hours"] + machines[there]["core_hours"]
     assert hours == pytest.approx(ship_results.cost(tables)["core_hours"], abs=0.011)
     assert machines[there]["precision"] == [info["precision"]]
+    assert machines[here]["commits"] == machines[there]["commits"] == [str(code_commit())]
+    assert ship_results.trained_commit(tables) == code_commit()
 
 
-def test_a_run_resumed_on_its_own_machine_has_one_machine():
-    state = {"trained_on": [{"machine": "A", "from_step": 0, "from_seconds": 0.0}], "elapsed_s": 5.0}
+def test_a_run_resumed_on_its_own_machine_and_commit_has_one_entry():
+    a = {"machine": "A", "commit": "c1"}
+    state = {"trained_on": [{**a, "from_step": 0, "from_seconds": 0.0}], "elapsed_s": 5.0}
     lines = []
-    assert train_module.machines_so_far(state, "A", 300, lines.append) == state["trained_on"] and not lines
+    assert train_module.trained_on_so_far(state, a, 300, lines.append) == state["trained_on"] and not lines
+    # Another commit on the same machine: a new entry and a note, not a warning.
+    (_, new) = train_module.trained_on_so_far(state, {"machine": "A", "commit": "c2"}, 300, lines.append)
+    assert new == {"machine": "A", "commit": "c2", "from_step": 300, "from_seconds": 5.0}
+    assert "with td3core at c2" in lines[0] and "written at c1" in lines[0] and "WARNING" not in lines[0]
     # A checkpoint from before the record: the earlier steps' machine is unknown, and the log says so.
-    (old, new) = train_module.machines_so_far({"elapsed_s": 5.0}, "A", 300, lines.append)
-    assert old["machine"] is None and new == {"machine": "A", "from_step": 300, "from_seconds": 5.0}
-    assert "does not record" in lines[0]
+    (old, new) = train_module.trained_on_so_far({"elapsed_s": 5.0}, a, 300, lines.append)
+    assert old["machine"] is None and new == {**a, "from_step": 300, "from_seconds": 5.0}
+    assert "does not record" in lines[1] and lines[1].startswith("WARNING")
+
+
+def test_the_td3core_commit_is_the_checkout_s_and_says_when_td3core_is_edited(tmp_path):
+    """code_commit's git_commit: HEAD, "-dirty" only for uncommitted changes under the path asked about."""
+    git = lambda *args: subprocess.run(["git", "-C", str(tmp_path), *args], check=True, capture_output=True)  # noqa: E731
+    assert git_commit(tmp_path) is None  # not a checkout
+    git("init", "-q")
+    (tmp_path / "td3core").mkdir()
+    (tmp_path / "td3core" / "agent.py").write_text("x = 1\n")
+    (tmp_path / "README.md").write_text("a\n")
+    git("add", ".")
+    git("-c", "user.name=t", "-c", "user.email=t@t", "commit", "-q", "-m", "c")
+    head = git("rev-parse", "HEAD").stdout.decode().strip()
+    assert git_commit(tmp_path / "td3core", only=".") == head
+    (tmp_path / "README.md").write_text("b\n")  # outside td3core: cannot change a run
+    assert git_commit(tmp_path / "td3core", only=".") == head and git_commit(tmp_path) == f"{head}-dirty"
+    (tmp_path / "td3core" / "agent.py").write_text("x = 2\n")
+    assert git_commit(tmp_path / "td3core", only=".") == f"{head}-dirty"

@@ -11,6 +11,8 @@ import torch
 from train_cli import TINY
 from train_cli import train_cli as run
 
+from td3core.runtime import code_commit
+
 
 def test_same_arguments_give_identical_evaluations(tmp_path):
     run(tmp_path / "a", "--total-steps", "1000", "--seed", "3")
@@ -58,7 +60,8 @@ def test_killed_run_resumes_to_the_same_evaluations(tmp_path):
     assert "resumed from" in p.stdout
     info = json.loads((out / "run.json").read_text())
     assert info["resumed_from"] in (500, 1000, 1500, 2000)
-    assert [m["machine"] for m in info["trained_on"]] == [info["cpu"]]  # resumed where it started
+    # resumed where it started, by the same code: one entry
+    assert [(m["machine"], m["commit"]) for m in info["trained_on"]] == [(info["cpu"], code_commit())]
     for name in ("evaluations.csv", "values.csv"):
         assert (out / name).read_bytes() == (tmp_path / "whole" / name).read_bytes(), name
     for name in ("actor.pt", "critic.pt"):

@@ -22,7 +22,6 @@ import json
 import os
 import platform
 import shutil
-import subprocess
 import sys
 from pathlib import Path
 
@@ -47,8 +46,9 @@ def this_machine() -> dict:
 
 def trained_on(tables: Path, experiments=None) -> list[dict] | None:
     """Per machine the runs record (run.json's trained_on: a CPU kind with its matrix engine, or a
-    GPU): the runs it trained (`resumed_here`: of them, those it took over from another machine),
-    their precision and its share of their core-hours. None when the runs record no machine."""
+    GPU): the runs it trained (`resumed_here`: of them, those it took over from another machine or
+    commit), their precision, the td3core commits that trained them there and its share of their
+    core-hours. None when the runs record no machine."""
     runs = _runs(tables, experiments)
     if "trained_on" not in runs and "cpu" not in runs:
         return None
@@ -59,20 +59,36 @@ def trained_on(tables: Path, experiments=None) -> list[dict] | None:
         ends = [seg["from_seconds"] for seg in segments[1:]] + [float(run["total_seconds"])]
         for i, (seg, end) in enumerate(zip(segments, ends)):
             entry = by_machine.setdefault(
-                str(seg["machine"]), {"runs": 0, "resumed_here": 0, "core_hours": 0.0, "precision": set()}
+                str(seg["machine"]),
+                {"runs": 0, "resumed_here": 0, "core_hours": 0.0, "precision": set(), "commits": set()},
             )
             entry["runs"] += 1
             entry["resumed_here"] += i > 0
             entry["precision"].add(str(run["precision"]))
+            entry["commits"].add(str(seg.get("commit")))  # "None": steps from before commits were recorded
             entry["core_hours"] += (end - seg["from_seconds"]) / k / 3600  # a group's K members share a core
     return [
-        {"machine": m, **e, "core_hours": round(e["core_hours"], 2), "precision": sorted(e["precision"])}
+        {
+            "machine": m,
+            **e,
+            "core_hours": round(e["core_hours"], 2),
+            "precision": sorted(e["precision"]),
+            "commits": sorted(e["commits"]),
+        }
         for m, e in sorted(by_machine.items())
     ]
 
 
+def trained_commit(tables: Path) -> str | None:
+    """The one td3core commit every run records having trained at; None when they record none or several
+    (trained_on then lists them per machine)."""
+    runs = _runs(tables)
+    commits = {seg.get("commit") for _, run in runs.iterrows() for seg in _segments(run)}
+    return commits.pop() if len(commits) == 1 else None
+
+
 def _segments(run: pd.Series) -> list[dict]:
-    """A run's machines with the elapsed seconds each took over at (run.json's trained_on)."""
+    """A run's machines (and commits) with the elapsed seconds each took over at (run.json's trained_on)."""
     if isinstance(run.get("trained_on"), str):
         return json.loads(run["trained_on"])
     # A run from before the record: its CPU kind where one process trained it all, else unknown.
@@ -81,14 +97,9 @@ def _segments(run: pd.Series) -> list[dict]:
 
 
 def git_commit(repo: Path) -> str:
-    try:
-        out = subprocess.run(["git", "-C", str(repo), "rev-parse", "HEAD"], capture_output=True, text=True, check=True)
-        dirty = subprocess.run(
-            ["git", "-C", str(repo), "status", "--porcelain", "--untracked-files=no"], capture_output=True, text=True
-        )
-        return out.stdout.strip() + ("-dirty" if dirty.stdout.strip() else "")
-    except (OSError, subprocess.CalledProcessError):
-        return "unknown"
+    from td3core.runtime import git_commit as commit_at  # torch: imported only when shipping
+
+    return commit_at(repo) or "unknown"
 
 
 def _runs(tables: Path, experiments=None) -> pd.DataFrame:
@@ -145,7 +156,11 @@ def main(argv=None) -> int:
     p.add_argument("--scale", default="verify")
     p.add_argument("--command", default="bash workflow/setup.sh && .venv/bin/snakemake --cores 2 --config scale=verify")
     p.add_argument("--wall-s", type=float, required=True, help="wall-clock seconds of the command")
-    p.add_argument("--trained-commit", help="the commit the runs trained at, if the exhibits were built at a later one")
+    p.add_argument(
+        "--trained-commit",
+        help="the commit the runs trained at, if the exhibits were built at a later one and the runs do not"
+        " record it (run.json's trained_on)",
+    )
     p.add_argument(
         "--retrained",
         help="comma-separated experiments retrained (the rest as DEST shipped them): adds a `retrained` entry",
@@ -182,7 +197,7 @@ def main(argv=None) -> int:
             "scale": a.scale,
             "command": a.command,
             "commit": commit,  # the exhibits' (and, unless trained_commit says otherwise, the runs')
-            "trained_commit": a.trained_commit or commit,
+            "trained_commit": a.trained_commit or trained_commit(a.dest / "tables") or commit,
             "machine": machine,
             "wall_seconds": round(a.wall_s),
             **cost(a.dest / "tables"),

@@ -80,26 +80,29 @@ def machine(device: torch.device) -> str:
 
 
 def git_commit(path: Path, only: str | None = None) -> str | None:
-    """The commit checked out at `path`, "-dirty" when tracked files (those under `only`, if given)
-    have uncommitted changes; None outside a git checkout or without git."""
+    """The commit checked out at `path`, "-dirty" when tracked files have uncommitted changes; with
+    `only` (a path under `path`), the last commit that changed it and its own changes alone. None
+    outside a git checkout or without git."""
     spec = ["--", only] if only else []
+    # --no-optional-locks: parallel training jobs must not take the index lock from a user's commit.
+    git = ["git", "--no-optional-locks", "-C", str(path)]
     try:
-        head = subprocess.run(["git", "-C", str(path), "rev-parse", "HEAD"], capture_output=True, text=True, check=True)
+        commit = subprocess.run([*git, "log", "-1", "--format=%H", *spec], capture_output=True, text=True, check=True)
         dirty = subprocess.run(
-            ["git", "-C", str(path), "status", "--porcelain", "--untracked-files=no", *spec],
-            capture_output=True,
-            text=True,
-            check=True,
+            [*git, "status", "--porcelain", "--untracked-files=no", *spec], capture_output=True, text=True, check=True
         )
     except (OSError, subprocess.CalledProcessError):
         return None
-    return head.stdout.strip() + ("-dirty" if dirty.stdout.strip() else "")
+    if not (last := commit.stdout.strip()):
+        return None  # nothing committed there yet
+    return last + ("-dirty" if dirty.stdout.strip() else "")
 
 
 @cache
 def code_commit() -> str | None:
-    """The commit of the td3core computing this process's numbers ("-dirty": td3core itself has
-    uncommitted changes; other files cannot change a run). A run records it with its machine."""
+    """The td3core that computes this process's numbers: the last commit that changed td3core
+    ("-dirty": td3core has uncommitted changes). Other files cannot change a run, so a pull that
+    changes only them (docs, figures) keeps it. A run records it with its machine."""
     return git_commit(Path(__file__).resolve().parent, only=".")
 
 

@@ -146,19 +146,20 @@ def trained_on_so_far(state: dict | None, here: dict, step: int, log) -> list[di
     last = before[-1]
     if last["machine"] == here["machine"] and last.get("commit") == here["commit"]:
         return before
+    commits = (
+        f"td3core at {here['commit'] or 'no recorded commit'}; the checkpoint was written at"
+        f" {last.get('commit') or 'a commit it does not record'}"
+    )
     if last["machine"] != here["machine"]:
         wrote = last["machine"] or "a machine the checkpoint does not record"
+        also = "" if last.get("commit") == here["commit"] else f" ({commits})"
         log(
-            f"WARNING: resuming at step {step} on {here['machine']}; the checkpoint was written on {wrote}."
-            " From here on this run's numbers are not those an uninterrupted run on either machine gives"
-            " (run.json records both: trained_on)"
+            f"WARNING: resuming at step {step} on {here['machine']}; the checkpoint was written on {wrote}"
+            f"{also}. From here on this run's numbers are not those an"
+            " uninterrupted run on either machine gives (run.json records both: trained_on)"
         )
     else:
-        log(
-            f"resuming at step {step} with td3core at {here['commit'] or 'no recorded commit'}; the checkpoint"
-            f" was written at {last.get('commit') or 'a commit it does not record'} (run.json records both:"
-            " trained_on)"
-        )
+        log(f"resuming at step {step} with {commits} (run.json records both: trained_on)")
     return [*before, {**here, "from_step": step, "from_seconds": float(state["elapsed_s"])}]
 
 

@@ -1,7 +1,9 @@
 """--precision auto: the CPU kind picks the path, a run records it, and a run keeps the one it chose."""
 
 import json
+import os
 import subprocess
+from pathlib import Path
 
 import pandas as pd
 import pytest
@@ -14,6 +16,8 @@ from td3core.agent import TD3Agent
 from td3core.config import ConfigError, resolve
 from td3core.runtime import CpuKind, choose_precision, code_commit, cpu_kind, git_commit
 from td3core.train import RunOptions, train
+
+ROOT = Path(__file__).resolve().parents[1]
 
 CPU = torch.device("cpu")
 KINDS = {
@@ -149,19 +153,53 @@ def test_a_run_resumed_on_its_own_machine_and_commit_has_one_entry():
     assert "does not record" in lines[1] and lines[1].startswith("WARNING")
 
 
-def test_the_td3core_commit_is_the_checkout_s_and_says_when_td3core_is_edited(tmp_path):
-    """code_commit's git_commit: HEAD, "-dirty" only for uncommitted changes under the path asked about."""
+def test_the_td3core_commit_is_the_last_to_change_it_and_says_when_td3core_is_edited(tmp_path, monkeypatch):
+    """git_commit: the last commit that changed the path asked about, "-dirty" only for its own edits."""
+    for var in [v for v in os.environ if v.startswith("GIT_")]:
+        monkeypatch.delenv(var)  # e.g. GIT_DIR from a hook running the tests
+    monkeypatch.setenv("GIT_CEILING_DIRECTORIES", str(tmp_path.parent))  # tmp_path inside a checkout
     git = lambda *args: subprocess.run(["git", "-C", str(tmp_path), *args], check=True, capture_output=True)  # noqa: E731
+    commit = lambda message: git(  # noqa: E731
+        "-c", "user.name=t", "-c", "user.email=t@t", "-c", "commit.gpgsign=false", "-c", "core.hooksPath=/dev/null",
+        "commit", "-q", "-am", message,
+    )  # fmt: skip
     assert git_commit(tmp_path) is None  # not a checkout
     git("init", "-q")
     (tmp_path / "td3core").mkdir()
     (tmp_path / "td3core" / "agent.py").write_text("x = 1\n")
     (tmp_path / "README.md").write_text("a\n")
     git("add", ".")
-    git("-c", "user.name=t", "-c", "user.email=t@t", "commit", "-q", "-m", "c")
-    head = git("rev-parse", "HEAD").stdout.decode().strip()
-    assert git_commit(tmp_path / "td3core", only=".") == head
+    commit("code")
+    code = git("rev-parse", "HEAD").stdout.decode().strip()
     (tmp_path / "README.md").write_text("b\n")  # outside td3core: cannot change a run
-    assert git_commit(tmp_path / "td3core", only=".") == head and git_commit(tmp_path) == f"{head}-dirty"
+    assert git_commit(tmp_path / "td3core", only=".") == code and git_commit(tmp_path) == f"{code}-dirty"
+    commit("docs")
+    docs = git("rev-parse", "HEAD").stdout.decode().strip()
+    assert git_commit(tmp_path / "td3core", only=".") == code and git_commit(tmp_path) == docs != code
     (tmp_path / "td3core" / "agent.py").write_text("x = 2\n")
-    assert git_commit(tmp_path / "td3core", only=".") == f"{head}-dirty"
+    assert git_commit(tmp_path / "td3core", only=".") == f"{code}-dirty"
+
+
+def test_this_checkout_records_its_td3core_commit():
+    """The runs of a git checkout record a commit, not None (which would pass every test above as None == None)."""
+    if not (ROOT / ".git").exists():
+        pytest.skip("not a git checkout: runs record no commit")
+    last = subprocess.run(["git", "-C", str(ROOT), "log", "-1", "--format=%H", "--", "td3core"], capture_output=True)
+    assert code_commit() is not None, f"git failed here: {last.stderr.decode().strip()}"
+    assert code_commit().removesuffix("-dirty") == last.stdout.decode().strip()
+
+
+def test_trained_commit_is_the_one_the_runs_record_or_all_of_them(tmp_path):
+    import ship_results
+
+    def runs(*trained_on):
+        rows = [{"run_dir": f"r{i}", "trained_on": json.dumps(t) if t else None} for i, t in enumerate(trained_on)]
+        pd.DataFrame(rows).to_csv(tmp_path / "ablations_runs.csv", index=False)
+        return ship_results.trained_commit(tmp_path)
+
+    one = [{"machine": "A", "commit": "c1", "from_step": 0, "from_seconds": 0.0}]
+    resumed = [*one, {"machine": "A", "commit": "c2", "from_step": 300, "from_seconds": 5.0}]
+    assert runs(one, one) == "c1"
+    assert runs(one, resumed) == ["c1", "c2"]
+    assert runs(None, one) == ["c1", None]  # a run from before the record: its commit is unknown
+    assert runs(None, None) is None  # nothing recorded: the ship falls back to --trained-commit or its own

@@ -8,8 +8,9 @@ every table as Markdown and CSV, and the tidy per-experiment tables that rebuild
 copied. DEST/provenance.json records the commit, the machine (CPU kind and matrix engine) and the
 cost: core-hours from the runs' own run.json (a group's K members share one process, so each
 counts total_seconds / K), and, where the runs record it, `trained_on`: the machines that trained
-them, with their runs, precision and core-hours (a scale trained over several sessions, or resumed
-on another machine, says so there).
+them, with their runs, precision, td3core commits and core-hours (a scale trained over several
+sessions, or resumed on another machine or by another commit, says so there); `trained_commit` is
+--trained-commit, else the commit(s) the runs record, else this one.
 
 Some experiments retrained, the rest as shipped (--retrained EXP,...): RESULTS holds exhibits built
 from DEST's tables with those experiments' tables replaced (snakemake --config tables_from=...).
@@ -79,12 +80,14 @@ def trained_on(tables: Path, experiments=None) -> list[dict] | None:
     ]
 
 
-def trained_commit(tables: Path) -> str | None:
-    """The one td3core commit every run records having trained at; None when they record none or several
-    (trained_on then lists them per machine)."""
+def trained_commit(tables: Path) -> str | list | None:
+    """The td3core commit the runs record having trained at: the one, or all of them sorted (None for
+    steps from before commits were recorded, last) when there are several; None when no run records one."""
     runs = _runs(tables)
     commits = {seg.get("commit") for _, run in runs.iterrows() for seg in _segments(run)}
-    return commits.pop() if len(commits) == 1 else None
+    if commits <= {None}:
+        return None
+    return commits.pop() if len(commits) == 1 else sorted(commits, key=lambda c: (c is None, str(c)))
 
 
 def _segments(run: pd.Series) -> list[dict]:
@@ -158,8 +161,8 @@ def main(argv=None) -> int:
     p.add_argument("--wall-s", type=float, required=True, help="wall-clock seconds of the command")
     p.add_argument(
         "--trained-commit",
-        help="the commit the runs trained at, if the exhibits were built at a later one and the runs do not"
-        " record it (run.json's trained_on)",
+        help="the commit the runs trained at, if the exhibits were built at a later one (default: the td3core"
+        " commits the runs record in run.json's trained_on, else this commit)",
     )
     p.add_argument(
         "--retrained",

@@ -111,6 +111,27 @@ def test_ship_copies_exhibits_and_tables_but_no_run_files(tmp_path):
     assert not (dest / "figures" / "stale.png").exists() and not (dest / "runs").exists()
 
 
+def test_provenance_names_the_commit_the_runs_record(tmp_path):
+    """trained_commit: --trained-commit, else what the runs' trained_on records, not the ship's commit."""
+    results, dest = tmp_path / "results", tmp_path / "dest"
+    (results / "figures").mkdir(parents=True)
+    (results / "figures" / "a.png").write_text("png")
+    (results / "tables").mkdir()
+    segment = {"machine": "CPU A", "commit": "c1", "from_step": 0, "from_seconds": 0.0}
+    run = {"total_seconds": 7200.0, "completed_steps": 1000, "diverged": False, "precision": "fp32"}
+    rows = [{**run, "run_dir": f"r{i}", "group.members": 2, "trained_on": json.dumps([segment])} for i in range(2)]
+    pd.DataFrame(rows).to_csv(results / "tables" / "ablations_runs.csv", index=False)
+    args = ["--results", str(results), "--dest", str(dest), "--wall-s", "3600"]
+    assert ship_results.main(args) == 0
+    info = json.loads((dest / "provenance.json").read_text())
+    assert info["trained_commit"] == "c1" and info["commit"] != "c1"
+    assert info["trained_on"] == [
+        {"machine": "CPU A", "runs": 2, "resumed_here": 0, "core_hours": 2.0, "precision": ["fp32"], "commits": ["c1"]}
+    ]
+    assert ship_results.main([*args, "--trained-commit", "abc"]) == 0
+    assert json.loads((dest / "provenance.json").read_text())["trained_commit"] == "abc"
+
+
 # ----------------------------------------------------------------------------- value error exhibit
 
 

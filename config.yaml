@@ -10,8 +10,8 @@
 #   locomotion  the TD3 paper's value experiments on Hopper-v5 and Walker2d-v5 (its Figures 1
 #          and 3) and TD3's learning curves there, about 2 hours on 2 cores; only the experiments
 #          that name this scale run at it; results ship in docs/results/locomotion/
-#   horizon  TD3 and its ablations, 10 seeds x 100k steps: the study's question later in training
-#          (about 2 hours on 2 cores of an AMX CPU; ask study_cost.py for yours)
+#   horizon  TD3 and its ablations, 10 seeds x 45k steps: the study's question later in training
+#          (about 2 hours on 2 cores of an AVX2 CPU in fp32; ask study_cost.py for yours)
 # Ask what a scale costs before running it:   python workflow/scripts/study_cost.py --scale paper
 #
 # A run is identified by its parameters (method, tau, d, steps, seed), not by the figure that
@@ -82,13 +82,13 @@ scales:
       true_value_rollouts: 200    # a rollout steps the task's own gymnasium step (no C batch):
       true_value_horizon: 500     # ~10 s per member per measurement; falls end rollouts early
 
-  horizon:                    # TD3 and its ablations, 10 seeds x 100k: do the components matter later?
+  horizon:                    # TD3 and its ablations, 10 seeds x 45k: do the components matter later?
     eval_every: 2500          # the PoI-against-steps exhibit reads every evaluation
     eval_episodes: 10
     checkpoint_every: 25000
     group_seeds: 5            # 8 groups of 5: TD3-DP's slower updates still pack 2 cores evenly
     precision: auto
-    reference_steps: [50000, 100000]
+    reference_steps: [30000, 45000]   # the verify scale's last step, and this scale's
     measurement:              # the final step only (ablations reads no measurements over time)
       value_states: 10000
       true_value_rollouts: 500
@@ -118,7 +118,7 @@ experiments:
     methods: [td3, td3-cdq, td3-dp, td3-tps]
     budget: table3
     seeds: {horizon: 10}     # and the horizon scale: the same question past 30k steps
-    steps: {horizon: 100000}
+    steps: {horizon: 45000}  # what trains in ~2 h on 2 cores (100k: ~4.5 h on an AVX2 EPYC)
   ddpg_baseline:             # Fig 9: TD3 settings against DDPG (paper settings) and OurDDPG
     methods: [td3, ourddpg, ddpg]
     budget: table3

@@ -543,14 +543,14 @@ def test_verify_dry_run_plans_ten_seeds_of_every_table3_method(tmp_path):
     assert "--total-steps 30000" in out and "--precision auto" in out
 
 
-def test_horizon_dry_run_plans_td3_and_its_ablations_at_100k(tmp_path):
-    """The horizon scale: 10 seeds of TD3, TD3-CDQ, TD3-DP (td3 at d = 1) and TD3-TPS at 100k in groups
+def test_horizon_dry_run_plans_td3_and_its_ablations_at_45k(tmp_path):
+    """The horizon scale: 10 seeds of TD3, TD3-CDQ, TD3-DP (td3 at d = 1) and TD3-TPS at 45k in groups
     of 5, evaluated every 2,500 steps, measured at the last step only; the ablation exhibits alone."""
     _, out = snakemake("-n", "--config", "scale=horizon", workdir=tmp_path)
     dirs = planned_train_dirs(out)
     configs = ["td3/tau0.005_d2", "td3/tau0.005_d1", "td3-cdq/tau0.005_d2", "td3-tps/tau0.005_d2"]
-    assert Counter(d.rsplit("/seed", 1)[0] for d in dirs) == {f"results/runs/{c}/steps100000": 10 for c in configs}
-    groups = re.findall(r"--seeds (\S+) --out results/runs/\S+/steps100000/", out)
+    assert Counter(d.rsplit("/seed", 1)[0] for d in dirs) == {f"results/runs/{c}/steps45000": 10 for c in configs}
+    groups = re.findall(r"--seeds (\S+) --out results/runs/\S+/steps45000/", out)
     assert sorted(groups) == sorted(["0-4", "5-9"] * 4)
     assert out.count("--eval-every 2500 --measure-every 0 --measure-final true") == 8
     exhibits = {Path(f).name for f in dry_run_jobs(out) if f.startswith(("results/figures/", "results/tables/"))}

@@ -22,7 +22,7 @@ import valuestats
 REPO = Path(__file__).resolve().parents[1]
 RESULTS = REPO / "docs" / "results"
 # The shipped scales, and their runs (what test_workflow's dry runs of each scale plan).
-SHIPPED_RUNS = {"verify": 113, "locomotion": 34}
+SHIPPED_RUNS = {"verify": 113, "locomotion": 34, "horizon": 40}
 TIDY = ("_evaluations.csv", "_values.csv", "_runs.csv")
 RENDERS = {"fig1_scene.png", "fig1_filmstrip.png"}  # drawn from a run's actor, not from tables
 

@@ -118,7 +118,7 @@ experiments:
     methods: [td3, td3-cdq, td3-dp, td3-tps]
     budget: table3
     seeds: {horizon: 10}     # and the horizon scale: the same question past 30k steps
-    steps: {horizon: 45000}  # what trains in ~2 h on 2 cores (100k: ~4.5 h on an AVX2 EPYC)
+    steps: {horizon: 45000}  # what trains in ~2 h on 2 cores (why: docs/results/horizon/README.md)
   ddpg_baseline:             # Fig 9: TD3 settings against DDPG (paper settings) and OurDDPG
     methods: [td3, ourddpg, ddpg]
     budget: table3

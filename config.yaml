@@ -69,7 +69,7 @@ scales:
       value_states: 500
       true_value_rollouts: 10
       true_value_horizon: 500     # as at every scale (0.08 s per measurement at 10 rollouts)
-  locomotion:                 # Hopper-v5 and Walker2d-v5, sized to ~2 h on 2 cores
+  locomotion:                 # Hopper-v5 and Walker2d-v5, sized to ~2.5 h on 2 cores
     eval_every: 5000          # the authors' evaluation grid: their curves compare step for step
     eval_episodes: 10
     checkpoint_every: 25000
@@ -150,9 +150,10 @@ experiments:
     envs: {locomotion: [Walker2d-v5]}   # the TD3 paper's Figure 3 (left)
     seeds: {paper: 3, verify: 2, quick: 2, smoke: 1, locomotion: 2}
     # locomotion: the fixed actor acts from step 0; the critic learns after the 25,000 start steps
-    # verify: 40k measured every 5k, to see whether each tau's estimate settles at the true value
-    steps: {paper: 500000, verify: 40000, quick: 20000, smoke: 1000, locomotion: 50000}
-    measure_every: {paper: 10000, verify: 5000, quick: 5000, smoke: 500, locomotion: 25000}
+    # verify and locomotion: long enough, and measured often enough, to see whether each tau's
+    # estimate settles at the true value (40k at verify; 150k = 125,000 critic updates at locomotion)
+    steps: {paper: 500000, verify: 40000, quick: 20000, smoke: 1000, locomotion: 150000}
+    measure_every: {paper: 10000, verify: 5000, quick: 5000, smoke: 500, locomotion: 12500}
   target_learned_policy:     # Fig 5: DDPG-style learner with tau in {1, 0.1, 0.01}
     methods: [ourddpg]
     tau: [1, 0.1, 0.01]

@@ -592,7 +592,7 @@ def test_locomotion_dry_run_plans_the_td3_papers_value_experiments(tmp_path):
         for m in ("td3/tau0.005_d2", "ourddpg/tau0.005_d1")
     }
     learned = {f"results/runs/Walker2d-v5/ourddpg/tau{t}_d1/steps100000": 2 for t in ("1", "0.1", "0.01")}
-    fixed = {f"results/runs/Walker2d-v5/fixed-td3/tau{t}_d2/steps50000": 2 for t in ("1", "0.1", "0.01", "0.005")}
+    fixed = {f"results/runs/Walker2d-v5/fixed-td3/tau{t}_d2/steps150000": 2 for t in ("1", "0.1", "0.01", "0.005")}
     assert dict(seeds) == {**main, **learned, **fixed}
     jobs = dry_run_jobs(out)
     # The fixed actors are the Walker2d learning curve's own.

@@ -87,6 +87,10 @@ def test_provenance_agrees_with_the_shipped_runs(scale):
         }
         if "trained_on" in entry:
             assert entry["trained_on"] == ship_results.trained_on(shipped / "tables", entry["experiments"])
+        if "actors" in entry:  # source runs trained again for their actors: the ones the retrained runs fix
+            fixed = ship_results._runs(shipped / "tables", entry["experiments"])["fixed_actor"]
+            assert set(entry["actors"]["run_dirs"]) == {str(Path(f).parent) for f in fixed}
+            assert entry["actors"]["runs"] == len(entry["actors"]["run_dirs"]) and entry["actors"]["core_hours"] > 0
 
 
 def test_ship_copies_exhibits_and_tables_but_no_run_files(tmp_path):
@@ -130,6 +134,36 @@ def test_provenance_names_the_commit_the_runs_record(tmp_path):
     ]
     assert ship_results.main([*args, "--trained-commit", "abc"]) == 0
     assert json.loads((dest / "provenance.json").read_text())["trained_commit"] == "abc"
+
+
+def test_a_retrained_fixed_policy_entry_records_its_retrained_actors(tmp_path):
+    """--retrained with --actors-runs: the entry costs the retrained experiment's runs from the shipped
+    tables, and the actors' source runs (not shipped) from their own runs table; other tables stay."""
+    results, dest = tmp_path / "results", tmp_path / "dest"
+    for d in (results / "figures", results / "tables", dest / "tables"):
+        d.mkdir(parents=True)
+    (results / "figures" / "fig4.png").write_text("png")
+    segment = json.dumps([{"machine": "CPU B", "commit": "c2", "from_step": 0, "from_seconds": 0.0}])
+    run = {"completed_steps": 1000, "diverged": False, "precision": "fp32", "trained_on": segment}
+    actors = [{**run, "run_dir": f"runs/td3/seed{i}", "total_seconds": 3600.0, "group.members": 1} for i in (0, 1)]
+    fixed = [
+        {**run, "run_dir": f"runs/fixed-td3/seed{i}", "total_seconds": 1800.0, "group.members": 2}
+        | {"fixed_actor": f"runs/td3/seed{i}/actor.pt"}
+        for i in (0, 1)
+    ]
+    pd.DataFrame(actors).to_csv(tmp_path / "learning_curve_runs.csv", index=False)
+    pd.DataFrame(fixed).to_csv(results / "tables" / "target_fixed_policy_runs.csv", index=False)
+    kept = pd.DataFrame([{**run, "run_dir": "runs/ddpg/seed0", "total_seconds": 7200.0}])
+    kept.to_csv(dest / "tables" / "ablations_runs.csv", index=False)
+    (dest / "provenance.json").write_text(json.dumps({"scale": "s", "wall_seconds": 1}))
+    args = ["--results", str(results), "--dest", str(dest), "--wall-s", "100", "--retrained", "target_fixed_policy"]
+    assert ship_results.main([*args, "--actors-runs", str(tmp_path / "learning_curve_runs.csv")]) == 0
+    info = json.loads((dest / "provenance.json").read_text())
+    assert (dest / "tables" / "ablations_runs.csv").exists() and info["runs"] == 3
+    (entry,) = info["retrained"]
+    assert entry["runs"] == 2 and entry["core_hours"] == 0.5  # two members of one group, 1800 s each
+    assert entry["actors"]["run_dirs"] == ["runs/td3/seed0", "runs/td3/seed1"]
+    assert entry["actors"]["core_hours"] == 2.0 and entry["actors"]["trained_on"][0]["machine"] == "CPU B"
 
 
 # ----------------------------------------------------------------------------- value error exhibit

@@ -16,6 +16,8 @@ Some experiments retrained, the rest as shipped (--retrained EXP,...): RESULTS h
 from DEST's tables with those experiments' tables replaced (snakemake --config tables_from=...).
 provenance.json keeps the first training's commit, machine and wall time, and adds an entry under
 `retrained` with the experiments, this commit and machine, the wall time and their runs' cost.
+A fixed-policy experiment retrained with new source runs for its actors (its source's shipped
+tables kept) records those runs under the entry's `actors` (--actors-runs): which, cost, machines.
 """
 
 import argparse
@@ -45,11 +47,11 @@ def this_machine() -> dict:
     }
 
 
-def trained_on(tables: Path, experiments=None) -> list[dict] | None:
+def trained_on(tables: Path | pd.DataFrame, experiments=None) -> list[dict] | None:
     """Per machine the runs record (run.json's trained_on: a CPU kind with its matrix engine, or a
     GPU): the runs it trained (`resumed_here`: of them, those it took over from another machine or
     commit), their precision, the td3core commits that trained them there and its share of their
-    core-hours. None when the runs record no machine."""
+    core-hours. None when the runs record no machine. `tables`: a folder of runs tables, or a runs table."""
     runs = _runs(tables, experiments)
     if "trained_on" not in runs and "cpu" not in runs:
         return None
@@ -99,14 +101,23 @@ def _segments(run: pd.Series) -> list[dict]:
     return [{"machine": cpu if isinstance(cpu, str) else None, "from_seconds": 0.0}]
 
 
+def actors_entry(runs: pd.DataFrame) -> dict:
+    """The source runs trained again for their final actors (a fixed-policy experiment's): which, what
+    they cost and where they trained. Their own tables are not shipped, so this is their only record."""
+    runs = _runs(runs)
+    return {"run_dirs": sorted(runs["run_dir"]), **cost(runs), "trained_on": trained_on(runs)}
+
+
 def git_commit(repo: Path) -> str:
     from td3core.runtime import git_commit as commit_at  # torch: imported only when shipping
 
     return commit_at(repo) or "unknown"
 
 
-def _runs(tables: Path, experiments=None) -> pd.DataFrame:
+def _runs(tables: Path | pd.DataFrame, experiments=None) -> pd.DataFrame:
     """Every distinct run in the experiments' runs tables (all experiments', on every task, by default)."""
+    if isinstance(tables, pd.DataFrame):
+        return tables.drop_duplicates("run_dir")
     paths = sorted(tables.glob("**/*_runs.csv"))
     if experiments is not None:
         paths = [p for p in paths if p.name.removesuffix("_runs.csv") in experiments]
@@ -119,9 +130,9 @@ def _members(runs: pd.DataFrame) -> pd.Series:
     return runs.get("group.members", pd.Series(1, index=runs.index)).fillna(1).astype(float)
 
 
-def cost(tables: Path, experiments=None) -> dict:
+def cost(tables: Path | pd.DataFrame, experiments=None) -> dict:
     """Distinct runs, member-steps and core-hours over every experiment's runs table (or those of
-    `experiments`, on every task)."""
+    `experiments`, on every task; or one runs table)."""
     runs = _runs(tables, experiments)
     members = _members(runs)
     core_s = (runs["total_seconds"].astype(float) / members).sum()
@@ -168,6 +179,13 @@ def main(argv=None) -> int:
         "--retrained",
         help="comma-separated experiments retrained (the rest as DEST shipped them): adds a `retrained` entry",
     )
+    p.add_argument(
+        "--actors-runs",
+        type=Path,
+        help="with --retrained: the runs table (RESULTS/tables/<task>/<experiment>_runs.csv of the run folders)"
+        " of the source runs retrained for the actors a fixed-policy experiment fixes; those runs are not"
+        " shipped (DEST keeps its own), their cost and machines go in the entry's `actors`",
+    )
     a = p.parse_args(argv)
     for sub in ("figures", "tables"):
         if not (a.results / sub).is_dir():
@@ -193,6 +211,8 @@ def main(argv=None) -> int:
         entry.update(cost(a.dest / "tables", experiments))
         if (where := trained_on(a.dest / "tables", experiments)) is not None:
             entry["trained_on"] = where
+        if a.actors_runs:
+            entry["actors"] = actors_entry(pd.read_csv(a.actors_runs))
         info["retrained"] = [*info.get("retrained", []), entry]
         info.update(cost(a.dest / "tables"))
     else:

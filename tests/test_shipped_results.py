@@ -156,10 +156,15 @@ def test_a_retrained_fixed_policy_entry_records_its_retrained_actors(tmp_path):
     kept = pd.DataFrame([{**run, "run_dir": "runs/ddpg/seed0", "total_seconds": 7200.0}])
     kept.to_csv(dest / "tables" / "ablations_runs.csv", index=False)
     (dest / "provenance.json").write_text(json.dumps({"scale": "s", "wall_seconds": 1}))
+    (dest / "figures" / "Walker2d-v5").mkdir(parents=True)  # a render: a rebuild from tables has none
+    (dest / "figures" / "Walker2d-v5" / "fig1_scene.png").write_text("render")
+    (dest / "figures" / "fig4.png").write_text("stale")
     args = ["--results", str(results), "--dest", str(dest), "--wall-s", "100", "--retrained", "target_fixed_policy"]
     assert ship_results.main([*args, "--actors-runs", str(tmp_path / "learning_curve_runs.csv")]) == 0
     info = json.loads((dest / "provenance.json").read_text())
     assert (dest / "tables" / "ablations_runs.csv").exists() and info["runs"] == 3
+    assert (dest / "figures" / "Walker2d-v5" / "fig1_scene.png").read_text() == "render"
+    assert (dest / "figures" / "fig4.png").read_text() == "png"  # the retrained exhibit replaces the shipped one
     (entry,) = info["retrained"]
     assert entry["runs"] == 2 and entry["core_hours"] == 0.5  # two members of one group, 1800 s each
     assert entry["actors"]["run_dirs"] == ["runs/td3/seed0", "runs/td3/seed1"]

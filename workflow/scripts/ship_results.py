@@ -13,7 +13,8 @@ sessions, or resumed on another machine or by another commit, says so there); `t
 --trained-commit, else the commit(s) the runs record, else this one.
 
 Some experiments retrained, the rest as shipped (--retrained EXP,...): RESULTS holds exhibits built
-from DEST's tables with those experiments' tables replaced (snakemake --config tables_from=...).
+from DEST's tables with those experiments' tables replaced (snakemake --config tables_from=...);
+DEST's files it does not hold (Figure 1's renders, tidy tables no exhibit reads) are kept.
 provenance.json keeps the first training's commit, machine and wall time, and adds an entry under
 `retrained` with the experiments, this commit and machine, the wall time and their runs' cost.
 A fixed-policy experiment retrained with new source runs for its actors (its source's shipped
@@ -29,8 +30,6 @@ import sys
 from pathlib import Path
 
 import pandas as pd
-
-TIDY = ("_evaluations.csv", "_values.csv", "_runs.csv")  # an experiment's tidy tables (aggregate_runs.py)
 
 
 def this_machine() -> dict:
@@ -193,12 +192,14 @@ def main(argv=None) -> int:
     base = a.dest / "provenance.json"
     if a.retrained and not base.exists():
         sys.exit(f"--retrained: {base} does not exist (nothing shipped to add to)")
-    # A rebuild from tables (tables_from) copies only the tidy tables an exhibit reads: keep the rest.
-    tidy = {f: f.read_bytes() for f in (a.dest / "tables").glob("**/*_*.csv") if f.name.endswith(TIDY)}
+    # A rebuild from tables (tables_from) writes neither the tidy tables no exhibit reads nor Figure 1's
+    # renders (they film the runs' actors): a retrain keeps DEST's files that it does not write.
+    kept = {f: f.read_bytes() for sub in ("figures", "tables") for f in (a.dest / sub).glob("**/*") if f.is_file()}
     written = ship(a.results, a.dest)
     if a.retrained:
-        for f, data in tidy.items():
+        for f, data in kept.items():
             if f not in written:
+                f.parent.mkdir(parents=True, exist_ok=True)
                 f.write_bytes(data)
                 written.append(f)
     repo = Path(__file__).resolve().parents[2]

@@ -14,6 +14,7 @@ import pandas as pd
 import plotting  # noqa: F401  (sets the Agg backend before pyplot is imported)
 import matplotlib.pyplot as plt
 from matplotlib.lines import Line2D
+from matplotlib.ticker import FuncFormatter
 # isort: on
 
 import joblog
@@ -130,8 +131,11 @@ def axes_row(n: int, titles, width=4.6, height=4.0):
 def steps_xlim(axes, runs: pd.DataFrame):
     """x from 0 to the longest planned run, so short or stopped runs are seen as such."""
     if "steps" in runs and len(runs):
+        longest = float(runs["steps"].max())
         for ax in axes:
-            ax.set_xlim(0, float(runs["steps"].max()) * 1.02)
+            ax.set_xlim(0, longest * 1.02)
+            if longest >= 100_000:  # six-digit step labels run into each other on a panel this narrow
+                ax.xaxis.set_major_formatter(FuncFormatter(lambda x, _: f"{x / 1000:g}k" if x else "0"))
 
 
 def save(fig, png: str, pdf: str | None = None):

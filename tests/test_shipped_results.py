@@ -81,7 +81,8 @@ def test_provenance_agrees_with_the_shipped_runs(scale):
         assert info["machine"]["matrix_engine"] and info["trained_on"] == ship_results.trained_on(shipped / "tables")
     # Experiments retrained later (ship_results --retrained): their runs' own cost, machine and commit.
     for entry in info.get("retrained", []):
-        assert entry["wall_seconds"] > 0 and entry["machine"]["cpu"] and len(entry["commit"]) >= 40
+        # A clean commit: the shipped files must not make the checkout "-dirty" before it is read.
+        assert entry["wall_seconds"] > 0 and entry["machine"]["cpu"] and len(entry["commit"]) == 40
         assert ship_results.cost(shipped / "tables", entry["experiments"]) == {
             k: entry[k] for k in ship_results.cost(shipped / "tables")
         }

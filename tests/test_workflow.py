@@ -304,9 +304,9 @@ def test_cost_counts_learning_steps_not_the_start_steps(presets, tmp_path):
     cfg = study_grid.load_config(scale="locomotion")
     c = study_cost.cost(cfg, presets, "locomotion")
     # TD3 and OurDDPG on two tasks (4 configurations x 5 seeds x 125k), Walker2d's learned-policy
-    # tau (3 x 2 x 100k) and fixed-policy tau (4 x 2 x 50k): each less its 25,000 start steps.
-    assert c["steps"] == 20 * 125_000 + 6 * 100_000 + 8 * 50_000
-    assert c["learning_steps"] == 20 * 100_000 + 6 * 75_000 + 8 * 25_000
+    # tau (3 x 2 x 100k) and fixed-policy tau (4 x 2 x 150k): each less its 25,000 start steps.
+    assert c["steps"] == 20 * 125_000 + 6 * 100_000 + 8 * 150_000
+    assert c["learning_steps"] == 20 * 100_000 + 6 * 75_000 + 8 * 125_000
     quick = study_grid.load_config(scale="quick")
     q = study_cost.cost(quick, presets, "quick")
     assert q["learning_steps"] == q["steps"] - 1000 * q["runs"]  # Reacher: 1,000 start steps

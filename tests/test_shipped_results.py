@@ -161,6 +161,8 @@ def test_a_retrained_fixed_policy_entry_records_its_retrained_actors(tmp_path):
     (dest / "figures" / "Walker2d-v5" / "fig1_scene.png").write_text("render")
     (dest / "figures" / "fig4.png").write_text("stale")
     args = ["--results", str(results), "--dest", str(dest), "--wall-s", "100", "--retrained", "target_fixed_policy"]
+    with pytest.raises(SystemExit, match="--actors-runs .*missing.csv: no such file"):
+        ship_results.main([*args, "--actors-runs", str(tmp_path / "missing.csv")])
     assert ship_results.main([*args, "--actors-runs", str(tmp_path / "learning_curve_runs.csv")]) == 0
     info = json.loads((dest / "provenance.json").read_text())
     assert (dest / "tables" / "ablations_runs.csv").exists() and info["runs"] == 3

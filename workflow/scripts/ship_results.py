@@ -192,6 +192,8 @@ def main(argv=None) -> int:
     base = a.dest / "provenance.json"
     if a.retrained and not base.exists():
         sys.exit(f"--retrained: {base} does not exist (nothing shipped to add to)")
+    if a.actors_runs and not (a.retrained and a.actors_runs.is_file()):
+        sys.exit(f"--actors-runs {a.actors_runs}: " + ("no such file" if a.retrained else "needs --retrained"))
     # A rebuild from tables (tables_from) writes neither the tidy tables no exhibit reads nor Figure 1's
     # renders (they film the runs' actors): a retrain keeps DEST's files that it does not write.
     kept = {f: f.read_bytes() for sub in ("figures", "tables") for f in (a.dest / sub).glob("**/*") if f.is_file()}

@@ -196,16 +196,17 @@ def main(argv=None) -> int:
         sys.exit(f"--actors-runs {a.actors_runs}: " + ("no such file" if a.retrained else "needs --retrained"))
     # A rebuild from tables (tables_from) writes neither the tidy tables no exhibit reads nor Figure 1's
     # renders (they film the runs' actors): a retrain keeps DEST's files that it does not write.
-    kept = {f: f.read_bytes() for sub in ("figures", "tables") for f in (a.dest / sub).glob("**/*") if f.is_file()}
+    kept = {}
+    if a.retrained:
+        kept = {f: f.read_bytes() for sub in ("figures", "tables") for f in (a.dest / sub).glob("**/*") if f.is_file()}
     repo = Path(__file__).resolve().parents[2]
     commit = git_commit(repo)  # before shipping: its own writes would make every checkout "-dirty"
     written = ship(a.results, a.dest)
-    if a.retrained:
-        for f, data in kept.items():
-            if f not in written:
-                f.parent.mkdir(parents=True, exist_ok=True)
-                f.write_bytes(data)
-                written.append(f)
+    for f, data in kept.items():
+        if f not in written:
+            f.parent.mkdir(parents=True, exist_ok=True)
+            f.write_bytes(data)
+            written.append(f)
     machine = this_machine()
     if a.retrained:
         experiments = a.retrained.split(",")

@@ -3,6 +3,7 @@
 python -m td3core train --method td3 --seed 0 --out DIR [--tau X] [--policy-delay D] ...
 python -m td3core train --method td3 --seeds 0-9 --out DIR/seed{seed} ...   # a group: 10 runs, one process
 python -m td3core train --env-id Hopper-v5 ...   # any gymnasium MuJoCo task (default Reacher-v5)
+python -m td3core evaluate --run DIR  # a finished run's final evaluation (td3core.final_eval)
 python -m td3core presets            # every method's resolved hyper-parameters, as JSON
 python -m td3core render ...          # scene image and policy filmstrip (td3core.render)
 """
@@ -11,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import shlex
 import sys
 from pathlib import Path
 
@@ -120,6 +122,8 @@ def train_main(argv: list[str]) -> int:
         log_every=args.log_every,
         restart=args.restart,
         live_view=args.live_view,
+        # What a user types, not this machine's path to td3core/__main__.py.
+        command=shlex.join(["python", "-m", "td3core", "train", *argv]),
     )
     for s in seeds:
         actor, out = opts.member_fixed_actor(s), opts.member_out(s)
@@ -137,13 +141,17 @@ def train_main(argv: list[str]) -> int:
 
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
-    commands = "train, presets, render"
+    commands = "train, evaluate, presets, render"
     if not argv or argv[0] in ("-h", "--help"):
         print(__doc__.strip())
         return 0 if argv else 2
     command, rest = argv[0], argv[1:]
     if command == "train":
         return train_main(rest)
+    if command == "evaluate":
+        from td3core import final_eval
+
+        return final_eval.main(rest)
     if command == "presets":
         print(json.dumps({m: resolve(m).to_dict() for m in METHODS}, indent=2))
         return 0

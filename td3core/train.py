@@ -18,6 +18,7 @@ import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
+from datetime import UTC, datetime
 from pathlib import Path
 
 import numpy as np
@@ -56,6 +57,8 @@ class RunOptions:
     """Discard an incompatible checkpoint instead of refusing to run."""
     live_view: bool = True
     """Write TensorBoard scalars into each run folder's tensorboard/ while it trains (td3core/live.py)."""
+    command: str | None = None
+    """The command as a user types it (run.json's `command`); default: this process's own arguments."""
 
     def member_out(self, seed: int) -> Path:
         return Path(str(self.out).replace(SEED, str(seed)))
@@ -133,18 +136,25 @@ def save_checkpoint(path: Path, group: Group, opts: RunOptions, elapsed_s: float
     )
 
 
+def utc_now() -> str:
+    """The time in UTC, to the second (run.json's started_at and finished_at)."""
+    return datetime.now(UTC).strftime("%Y-%m-%dT%H:%M:%SZ")
+
+
 def trained_on_so_far(state: dict | None, here: dict, step: int, log) -> list[dict]:
-    """What has trained a group: each machine and td3core commit (`here`: {"machine", "commit"}),
-    with the step and the group's elapsed seconds at which it took over; `here` is appended when it
-    differs from the last. Numbers are reproducible per machine and code only, so a group resumed
-    on another machine warns (its later steps match neither machine's uninterrupted run), and one
-    resumed by another commit says so (they match only if that commit trains the same)."""
+    """What has trained a group: each machine and td3core commit (`here`: {"machine", "commit",
+    "started_at"}), with the step and the group's elapsed seconds at which it took over; `here` is
+    appended when its machine or commit differs from the last. Numbers are reproducible per machine
+    and code only, so a group resumed on another machine warns (its later steps match neither
+    machine's uninterrupted run), and one resumed by another commit says so (they match only if
+    that commit trains the same)."""
     if state is None:
         return [{**here, "from_step": 0, "from_seconds": 0.0}]
     # Checkpoints written before machines (or commits) were recorded, same format otherwise, say nothing.
     before = state.get("trained_on") or [{"machine": None, "from_step": 0, "from_seconds": 0.0}]
     last = before[-1]
     if last["machine"] == here["machine"] and last.get("commit") == here["commit"]:
+        # The same machine and code go on: the entry keeps the time it first started at.
         return before
     commits = (
         f"td3core at {here['commit'] or 'no recorded commit'}; the checkpoint was written at"
@@ -277,11 +287,12 @@ def train(cfg: TD3Config, seeds: list[int], opts: RunOptions, log: Callable[[str
         group.load_state_dict(state["group"])
         timer, resumed_from = Timer(float(state["elapsed_s"])), group.step
         log(f"resumed from {path} at step {group.step}")
+    here = {"machine": machine(device), "commit": code_commit(), "started_at": utc_now()}
     provenance = {
         "precision_choice": precision_choice,
         "group_seeds": group_seeds,
         "resumed_from": resumed_from,
-        "trained_on": trained_on_so_far(state, {"machine": machine(device), "commit": code_commit()}, group.step, log),
+        "trained_on": trained_on_so_far(state, here, group.step, log),
     }
     return Trainer(group, opts, timer, log, checkpoint=path, **provenance).run()
 
@@ -470,6 +481,10 @@ def run_info(trainer: Trainer, k: int) -> dict:
         "diverged": hist.diverged_step is not None,
         "diverged_step": hist.diverged_step,
         "resumed_from": trainer.resumed_from,
+        # UTC: when the run's first process started (null for a checkpoint from before the field) and
+        # when its folder was written, so that a plan committed before a run can be seen to be.
+        "started_at": trainer.trained_on[0].get("started_at"),
+        "finished_at": utc_now(),
         "device": str(g.device),
         "threads": torch.get_num_threads(),
         "precision": cfg.precision,
@@ -483,7 +498,7 @@ def run_info(trainer: Trainer, k: int) -> dict:
         # The process this run was trained in: its members (the seeds trained together), and the
         # group the command asked for (members already finished are not retrained).
         "group": {"seeds": g.seeds, "members": g.members, "requested_seeds": trainer.group_seeds},
-        "command": " ".join(sys.argv),
+        "command": opts.command or " ".join(sys.argv),
     }
 
 

@@ -3,6 +3,7 @@
 import json
 import os
 import subprocess
+from datetime import UTC, datetime
 from pathlib import Path
 
 import pandas as pd
@@ -119,9 +120,14 @@ def test_a_run_resumed_on_another_machine_says_so_and_records_both(tmp_path, mon
     (warning,) = [line for line in lines if line.startswith("WARNING")]
     assert f"resuming at step 300 on {there}" in warning and f"written on {here}" in warning
     first, second = info["trained_on"]
+    started = first.pop("started_at")
     assert first == {"machine": here, "commit": code_commit(), "from_step": 0, "from_seconds": 0.0}
     assert second["machine"] == there and second["from_step"] == 300 and second["commit"] == code_commit()
     assert 0 < second["from_seconds"] < info["total_seconds"]
+    # UTC times, in order: the run started with its first process and finished after its second began.
+    times = [datetime.strptime(t, "%Y-%m-%dT%H:%M:%SZ") for t in (started, second["started_at"], info["finished_at"])]
+    assert info["started_at"] == started and times == sorted(times)
+    assert abs((datetime.now(UTC).replace(tzinfo=None) - times[-1]).total_seconds()) < 600
 
     tables = tmp_path / "tables"
     tables.mkdir()

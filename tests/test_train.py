@@ -211,3 +211,40 @@ def test_presets_command_prints_every_method():
     presets = json.loads(p.stdout)
     assert set(presets) == {"td3", "td3-cdq", "td3-dp", "td3-tps", "ourddpg", "ddpg"}
     assert presets["td3-dp"]["policy_delay"] == 1 and presets["td3"]["policy_delay"] == 2
+
+
+def test_the_final_evaluation_scores_every_seed_on_the_same_targets(tmp_path):
+    """`python -m td3core evaluate` on a short group of two seeds: N episodes each, whose initial
+    states (Reacher's target positions, the last two of qpos) are the same for both seeds and differ
+    between episodes; the file is reproducible; run.json records the command as a user types it."""
+    import numpy as np
+    import pandas as pd
+
+    from td3core import final_eval
+
+    run(tmp_path / "seed{seed}", "--total-steps", "600", "--seeds", "0-1")
+    for s in (0, 1):
+        for _ in range(2):
+            p = subprocess.run(
+                [sys.executable, "-m", "td3core", "evaluate", "--run", str(tmp_path / f"seed{s}"), "--episodes", "6"],
+                capture_output=True,
+                text=True,
+                timeout=300,
+            )
+            assert p.returncode == 0, p.stderr
+        info = json.loads((tmp_path / f"seed{s}" / "run.json").read_text())
+        assert info["command"].startswith("python -m td3core train ") and "--seeds 0-1" in info["command"]
+    a, b = (pd.read_csv(tmp_path / f"seed{s}" / final_eval.FILE) for s in (0, 1))
+    assert list(a.columns) == list(final_eval.COLUMNS) and len(a) == len(b) == 6
+    assert list(a["reset_seed"]) == [final_eval.FIRST_RESET_SEED + i for i in range(6)]
+    targets = lambda df: np.array([[float(v) for v in q.split(";")][-2:] for q in df["init_qpos"]])  # noqa: E731
+    assert np.array_equal(targets(a), targets(b)) and len(np.unique(targets(a), axis=0)) == 6
+    assert (a["length"] == 50).all() and np.isfinite(a["return"]).all()
+    assert not np.array_equal(a["return"], b["return"])  # two policies, scored on the same targets
+    p = subprocess.run(
+        [sys.executable, "-m", "td3core", "evaluate", "--run", str(tmp_path / "nothing")],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert p.returncode == 2 and "actor.pt" in p.stderr and "nothing" in p.stderr

@@ -4,7 +4,8 @@
 #   snakemake --cores 2 results/figures/fig7_learning_curve.png   # one figure and what it needs
 #   snakemake -n                                        # the plan;  --report report.html
 #
-# config.yaml -> common.smk (experiments -> de-duplicated runs) -> train -> aggregate -> exhibits
+# config.yaml -> common.smk (experiments -> de-duplicated runs) -> train -> final evaluation -> aggregate
+# -> exhibits
 # (one rule per entry of workflow/scripts/exhibits.py).
 
 
@@ -13,6 +14,7 @@ configfile: os.path.join(workflow.basedir, "config.yaml")
 
 include: "workflow/rules/common.smk"
 include: "workflow/rules/train.smk"
+include: "workflow/rules/final_evaluation.smk"
 include: "workflow/rules/aggregate.smk"
 include: "workflow/rules/exhibits.smk"
 include: "workflow/rules/report.smk"

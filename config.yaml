@@ -62,6 +62,7 @@ scales:
   smoke:
     eval_every: 1000
     eval_episodes: 2
+    final_episodes: 5
     start_steps: 500
     checkpoint_every: 1000
     reference_steps: [0]
@@ -105,7 +106,7 @@ budgets:
 # tau / d: "default" means the method's own preset value (td3: tau 0.005, d 2; ddpg: tau 0.001, d 1).
 # grid: more axes, any other TD3Config field and its values, e.g. {policy_noise: [0.1, 0.2, 0.4]}
 # (docs/workflow.md "Experiments, runs and de-duplication").
-# Seeds are 0 .. seeds-1. envs: the gymnasium MuJoCo tasks (default [Reacher-v5]; another task's
+# seeds: n (seeds 0 .. n-1), a range "10-19" or a list. envs: the gymnasium MuJoCo tasks (default [Reacher-v5]; another task's
 # runs, tables and figures go to results/*/<task>/, see docs/workflow.md "Tasks other than Reacher").
 experiments:
   learning_curve:            # Fig 7: learning curve of TD3

@@ -7,43 +7,29 @@ wildcard_constraints:
 
 
 # Seconds per experiment: on a cluster it runs on the submitting host, not as a job of its own.
-if TABLES_FROM:
+localrules:
+    aggregate,
 
-    localrules:
-        shipped_tables,
 
-    # The tidy tables come from a folder (config tables_from), e.g. the shipped
-    # docs/results/verify/tables: every exhibit rebuilds from them and nothing trains.
-    rule shipped_tables:
-        input:
-            os.path.join(TABLES_FROM, "{envdir}{experiment}_{kind}.csv"),
-        output:
-            "results/tables/{envdir}{experiment}_{kind}.csv",
-        log:
-            "results/logs/aggregate/{envdir}{experiment}_{kind}.log",
-        wildcard_constraints:
-            kind="evaluations|values|runs",
-        shell:
-            "cp {input} {output} 2> {log}"
-
-else:
-
-    localrules:
-        aggregate,
-
-    rule aggregate:
-        input:
-            lambda wildcards: member_files(wildcards.experiment, env_of(wildcards)),
-        output:
-            evaluations="results/tables/{envdir}{experiment}_evaluations.csv",
-            values="results/tables/{envdir}{experiment}_values.csv",
-            runs="results/tables/{envdir}{experiment}_runs.csv",
-        log:
-            "results/logs/aggregate/{envdir}{experiment}.log",
-        conda:
-            "../envs/td3.yaml"
-        params:
-            # The experiment's cells: method as the figure names it, and the run serving it.
-            members=lambda wildcards: [m.row() for m in MEMBERS[wildcards.experiment] if m.env == env_of(wildcards)],
-        script:
-            "../scripts/aggregate_runs.py"
+# With tables_from (e.g. the shipped docs/results/verify/tables), the runs those tables hold are read
+# from them and only the others from their run folders (shipped_runs.py): with every run shipped,
+# the tables are copied and every exhibit rebuilds from them, training nothing.
+rule aggregate:
+    input:
+        runs=lambda wildcards: member_files(wildcards.experiment, env_of(wildcards)),
+        shipped=lambda wildcards: list(shipped_tables(wildcards.experiment, env_of(wildcards)).values()),
+    output:
+        evaluations="results/tables/{envdir}{experiment}_evaluations.csv",
+        values="results/tables/{envdir}{experiment}_values.csv",
+        runs="results/tables/{envdir}{experiment}_runs.csv",
+        final="results/tables/{envdir}{experiment}_final.csv",
+    log:
+        "results/logs/aggregate/{envdir}{experiment}.log",
+    conda:
+        "../envs/td3.yaml"
+    params:
+        # The experiment's cells: method as the figure names it, the run serving it, shipped or not.
+        members=lambda wildcards: member_rows(wildcards.experiment, env_of(wildcards)),
+        shipped=lambda wildcards: shipped_tables(wildcards.experiment, env_of(wildcards)),
+    script:
+        "../scripts/aggregate_runs.py"

@@ -15,6 +15,7 @@ REPO = workflow.basedir
 sys.path.insert(0, os.path.join(REPO, "workflow", "scripts"))
 import exhibits
 import references
+import shipped_runs
 import study_cost
 import study_grid
 
@@ -43,8 +44,21 @@ MEMBERS = {
     name: study_grid.experiment_members(config, name, PRESETS)
     for name in study_grid.experiment_names(config, enabled_only=False)
 }
-# The training jobs: every enabled run (training and fixed-policy), grouped by configuration.
-GROUPS = study_grid.study_groups(config, PRESETS)
+# Runs that the shipped tables of tables_from hold count as finished (shipped_runs.py): {experiment:
+# its members' run folders found there}. A scale is extended by asking for more runs than they hold.
+SHIPPED = {}
+if TABLES_FROM:
+    SHIPPED, _problems = shipped_runs.shipped(
+        TABLES_FROM,
+        {e: MEMBERS[e] for e in study_grid.experiment_names(config)},
+        SETTINGS,
+        study_grid.load_presets,
+    )
+    if _problems:
+        raise WorkflowError(f"tables_from={TABLES_FROM}:\n  " + "\n  ".join(_problems))
+SHIPPED_RUNS = set().union(*SHIPPED.values())
+# The training jobs: every enabled run (training and fixed-policy) not shipped, grouped by configuration.
+GROUPS = study_grid.study_groups(config, PRESETS, finished=SHIPPED_RUNS)
 
 REFERENCE_DIR = os.path.join(REPO, "workflow", "resources", "reference")
 REFERENCE_CSVS = sorted(glob.glob(os.path.join(REFERENCE_DIR, "*.csv")))
@@ -70,16 +84,39 @@ def enabled(experiment, env=None):
     return env is None or env in study_grid.experiment_envs(config, experiment)
 
 
-def member_files(experiment, env, files=("evaluations.csv", "values.csv", "run.json")):
-    """The run files an experiment's aggregation on one task reads (only its own runs: targeted rebuilds)."""
-    runs = dict.fromkeys(m.run for m in MEMBERS[experiment] if m.env == env)
-    return [f"{run.dir}/{f}" for run in runs for f in files]
+# The files of a run that its experiments' aggregation reads: training's, and the final evaluation's.
+AGGREGATED_FILES = ("evaluations.csv", "values.csv", "run.json", "final_evaluation.csv")
+
+
+def member_files(experiment, env):
+    """The run files an experiment's aggregation on one task reads (only its own runs: targeted
+    rebuilds), of the runs trained here (not those the shipped tables hold)."""
+    runs = dict.fromkeys(m.run for m in MEMBERS[experiment] if m.env == env and m.run.dir not in SHIPPED_RUNS)
+    return [f"{run.dir}/{f}" for run in runs for f in AGGREGATED_FILES]
+
+
+def member_rows(experiment, env):
+    """The aggregation's members (study_grid.Member.row), each marked shipped or trained here."""
+    found = SHIPPED.get(experiment, ())
+    return [m.row() | {"shipped": m.run.dir in found} for m in MEMBERS[experiment] if m.env == env]
+
+
+def shipped_tables(experiment, env):
+    """{kind: path} of the experiment's shipped tidy tables that exist (tables_from), else {}."""
+    if not TABLES_FROM:
+        return {}
+    paths = {kind: shipped_runs.table_path(TABLES_FROM, experiment, env, kind) for kind in TIDY_KINDS}
+    return {kind: str(p) for kind, p in paths.items() if p.is_file()}
+
+
+# An experiment's tidy tables (aggregate_runs.py): per evaluation, value measurement, run, final episode.
+TIDY_KINDS = ("evaluations", "values", "runs", "final")
 
 
 def tables(experiment, env=None):
     """An experiment's tidy tables on task env (default: the job's {envdir} wildcard)."""
     folder = "{envdir}" if env is None else study_grid.envdir(env)
-    return {kind: f"results/tables/{folder}{experiment}_{kind}.csv" for kind in ("evaluations", "values", "runs")}
+    return {kind: f"results/tables/{folder}{experiment}_{kind}.csv" for kind in TIDY_KINDS}
 
 
 def references_for(env):
@@ -115,7 +152,7 @@ def final_targets():
         if any(enabled(e, env) for e in ex.experiments)
         for path, _ in ex.outputs().values()
     ]
-    if TABLES_FROM:  # nothing trains: the exhibits alone
+    if TABLES_FROM and not GROUPS:  # the shipped tables hold every run: nothing trains, the exhibits alone
         return exhibit_files
     targets = [f for group in GROUPS for f in group.files()]
     targets += [
@@ -129,7 +166,7 @@ def final_targets():
 
 def announce_cost():
     """Print the scale, the runs and their estimated wall time (study_cost.announcement)."""
-    if workflow.remote_exec or workflow.subprocess_exec or TABLES_FROM:
+    if workflow.remote_exec or workflow.subprocess_exec or not GROUPS:
         return  # a job of a cluster run, not the invocation the user started; or nothing trains
     parallel = workflow.cores if workflow.local_exec else workflow.nodes
     try:  # the jobs this invocation runs (onstart: the DAG is built), so one figure costs what it trains

@@ -26,6 +26,26 @@ $defs:
       smoke: {type: integer, minimum: 1}
       locomotion: {type: integer, minimum: 1}
       horizon: {type: integer, minimum: 1}
+  seeds:
+    description: >
+      a number n (seeds 0 .. n-1), ranges and seeds as text ("10-19", "0,3,5-7"), or a list of
+      seeds ([10, 11, 12])
+    oneOf:
+      - {type: integer, minimum: 1}
+      - {type: string, pattern: "^ *[0-9]+( *- *[0-9]+)?( *, *[0-9]+( *- *[0-9]+)?)* *$"}
+      - {type: array, minItems: 1, uniqueItems: true, items: {type: integer, minimum: 0}}
+  per_scale_seeds:
+    description: the seeds of each of the study's scales (per_scale_int's scales)
+    type: object
+    additionalProperties: false
+    required: [paper, verify, quick, smoke]
+    properties:
+      paper: {$ref: "#/$defs/seeds"}
+      verify: {$ref: "#/$defs/seeds"}
+      quick: {$ref: "#/$defs/seeds"}
+      smoke: {$ref: "#/$defs/seeds"}
+      locomotion: {$ref: "#/$defs/seeds"}
+      horizon: {$ref: "#/$defs/seeds"}
   per_scale_period:
     description: >
       steps between value measurements, per scale; a scale not named measures at the run's last
@@ -53,6 +73,13 @@ $defs:
       # td3core.config.TD3Config's default (the TD3 paper's protocol; study_grid.prepare fills it in)
       eval_every: {type: integer, minimum: 1, description: "--eval-every"}
       eval_episodes: {type: integer, minimum: 1, description: "--eval-episodes"}
+      final_episodes:
+        description: >
+          episodes of every run's final evaluation (python -m td3core evaluate): its final actor on
+          episodes whose initial states every run shares; a rule of its own, so changing it retrains nothing
+        type: integer
+        minimum: 1
+        default: 100
       start_steps:
         description: "--start-steps; omitted (null) = the method's preset (1000)"
         type: [integer, "null"]
@@ -162,8 +189,10 @@ $defs:
           and steps, if any, add scales to it (or replace one)
         type: string
       seeds:
-        description: number of seeds per scale (seeds 0 .. n-1)
-        $ref: "#/$defs/per_scale_int"
+        description: >
+          the seeds per scale: a number n (seeds 0 .. n-1), "10-19", or a list; seed s of every
+          method shares its initial actor, environment seeds and evaluation episodes
+        $ref: "#/$defs/per_scale_seeds"
       steps:
         description: environment steps per run, per scale
         $ref: "#/$defs/per_scale_int"
@@ -214,7 +243,7 @@ properties:
       additionalProperties: false
       required: [seeds, steps]
       properties:
-        seeds: {$ref: "#/$defs/per_scale_int"}
+        seeds: {$ref: "#/$defs/per_scale_seeds"}
         steps: {$ref: "#/$defs/per_scale_int"}
   experiments:
     description: the study's experiments; names are fixed because rules and figures refer to them

@@ -4,12 +4,21 @@ One experiment on one task (its runs with that env; the tables live in results/t
 Outputs (one row per ...):
   evaluations: experiment x method x seed x evaluation step, with the run's parameters;
   values:      ... x measurement step x estimate kind (values.csv rows);
-  runs:        run, with run.json flattened (config.*, versions.*, throughput, divergence).
+  runs:        run, with run.json flattened (config.*, versions.*, throughput, divergence);
+  final:       ... x episode of the run's final evaluation (final_evaluation.csv; td3core.final_eval).
 `method` is the method as the experiment names it (e.g. td3-dp); `run_method` the run that
 served it (td3 with d = 1), so a figure labels curves by what it compares.
+
+Extended from shipped tables (config tables_from; shipped_runs.py): the runs they hold are read
+from them, as text, and the runs trained now from their folders; the union is sorted as a fresh
+aggregation is, and every shipped row keeps its bytes (a table new runs add columns to gains
+empty cells at the end of the old rows). A kind the shipped tables lack (the final evaluation of
+runs from before it) has no rows for those runs.
 """
 
+import io
 import json
+import shutil
 import sys
 from pathlib import Path
 
@@ -18,6 +27,8 @@ import pandas as pd
 import joblog
 
 ID_COLUMNS = ["experiment", "env", "method", "run_method", "tau", "d", "steps", "seed"]
+KINDS = ("evaluations", "values", "runs", "final")
+FINAL_FILE, FINAL_COLUMNS = "final_evaluation.csv", ["episode", "reset_seed", "return", "length"]
 
 
 def flatten_run_json(info: dict) -> dict:
@@ -34,13 +45,41 @@ def flatten_run_json(info: dict) -> dict:
     return row
 
 
+def id_columns(members: list[dict]) -> list[str]:
+    """The id columns of an experiment's tables: an experiment's grid fields (study_grid.Member.row)
+    are id columns too, after d."""
+    grid = [k for k in members[0] if k not in ID_COLUMNS and k not in ("run_dir", "shipped")] if members else []
+    return ID_COLUMNS[:6] + grid + ID_COLUMNS[6:]
+
+
+def sort_keys(kind: str, ids: list[str]) -> list[str]:
+    """The order of a kind's rows: methods in the experiment's order, then parameters, seed and step."""
+    grid = ids[6:-2]
+    return {
+        "evaluations": ["method", "tau", "d", *grid, "seed", "step"],
+        "values": ["method", "tau", "d", *grid, "seed", "step", "kind"],
+        "runs": ["method", "tau", "d", *grid, "seed"],
+        "final": ["method", "tau", "d", *grid, "seed", "episode"],
+    }[kind]
+
+
+def _sorted(df: pd.DataFrame, keys: list[str], members: list[dict]) -> pd.DataFrame:
+    order = {name: i for i, name in enumerate(dict.fromkeys(m["method"] for m in members))}
+
+    def key(s: pd.Series) -> pd.Series:
+        if s.name == "method":
+            return s.map(order)
+        numbers = pd.to_numeric(s, errors="coerce")  # text tables (shipped rows) sort as numbers
+        return numbers if numbers.notna().all() else s
+
+    return df.sort_values(keys, key=key, kind="stable").reset_index(drop=True)
+
+
 def aggregate(members: list[dict]):
-    evaluations, values, runs = [], [], []
-    # An experiment's grid fields (study_grid.Member.row) are id columns too, after d.
-    grid = [k for k in members[0] if k not in ID_COLUMNS and k != "run_dir"] if members else []
-    id_columns = ID_COLUMNS[:6] + grid + ID_COLUMNS[6:]
+    evaluations, values, runs, finals = [], [], [], []
+    ids_ = id_columns(members)
     for m in members:
-        ids = {k: m[k] for k in id_columns}
+        ids = {k: m[k] for k in ids_}
         run_dir = Path(m["run_dir"])
         ev = pd.read_csv(run_dir / "evaluations.csv")
         evaluations.append(ev.assign(**ids, run_dir=m["run_dir"]))
@@ -49,30 +88,73 @@ def aggregate(members: list[dict]):
         info = json.loads((run_dir / "run.json").read_text())
         # run.json's own method/seed label the run (run_method); the experiment's ids win.
         runs.append({**flatten_run_json(info), **ids, "run_dir": m["run_dir"]})
+        if (run_dir / FINAL_FILE).exists():  # the final evaluation's rule (workflow/rules/final_evaluation.smk)
+            fe = pd.read_csv(run_dir / FINAL_FILE, usecols=FINAL_COLUMNS)
+            finals.append(fe.assign(**ids, run_dir=m["run_dir"]))
 
     def tidy(frames, first):
-        df = pd.concat(frames, ignore_index=True)
+        df = pd.concat(frames, ignore_index=True) if frames else pd.DataFrame(columns=first)
         rest = [c for c in df.columns if c not in first]
         return df[first + rest]
 
-    ev = tidy(evaluations, id_columns + ["step", "mean_return", "std_return"])
-    va = tidy(values, id_columns + ["step", "kind", "value"]) if values else pd.DataFrame()
+    tables = {
+        "evaluations": tidy(evaluations, ids_ + ["step", "mean_return", "std_return"]),
+        "values": tidy(values, ids_ + ["step", "kind", "value"]),
+        "runs": tidy([pd.DataFrame(runs)] if runs else [], ids_ + ["run_dir"]),
+        "final": tidy(finals, ids_ + FINAL_COLUMNS + ["run_dir"]),
+    }
     # Methods keep the experiment's order; rows sorted for stable, diffable tables.
-    order = {name: i for i, name in enumerate(dict.fromkeys(m["method"] for m in members))}
-    sort = lambda df, keys: df.sort_values(
-        keys, key=lambda s: s.map(order) if s.name == "method" else s, kind="stable"
-    ).reset_index(drop=True)
-    return (
-        sort(ev, ["method", "tau", "d", *grid, "seed", "step"]),
-        sort(va, ["method", "tau", "d", *grid, "seed", "step", "kind"]),
-        sort(tidy([pd.DataFrame(runs)], id_columns + ["run_dir"]), ["method", "tau", "d", *grid, "seed"]),
-    )
+    return {kind: _sorted(df, sort_keys(kind, ids_), members) for kind, df in tables.items()}
+
+
+def _text(df: pd.DataFrame) -> pd.DataFrame:
+    """A table as the text its CSV holds, cell for cell (so that rows read back write the same bytes)."""
+    return pd.read_csv(io.StringIO(df.to_csv(index=False)), dtype=str, keep_default_na=False)
+
+
+def _key(row: dict, ids: list[str]) -> tuple:
+    """A run's ids, comparable between run parameters (numbers) and table text ('0.005')."""
+
+    def norm(v):
+        try:
+            return float(v)
+        except (TypeError, ValueError):
+            return str(v)
+
+    return tuple(norm(row[c]) for c in ids if c not in ("experiment", "env", "run_method"))
+
+
+def union(kind: str, new: pd.DataFrame, shipped: Path | None, members: list[dict]) -> str:
+    """The CSV text of one kind: the shipped table's rows of the members it holds, verbatim, and the new
+    runs' rows, in the order a fresh aggregation gives."""
+    ids = id_columns(members)
+    if shipped is None:
+        return new.to_csv(index=False)
+    text = shipped.read_text()
+    old = pd.read_csv(io.StringIO(text), dtype=str, keep_default_na=False)
+    wanted = {_key(m, ids) for m in members if m.get("shipped")}
+    keep = old.apply(lambda r: _key(r, ids) in wanted, axis=1) if len(old) else pd.Series([], dtype=bool)
+    if len(new) == 0 and bool(keep.all()):
+        return text  # nothing trained now: the shipped table as it is
+    parts = [old[keep]] + ([_text(new)] if len(new) else [])
+    both = pd.concat(parts, ignore_index=True).fillna("")  # columns only new runs have: empty for the old
+    return _sorted(both, sort_keys(kind, ids), members).to_csv(index=False)
 
 
 if __name__ == "__main__":
     joblog.to_log(snakemake)  # noqa: F821 (snakemake script)
-    ev, va, runs = aggregate(snakemake.params.members)  # noqa: F821
-    ev.to_csv(snakemake.output.evaluations, index=False)  # noqa: F821
-    va.to_csv(snakemake.output.values, index=False)  # noqa: F821
-    runs.to_csv(snakemake.output.runs, index=False)  # noqa: F821
-    print(f"{len(runs)} runs, {len(ev)} evaluations, {len(va)} value rows", file=sys.stderr)
+    members = snakemake.params.members  # noqa: F821
+    shipped = snakemake.params.shipped  # noqa: F821 ({kind: path} of the shipped tables, where extending)
+    new = aggregate([m for m in members if not m.get("shipped")])
+    for kind in KINDS:
+        out = getattr(snakemake.output, kind)  # noqa: F821
+        source = Path(shipped[kind]) if shipped.get(kind) else None
+        if source and not any(not m.get("shipped") for m in members):
+            shutil.copyfile(source, out)  # a rebuild from shipped tables: byte for byte
+            continue
+        Path(out).write_text(union(kind, new[kind], source, members))
+    trained = sum(not m.get("shipped") for m in members)
+    print(
+        f"{len(members)} runs: {trained} from run folders, {len(members) - trained} from shipped tables",
+        file=sys.stderr,
+    )

@@ -243,6 +243,21 @@ def grid_cells(exp: dict) -> list[tuple]:
     return cells
 
 
+def seed_list(value) -> list[int]:
+    """An experiment's seeds at one scale (schema `seeds`): n -> 0 .. n-1, '10-19' or '0,3,5-7' -> those,
+    a list -> those, sorted. td3core.config.ConfigError names a seed given twice."""
+    if isinstance(value, bool):
+        raise td3core.config.ConfigError(f"seeds: {value!r} is not a number, a range or a list of seeds")
+    if isinstance(value, int):
+        return list(range(value))
+    if isinstance(value, str):
+        return td3core.config.parse_seeds(value)
+    seeds = [int(s) for s in value]
+    if len(set(seeds)) != len(seeds):
+        raise td3core.config.ConfigError(f"seeds: {value!r} names a seed twice")
+    return sorted(seeds)
+
+
 def at_scale(exp: dict, scale: str) -> bool:
     """Whether an experiment runs at `scale`: it names the scale in its seeds (the study's four
     scales always; the locomotion scale only in the experiments made there)."""
@@ -267,7 +282,7 @@ def experiment_members(config: dict, name: str, presets: dict, scale: str | None
     exp = config["experiments"][name]
     if not at_scale(exp, scale):
         return []
-    steps, n_seeds = int(exp["steps"][scale]), int(exp["seeds"][scale])
+    steps, seeds = int(exp["steps"][scale]), seed_list(exp["seeds"][scale])
     members = []
     for env in experiment_envs(config, name, scale):
         task_presets = presets if env == DEFAULT_ENV else load_presets(env)
@@ -282,7 +297,7 @@ def experiment_members(config: dict, name: str, presets: dict, scale: str | None
                         axes = tuple((f, _hashable(axis_value(f, v))) for f, v in cell)
                         # Resolved and named once per cell: a run's name does not depend on its seed.
                         cell_run = canonical_run(task_presets, method, tau, d, steps, 0, env, axes, fixed)
-                        for seed in range(n_seeds):
+                        for seed in seeds:
                             run = dataclasses.replace(cell_run, seed=seed)
                             actor = next(m.run for m in src if m.seed == seed and m.env == env) if fixed else None
                             members.append(Member(name, method, run.tau, run.d, steps, seed, run, actor, axes))
@@ -352,10 +367,11 @@ def run_periods(config: dict, presets: dict, scale: str | None = None) -> dict[R
     return {run: tuple(sorted(p)) for run, p in periods.items()}
 
 
-def study_groups(config: dict, presets: dict, scale: str | None = None) -> list[Group]:
+def study_groups(config: dict, presets: dict, scale: str | None = None, finished=frozenset()) -> list[Group]:
     """Every enabled run (training and fixed-policy), grouped: runs that differ only in seed and that
     measure at the same steps, at most `scales.<scale>.group_seeds` per group, seeds in ascending order
-    (group_seeds 1: one job per run)."""
+    (group_seeds 1: one job per run). `finished`: run folders not to train (shipped_runs: the runs that
+    shipped tables hold), left out before the groups are cut."""
     scale = scale or config["scale"]
     size = int(config["scales"][scale]["group_seeds"])  # the schema's default where config.yaml names none
     periods = run_periods(config, presets, scale)
@@ -364,6 +380,8 @@ def study_groups(config: dict, presets: dict, scale: str | None = None) -> list[
         for name in experiment_names(config, kind, scale=scale):
             for m in experiment_members(config, name, presets, scale):
                 r, a = m.run, m.actor_from
+                if r.dir in finished:
+                    continue
                 # Members of a fixed-policy group fix actors of one source configuration.
                 key = (r.method, r.tau, r.d, r.params, r.steps, a.config_dir if a else None, r.env, periods[r])
                 by_config.setdefault(key, {})[r.seed] = (r, a)
@@ -491,6 +509,12 @@ def check_config(config: dict, schema_path: Path = SCHEMA) -> None:
                         f"experiments.{name}.envs{where}[{i}]: unknown task {env!r} (not registered in gymnasium)"
                     )
         seeds, steps = exp.get("seeds"), exp.get("steps")
+        for scale, value in seeds.items() if isinstance(seeds, dict) else ():
+            if isinstance(value, (int, str)) and not isinstance(value, bool):
+                try:
+                    seed_list(value)
+                except td3core.config.ConfigError as e:
+                    problems.append(f"experiments.{name}.seeds.{scale}: {str(e).removeprefix('seeds: ')}")
         if isinstance(seeds, dict) and isinstance(steps, dict):
             for scale in sorted(set(seeds) ^ set(steps)):
                 has, lacks = ("seeds", "steps") if scale in seeds else ("steps", "seeds")
@@ -536,10 +560,15 @@ def check_config(config: dict, schema_path: Path = SCHEMA) -> None:
                 have = src_seeds.get(scale)
                 if have is None:
                     problems.append(f"experiments.{name}.seeds.{scale}: actor_from {src!r} does not run at {scale!r}")
-                elif isinstance(n, int) and isinstance(have, int) and n > have:
+                    continue
+                try:
+                    lacking = sorted(set(seed_list(n)) - set(seed_list(have)))
+                except (td3core.config.ConfigError, TypeError, ValueError):
+                    continue  # the schema names the bad value
+                if lacking:
                     problems.append(
-                        f"experiments.{name}.seeds.{scale}: {n} seeds, but actor_from "
-                        f"{src!r} has only {have} at that scale"
+                        f"experiments.{name}.seeds.{scale}: actor_from {src!r} has no seed "
+                        f"{td3core.config.seed_spec(lacking)} at that scale (its seeds: {have})"
                     )
     if problems:
         raise ConfigError("invalid config:\n  " + "\n  ".join(problems))

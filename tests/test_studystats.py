@@ -255,3 +255,134 @@ def test_to_markdown_header_alignment_and_rows(tmp_path):
     assert lines[2] == "| td3 | -3.60 | 10 |"
     assert lines[3] == "| a\\|b |  | 3 |"
     assert path.read_text() == text
+
+
+# --------------------------------------------------------------------- paired by seed
+
+
+def correlated_study(rng, n=10, effect=0.3, seed_sd=1.0, noise_sd=0.15):
+    """Final scores of two methods whose seeds share most of their spread (as Reacher's targets do):
+    seed s's own level, plus a small independent part per run; method a is `effect` better."""
+    level = rng.normal(-5.0, seed_sd, n)
+    a = level + effect + rng.normal(0.0, noise_sd, n)
+    b = level + rng.normal(0.0, noise_sd, n)
+    return a, b
+
+
+def test_paired_difference_resolves_what_the_unpaired_poi_cannot():
+    """Seeds that share their spread: the paired CI of a - b excludes 0 and a wins on most seeds, while
+    the unpaired PoI's CI, blind to the pairing, contains 0.5."""
+    a, b = correlated_study(np.random.default_rng(3))
+    d = studystats.paired_difference(a, b, n_resamples=4000)
+    assert d["n"] == 10 and d["won"] >= 9 and d["lo"] > 0 and d["diff"] == pytest.approx(np.mean(a - b))
+    assert d["wilcoxon_p"] == pytest.approx(stats.wilcoxon(a - b).pvalue) and d["wilcoxon_p"] < 0.01
+    assert d["poi"] == pytest.approx(np.mean(a > b)) and d["poi_lo"] > 0.5
+    _, lo, hi = studystats.poi_ci(a, b, n_resamples=4000)
+    assert lo < 0.5 < hi
+    # Shuffling the pairing destroys what it gains: the same numbers, paired with other seeds.
+    shuffled = studystats.paired_difference(a, np.random.default_rng(0).permutation(b), n_resamples=4000)
+    assert shuffled["lo"] < 0 < shuffled["hi"]
+
+
+def test_paired_difference_edge_cases():
+    same = studystats.paired_difference([1.0, 2.0, 3.0], [1.0, 2.0, 3.0])
+    assert same["diff"] == 0.0 and same["wilcoxon_p"] == 1.0 and same["tied"] == 3 and same["poi"] == 0.5
+    one = studystats.paired_difference([2.0], [1.0])
+    assert one["diff"] == 1.0 and np.isnan(one["lo"]) and np.isnan(one["wilcoxon_p"])
+    with pytest.raises(ValueError, match="differ in length"):
+        studystats.paired_difference([1.0, 2.0], [1.0])
+
+
+def test_holm_by_hand():
+    # p sorted: 0.01 (x3 = 0.03), 0.02 (x2 = 0.04), 0.04 (x1 = 0.04, kept monotone); NaN is no test.
+    np.testing.assert_allclose(studystats.holm([0.04, 0.01, np.nan, 0.02]), [0.04, 0.03, np.nan, 0.04])
+    np.testing.assert_allclose(studystats.holm([0.5, 0.001]), [0.5, 0.002])
+
+
+def runs_table(methods, seeds, overrides=None):
+    """A runs table (aggregate_runs.py's columns that pairing reads): one row per method x seed."""
+    rows = []
+    for m in methods:
+        for s in seeds:
+            row = {"method": m, "seed": s, "env": "Reacher-v5", "steps": 45000, "config.eval_every": 2500}
+            row |= {"config.eval_episodes": 10, "config.start_steps": 1000, "precision": "fp32", "cpu": "CPU A"}
+            rows.append(row | (overrides or {}).get((m, s), {}))
+    return pd.DataFrame(rows)
+
+
+def test_pairs_are_checked_and_what_is_left_out_is_named():
+    """A seed one method lacks and a run evaluated under another protocol are named and left out of the
+    pairs; a pair trained in another precision still pairs, and is noted."""
+    import pairing
+
+    runs = runs_table(["td3", "td3-tps"], range(5), {("td3-tps", 2): {"config.eval_every": 1000}})
+    runs = runs[~((runs["method"] == "td3-tps") & (runs["seed"] == 4))]
+    runs.loc[(runs["method"] == "td3-tps") & (runs["seed"] == 1), "precision"] = "bf16"
+    p = pairing.pair(runs, "td3", "td3-tps")
+    assert p.seeds == [0, 1, 3] and p.only_a == [4] and list(p.mismatched) == [2]
+    assert "td3-tps lacks seed 4" in p.left_out() and "seed 2: eval_every 2500 (td3) vs 1000 (td3-tps)" in p.left_out()
+    assert p.notes() == "seed 1: precision fp32 (td3) vs bf16 (td3-tps)"
+
+    rng = np.random.default_rng(5)
+    curves = []
+    for m, shift in (("td3", 0.0), ("td3-tps", 0.4)):
+        for s in range(5):
+            curves.append(curves_from([rng.normal(-5 + shift + 0.2 * s, 0.05, 12)]).assign(seed=s, method=m))
+    ev = pd.concat(curves, ignore_index=True)
+    ev = ev[~((ev["method"] == "td3-tps") & (ev["seed"] == 4))]
+    t = comparison_tables.paired_comparisons(ev, runs, None, n_resamples=500).iloc[0]
+    assert (t["score"], t["seeds"], t["n"]) == ("last10", "0-1,3", 3)
+    assert "lacks seed 4" in t["left_out"] and "seed 2" in t["left_out"] and "bf16" in t["noted"]
+
+
+def test_paired_comparisons_use_the_final_evaluation_where_both_runs_have_it():
+    """Seeds 2-4 have a final evaluation on the same episodes: the final score is compared on them, the
+    last 10 evaluations on those same seeds and on all five; Holm runs within each score's family."""
+    rng = np.random.default_rng(7)
+    runs = runs_table(["td3", "td3-cdq", "td3-dp"], range(5))
+    ev = pd.concat(
+        [
+            curves_from([rng.normal(-5 + 0.1 * s, 0.05, 12)]).assign(seed=s, method=m)
+            for m in ("td3", "td3-cdq", "td3-dp")
+            for s in range(5)
+        ],
+        ignore_index=True,
+    )
+    final = pd.DataFrame(
+        [
+            {"method": m, "seed": s, "episode": e, "reset_seed": 1_000_000 + e, "return": -4.0 - (m != "td3")}
+            for m in ("td3", "td3-cdq", "td3-dp")
+            for s in (2, 3, 4)
+            for e in range(4)
+        ]
+    )
+    final.loc[(final["method"] == "td3-dp") & (final["seed"] == 4), "reset_seed"] += 7  # other episodes
+    t = comparison_tables.paired_comparisons(ev, runs, final, n_resamples=500)
+    cdq = t[t["method_b"] == "td3-cdq"].set_index(["score", "seed_set"])
+    assert cdq.loc[("final", "final"), "seeds"] == "2-4" and cdq.loc[("final", "final"), "diff"] == pytest.approx(1.0)
+    assert cdq.loc[("last10", "final's seeds"), "seeds"] == "2-4" and cdq.loc[("last10", "all pairs"), "n"] == 5
+    dp = t[(t["method_b"] == "td3-dp") & (t["score"] == "final")].iloc[0]
+    assert dp["seeds"] == "2-3" and "no shared final evaluation: seed 0-1,4" in dp["left_out"]
+    fam = t[t["score"] == "final"]
+    np.testing.assert_allclose(fam["holm_p"], studystats.holm(fam["wilcoxon_p"]))
+
+
+def test_the_shipped_horizon_runs_give_the_paired_numbers_known_from_them():
+    """Known answer: paired by seed, TD3 − ablation on the shipped horizon seeds 0-9 (last 10
+    evaluations) is +0.09 [-0.08, +0.26] (CDQ), +0.42 [+0.19, +0.68] (DP, 7/10, Wilcoxon p 0.027),
+    -0.38 [-0.56, -0.20] (TPS, 1/10, p 0.006), where the unpaired PoI read 0.59, 0.74 and 0.31."""
+    from pathlib import Path
+
+    tables = Path(__file__).resolve().parents[1] / "docs" / "results" / "horizon" / "tables"
+    ev, runs = (pd.read_csv(tables / f"ablations_{k}.csv") for k in ("evaluations", "runs"))
+    old = runs["seed"] < 10  # the scale's first ten seeds (more may have been added since)
+    ev, runs = ev[ev["seed"] < 10], runs[old]
+    t = comparison_tables.paired_comparisons(ev, runs, None).set_index("method_b").round(2)
+    want = {
+        "td3-cdq": (0.09, -0.08, 0.26, 7, 0.28, 0.59),
+        "td3-dp": (0.42, 0.19, 0.68, 7, 0.03, 0.74),
+        "td3-tps": (-0.38, -0.56, -0.20, 1, 0.01, 0.31),
+    }
+    for m, w in want.items():
+        r = t.loc[m]
+        assert (r["diff"], r["diff_lo"], r["diff_hi"], r["won"], r["wilcoxon_p"], r["unpaired_poi"]) == w, m

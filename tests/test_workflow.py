@@ -934,3 +934,61 @@ def test_report_has_every_exhibit(smoke):
     assert len(shown) >= 20
     for name in shown:
         assert name in html, name
+
+
+@pytest.mark.slow
+def test_a_scale_extended_from_shipped_tables_trains_only_the_runs_they_lack(tmp_path):
+    """Ship one seed of the ablations, ask for two with tables_from: only seed 1 trains; the union holds
+    both, every shipped row byte for byte (the runs table's old rows gain empty cells for the new
+    columns alone); a rebuild from the union trains nothing; a shipped run under other steps is refused."""
+    tables = [f"results/tables/ablations_{k}.csv" for k in ("evaluations", "values", "runs", "final")]
+
+    others = [e for e in yaml.safe_load((REPO / "config.yaml").read_text())["experiments"] if e != "ablations"]
+
+    def config(seeds, steps=None, tables_from=None):
+        exp = {"seeds": {"smoke": seeds}} | ({"steps": {"smoke": steps}} if steps else {})
+        overlay = tmp_path / f"ablations-{seeds}-{steps}.yaml"
+        # The ablations alone: the other experiments share its runs, and their tables are not shipped here.
+        experiments = {"ablations": exp} | {e: {"enabled": False} for e in others}
+        overlay.write_text(yaml.safe_dump({"experiments": experiments}))
+        extra = [f"tables_from={tables_from}"] if tables_from else []
+        return ["--configfile", str(REPO / "config.yaml"), str(overlay), "--config", "scale=smoke", *extra]
+
+    first = tmp_path / "first"
+    snakemake("--cores", "2", *config(1), "--", *tables, workdir=first)
+    shipped = tmp_path / "shipped"
+    shipped.mkdir()
+    for t in tables:
+        (shipped / Path(t).name).write_bytes((first / t).read_bytes())
+
+    second = tmp_path / "second"
+    _, plan = snakemake("-n", "--cores", "2", *config(2, tables_from=shipped), "--", *tables, workdir=second)
+    assert sorted(Path(d).name for d in planned_train_dirs(plan)) == ["seed1"] * 4, plan[-3000:]
+    snakemake("--cores", "2", *config(2, tables_from=shipped), "--", *tables, workdir=second)
+    assert not list((second / "results" / "runs").glob("**/seed0"))  # the shipped seed was not retrained
+    for t in tables:
+        old = (shipped / Path(t).name).read_text().splitlines()
+        union = (second / t).read_text().splitlines()
+        frame = pd.read_csv(second / t)
+        assert sorted(frame["seed"].unique()) == [0, 1], t
+        if t.endswith("_runs.csv"):  # new runs record more (started_at, ...): old rows keep their cells
+            assert union[0].startswith(old[0]) and len(union[0]) > len(old[0])
+            assert all(any(u.startswith(o) for u in union[1:]) for o in old[1:])
+        else:
+            assert union[0] == old[0] and set(old[1:]) <= set(union[1:]), t
+        assert len(union) == 2 * len(old) - 1, t  # as many rows of seed 1 as of seed 0
+    new = pd.read_csv(second / tables[2])
+    started = new.loc[new["seed"] == 1, "started_at"]
+    assert started.notna().all() and new.loc[new["seed"] == 0, "started_at"].isna().all()
+
+    # The union as shipped tables: everything is there, nothing trains, the tables come back as they are.
+    third = tmp_path / "third"
+    _, out = snakemake(
+        "--cores", "2", *config(2, tables_from=second / "results" / "tables"), "--", *tables, workdir=third
+    )
+    assert "td3core train" not in out and not (third / "results" / "runs").exists()
+    assert all((third / t).read_bytes() == (second / t).read_bytes() for t in tables)
+
+    code, out = snakemake("-n", *config(2, steps=3000, tables_from=shipped), workdir=tmp_path / "fourth", check=False)
+    assert code != 0 and "shipped run results/runs/td3/tau0.005_d2/steps2000/seed0" in out
+    assert "steps 2000 shipped, 3000 now" in out

@@ -9,8 +9,9 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
+import pairing
 import studystats
-from study_grid import METHOD_ORDER  # display order: the registry, td3core.config.METHODS
+from study_grid import METHOD_ORDER, seed_spec  # display order: the registry, td3core.config.METHODS
 
 # Which published algorithm each of our methods is compared with.
 REFERENCE_ALGORITHM = {"td3": "td3", "ddpg": "ddpg", "ourddpg": "ddpg"}
@@ -100,6 +101,103 @@ def pairwise_poi(
     return pd.DataFrame(rows, columns=["method_a", "method_b", "poi", "lo", "hi", "n_a", "n_b"])
 
 
+# The final scores a comparison can use, in the order tables list them.
+SCORES = {
+    "final": "final evaluation (the final actor on episodes every run shares)",
+    "last10": "mean of the last 10 evaluations (the study's final score)",
+}
+
+
+def seed_scores(ev: pd.DataFrame, final: pd.DataFrame | None, method: str, k: int = 10) -> dict[str, pd.Series]:
+    """A method's final scores per seed: {'last10': mean of each seed's last k evaluations, 'final': mean
+    return of its final evaluation (seeds that have one)}, each a Series indexed by seed."""
+    last = studystats.last_k_mean(ev[ev["method"] == method][["seed", "step", "mean_return"]], k=k)
+    out = {"last10": pd.Series(last["per_seed"], index=last["seeds"].astype(int))}
+    mine = final[final["method"] == method] if final is not None and len(final) else None
+    out["final"] = (
+        mine.groupby("seed")["return"].mean().rename(index=int) if mine is not None and len(mine) else pd.Series()
+    )
+    return out
+
+
+def paired_comparisons(
+    ev: pd.DataFrame,
+    runs: pd.DataFrame,
+    final: pd.DataFrame | None = None,
+    reference_method: str = "td3",
+    k: int = 10,
+    **ci,
+) -> pd.DataFrame:
+    """reference_method against each other method, paired by seed (studystats.paired_difference), beside
+    the unpaired PoI of the same seeds' scores (rliable's, studystats.poi_ci).
+
+    One family of rows per score: the final evaluation on the seeds whose pair both have one (on the
+    same episodes); the last 10 evaluations on those same seeds, where they are not all the pairs (so
+    the two scores are read on one set of seeds); the last 10 evaluations on every pair. Holm's
+    adjustment runs within a family (over its comparisons). Pairs are checked (pairing.pair): seeds
+    left out are named in `left_out`, pairs trained differently in `noted`. ``ci``: confidence,
+    n_resamples, seed of the bootstraps.
+    """
+    others = _others(ev, reference_method)
+    ref = seed_scores(ev, final, reference_method, k)
+    ref_final = pairing.final_protocol(final, reference_method) if final is not None else {}
+    rows = []
+    for method in others:
+        pairs = pairing.pair(runs, reference_method, method)
+        mine = seed_scores(ev, final, method, k)
+        theirs_final = pairing.final_protocol(final, method) if final is not None else {}
+        with_final = [s for s in pairs.seeds if s in ref_final and ref_final[s] == theirs_final.get(s)]
+        families = [("final", "final", with_final)] if with_final else []
+        if with_final and with_final != pairs.seeds:
+            families.append(("last10", "final's seeds", with_final))
+        families.append(("last10", "all pairs", pairs.seeds))
+        for score, seed_set, seeds in families:
+            a = ref[score].reindex(seeds).to_numpy(float)
+            b = mine[score].reindex(seeds).to_numpy(float)
+            d = studystats.paired_difference(a, b, **ci)
+            poi, lo, hi = studystats.poi_ci(a, b, **ci) if len(seeds) else (np.nan, np.nan, np.nan)
+            without_final = [s for s in pairs.seeds if s not in with_final] if score == "final" else []
+            left = (
+                "; ".join(
+                    x for x in (pairs.left_out(), f"no shared final evaluation: seed {seed_spec(without_final)}") if x
+                )
+                if without_final
+                else pairs.left_out()
+            )
+            rows.append(
+                {
+                    "method_a": reference_method,
+                    "method_b": method,
+                    "score": score,
+                    "seed_set": seed_set,
+                    "seeds": seed_spec(seeds),
+                    "n": d["n"],
+                    "mean_a": d["mean_a"],
+                    "mean_b": d["mean_b"],
+                    "diff": d["diff"],
+                    "diff_lo": d["lo"],
+                    "diff_hi": d["hi"],
+                    "won": d["won"],
+                    "wilcoxon_p": d["wilcoxon_p"],
+                    "paired_poi": d["poi"],
+                    "paired_poi_lo": d["poi_lo"],
+                    "paired_poi_hi": d["poi_hi"],
+                    "unpaired_poi": poi,
+                    "unpaired_poi_lo": lo,
+                    "unpaired_poi_hi": hi,
+                    "left_out": left,
+                    "noted": pairs.notes(),
+                }
+            )
+    out = pd.DataFrame(rows)
+    if len(out):
+        family = out["score"] + "/" + out["seed_set"]
+        out.insert(out.columns.get_loc("wilcoxon_p") + 1, "holm_p", np.nan)
+        for _, idx in out.groupby(family, sort=False).groups.items():
+            out.loc[idx, "holm_p"] = studystats.holm(out.loc[idx, "wilcoxon_p"])
+    return out
+
+
 def running_final_scores(curves: pd.DataFrame, method, k: int = 10) -> pd.DataFrame:
     """Each seed's final score as training goes: at every evaluation step, the mean of its last k
     evaluations up to that step (fewer at the start, where it has fewer). Seeds x steps, NaN where
@@ -110,37 +208,53 @@ def running_final_scores(curves: pd.DataFrame, method, k: int = 10) -> pd.DataFr
     return wide.T.rolling(k, min_periods=1).mean().T.where(wide.notna())
 
 
-def poi_over_steps(curves: pd.DataFrame, reference_method: str = "td3", k: int = 10, **ci) -> pd.DataFrame:
-    """PoI of ``reference_method`` over each other method at every evaluation step that all seeds of
-    both reached, on running final scores (running_final_scores): the PoI the study's final score
-    would give had training stopped there. ``ci``: studystats.poi_ci's confidence, n_resamples, seed.
+def poi_over_steps(
+    curves: pd.DataFrame, reference_method: str = "td3", k: int = 10, runs: pd.DataFrame | None = None, **ci
+) -> pd.DataFrame:
+    """reference_method against each other method at every evaluation step that all compared seeds of
+    both reached, on running final scores (running_final_scores): the comparison the study's final
+    score would give had training stopped there. ``ci``: the bootstraps' confidence, n_resamples, seed.
 
-    Rows: method_a, method_b, step, poi, lo, hi (bootstrap CI over seeds of both, as pairwise_poi's: at
-    the last step they are its numbers), window (evaluations averaged), n_a, n_b.
+    Paired by seed (studystats.paired_difference): diff, diff_lo, diff_hi, won, wilcoxon_p, paired_poi,
+    paired_poi_lo, paired_poi_hi over the n seeds that pair (pairing.pair on `runs`; without a runs
+    table, the seeds both methods have). Unpaired: poi, lo, hi (studystats.poi_ci over every seed of
+    each, as pairwise_poi: at the last step its numbers), n_a, n_b. window: evaluations averaged.
     """
     others = _others(curves, reference_method)
     a = running_final_scores(curves, reference_method, k)
     rows = []
     for method in others:
         b = running_final_scores(curves, method, k)
+        if runs is not None:
+            paired = pairing.pair(runs, reference_method, method).seeds
+        else:
+            paired = sorted(set(a.index) & set(b.index))
         for step in (s for s in a.columns if s in b.columns):
-            sa, sb = a[step].dropna().to_numpy(float), b[step].dropna().to_numpy(float)
+            sa, sb = a[step].dropna(), b[step].dropna()
             if len(sa) < len(a) or len(sb) < len(b):
                 continue  # a seed has not reached this step: compare where all have
-            poi, lo, hi = studystats.poi_ci(sa, sb, **ci)
+            poi, lo, hi = studystats.poi_ci(sa.to_numpy(float), sb.to_numpy(float), **ci)
+            d = studystats.paired_difference(
+                sa.reindex(paired).to_numpy(float), sb.reindex(paired).to_numpy(float), **ci
+            )
             window = int(min(k, (a.columns <= step).sum()))  # the reference's evaluations so far
-            rows.append([reference_method, method, int(step), poi, lo, hi, window, len(sa), len(sb)])
-    columns = ["method_a", "method_b", "step", "poi", "lo", "hi", "window", "n_a", "n_b"]
+            rows.append(
+                [reference_method, method, int(step), window, d["n"], d["diff"], d["lo"], d["hi"], d["won"]]
+                + [d["wilcoxon_p"], d["poi"], d["poi_lo"], d["poi_hi"], poi, lo, hi, len(sa), len(sb)]
+            )
+    columns = ["method_a", "method_b", "step", "window", "n", "diff", "diff_lo", "diff_hi", "won", "wilcoxon_p"]
+    columns += ["paired_poi", "paired_poi_lo", "paired_poi_hi", "poi", "lo", "hi", "n_a", "n_b"]
     return pd.DataFrame(rows, columns=columns)
 
 
-def resolved_from(poi: pd.DataFrame) -> pd.DataFrame:
-    """Per other method: its PoI at the last step, and the first step from which the CI excludes 0.5
-    at every later step (NaN: not resolved at the end), with the direction it resolved in."""
+def resolved_from(poi: pd.DataFrame, low: str = "lo", high: str = "hi", null: float = 0.5, value: str = "poi"):
+    """Per other method: its statistic (`value`, default the unpaired PoI) at the last step with its CI
+    (`low`, `high`), and the first step from which the CI excludes `null` at every later step (NaN: not
+    resolved at the end), with the direction it resolved in."""
     rows = []
     for method, t in poi.groupby("method_b", sort=False):
         t = t.sort_values("step")
-        above, below = (t["lo"] > 0.5).to_numpy(), (t["hi"] < 0.5).to_numpy()
+        above, below = (t[low] > null).to_numpy(), (t[high] < null).to_numpy()
         last = t.iloc[-1]
         side = above if above[-1] else below if below[-1] else None
         start = np.nan
@@ -153,9 +267,9 @@ def resolved_from(poi: pd.DataFrame) -> pd.DataFrame:
                 "method_a": last["method_a"],
                 "method_b": method,
                 "final_step": int(last["step"]),
-                "poi": last["poi"],
-                "lo": last["lo"],
-                "hi": last["hi"],
+                value: last[value],
+                low: last[low],
+                high: last[high],
                 "resolved_from": start,
                 "direction": direction,
             }

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 SCRIPTS = Path(__file__).resolve().parent
-KINDS = ("evaluations", "values", "runs")  # an experiment's tidy tables (aggregate_runs.py)
+KINDS = ("evaluations", "values", "runs")  # an experiment's tidy tables (aggregate_runs.py), and "final"
 
 
 @dataclass(frozen=True)
@@ -96,6 +96,8 @@ def shared_code(script: Path) -> list[str]:
 
 CURVES, TABLES, COMPARISONS, VALUES = "Learning curves", "Tables", "Comparisons", "Value estimates"
 VALUE_READS = ("values", "runs")
+# What a comparison of methods reads: the curves, the runs (to check that seeds pair) and the final evaluations.
+COMPARISON_READS = ("evaluations", "runs", "final")
 
 
 def _curve_figure(name, experiment, title, algorithms):
@@ -142,6 +144,7 @@ EXHIBITS = [
         ("returns_table", "ablations"),
         TABLES,
         tables=("table3_extended",),
+        reads=COMPARISON_READS,
         params=(("extended", True),),
         script="table3_returns",
     ),
@@ -153,13 +156,15 @@ EXHIBITS = [
         reads=("runs",),
         script="table_hyperparameters",
     ),
+    # TD3 against each method paired by seed, beside the unpaired PoI; Table 3's methods where the scale
+    # has them, else TD3's ablations (the horizon scale).
     Exhibit(
-        "poi_pairwise",
-        ("returns_table",),
+        "paired_comparisons",
+        ("returns_table", "ablations"),
         COMPARISONS,
-        figures=("poi_pairwise",),
-        tables=("poi_pairwise.csv",),
-        script="fig_poi_pairwise",
+        figures=("paired_comparisons",),
+        tables=("paired_comparisons",),
+        reads=COMPARISON_READS,
     ),
     # Does TD3 pull away from its ablations as training goes, and from when? PoI at every evaluation step.
     Exhibit(
@@ -168,6 +173,7 @@ EXHIBITS = [
         COMPARISONS,
         figures=("fig_poi_steps",),
         tables=("table_poi_steps",),
+        reads=("evaluations", "runs"),
         script="fig_poi_steps",
     ),
     # Table 3's runs where the task has them (every scale of the study), else TD3's learning curve, else
@@ -197,7 +203,7 @@ EXHIBITS = [
         "value_findings",
         ("overestimation", "target_fixed_policy", "target_learned_policy"),
         VALUES,
-        tables=("value_findings",),
+        tables=("value_findings", "value_findings_steps.csv"),
         reads=VALUE_READS,
         read_all=True,
         script="table_value_findings",

@@ -76,7 +76,7 @@ def make_figure(values: pd.DataFrame, runs: pd.DataFrame, png: str, pdf: str | N
         if n_div and a is not ax:
             handles.append(vp.divergence_legend_handle(n_div))
         if handles:
-            a.legend(handles=handles, fontsize=6.5, loc="best")
+            vp.below(a, handles, fontsize=6.5)
     vp.steps_xlim(axes, runs)
     vp.save(fig, png, pdf)
 

@@ -3,8 +3,9 @@
 Panel a: average estimate Q over value_states replay pairs per tau (solid, 95% band) and the
 true value of the current policy per tau (dashed, same colour); panel b: estimate - true value
 on the identical pairs. A diverged run (|Q| above --divergence-bound, or non-finite) stopped at
-its divergence step: it is marked there with an x at its last measured estimate, the band then
-continues over the remaining seeds, and the y axis is symlog so the blow-up stays readable.
+its divergence step: a marker on the panel's top edge says when, its curve ends at its last
+measurement, the band continues over the remaining seeds, and the y axis is symlog so the blow-up
+stays readable. A label counts the runs of its τ that diverged and the seeds its line averages.
 """
 
 import pandas as pd
@@ -19,7 +20,7 @@ def make_figure(values: pd.DataFrame, runs: pd.DataFrame, png: str, pdf: str | N
     for tau, v, r in cells:
         color = vp.tau_color(tau)
         k = int(valuestats.divergence(r)["diverged"].sum())
-        note = f", {k}/{len(r)} diverged" if k else ""
+        note = f" ({k} of {len(r)} runs diverged)" if k else ""
         b = vp.kind_band(ax, v, "estimate_q1", f"estimate, {vp.tau_label(tau)}{note}", color)
         seen.append(b["mean"] if b is not None else [])
         b = vp.kind_band(ax, v, "true_value", f"true value, {vp.tau_label(tau)}", color, ls="--", lw=1.1, fill=False)

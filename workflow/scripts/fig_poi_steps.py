@@ -1,10 +1,12 @@
-"""Probability of improvement against training steps: does TD3 pull away from its ablations, and from when?
+"""TD3 against each ablation as training goes: from when does a component's effect show, if it does?
 
 At every evaluation step that all seeds reached, each seed's running final score is the mean of its
-last 10 evaluations up to that step (the study's final score, had training stopped there); PoI(TD3 >
-ablation) over all seed pairs with its 95% bootstrap CI (comparison_tables.poi_over_steps). The table
-lists every step; its Markdown gives, per ablation, the final PoI and the step from which the CI
-stays clear of 0.5 to the end (comparison_tables.resolved_from).
+last 10 evaluations up to that step (the study's final score, had training stopped there; it lags
+the policy by about half its window). Per ablation (comparison_tables.poi_over_steps): the paired
+difference TD3 − ablation over the seeds that pair, with its 95% bootstrap CI, and the paired PoI;
+beside them the unpaired PoI (rliable's), labelled. The table lists every step; its Markdown gives,
+per ablation, the last step's numbers and the step from which each CI stays clear of its null
+(0 for the difference, 0.5 for a PoI) to the end (comparison_tables.resolved_from).
 """
 
 import pandas as pd
@@ -16,43 +18,74 @@ import plotting
 K = 10  # evaluations in a final score (Table 3's, studystats.last_k_mean)
 
 
-def make_outputs(ev: pd.DataFrame, png: str, pdf: str, csv: str, md: str) -> pd.DataFrame:
-    poi = comparison_tables.poi_over_steps(ev[["method", "seed", "step", "mean_return"]], "td3", k=K)
-    poi.to_csv(csv, index=False)
-    summary = comparison_tables.resolved_from(poi)
-    short = lambda m: plotting.METHOD_SHORT.get(m, m)  # noqa: E731
-    show = summary.assign(
-        method_a=summary["method_a"].map(short),
-        method_b=summary["method_b"].map(short),
-        resolved_from=summary["resolved_from"].map(lambda s: "" if pd.isna(s) else f"{int(s):,}"),
-    ).rename(
-        columns={
-            "method_a": "A",
-            "method_b": "B",
-            "final_step": "last step",
-            "poi": "PoI(A > B)",
-            "lo": "CI lo",
-            "hi": "CI hi",
-            "resolved_from": "CI clear of 0.5 from step",
-            "direction": "A is",
+def _from(summary: pd.DataFrame) -> list[str]:
+    return ["" if pd.isna(s) else f"{int(s):,} ({d})" for s, d in zip(summary["resolved_from"], summary["direction"])]
+
+
+def summary_table(poi: pd.DataFrame) -> pd.DataFrame:
+    paired = comparison_tables.resolved_from(poi, "diff_lo", "diff_hi", 0.0, "diff")
+    unpaired = comparison_tables.resolved_from(poi)
+    last = poi[poi["step"] == poi.groupby("method_b")["step"].transform("max")].set_index("method_b")
+    last = last.loc[paired["method_b"]]
+    return pd.DataFrame(
+        {
+            "TD3 against": paired["method_b"].map(lambda m: plotting.METHOD_SHORT.get(m, m)),
+            "last step": paired["final_step"],
+            "paired seeds": last["n"].to_numpy(),
+            "TD3 − B, paired [95% CI]": [
+                f"{d:+.2f} [{lo:+.2f}, {hi:+.2f}]" for d, lo, hi in zip(last["diff"], last["diff_lo"], last["diff_hi"])
+            ],
+            "paired CI clear of 0 from step": _from(paired),
+            "unpaired PoI [95% CI]": [
+                f"{p:.2f} [{lo:.2f}, {hi:.2f}]" for p, lo, hi in zip(last["poi"], last["lo"], last["hi"])
+            ],
+            "unpaired CI clear of 0.5 from step": _from(unpaired),
         }
     )
-    comparison_tables.to_markdown(show, md)
 
-    fig, ax = plotting.plt.subplots(figsize=(6.6, 4.0), constrained_layout=True)
-    for method, t in poi.groupby("method_b", sort=False):
-        color = plotting.METHOD_COLORS.get(method)
-        label = f"TD3 > {plotting.METHOD_SHORT.get(method, method)}"
-        ax.plot(t["step"], t["poi"], color=color, lw=1.6, label=label)
-        ax.fill_between(t["step"], t["lo"], t["hi"], color=color, alpha=0.15, lw=0)
-    ax.axhline(0.5, color="grey", ls=":", lw=1)
-    ax.set_ylim(-0.02, 1.02)
-    ax.set_xlim(left=0)
-    ax.set_xlabel("environment steps")
-    ax.set_ylabel("probability of improvement (95% CI)")
-    ax.set_title(f"P(TD3 above each ablation) as training goes\nrunning final score: last {K} evaluations")
-    ax.grid(alpha=0.3)
-    ax.legend(loc="lower left", fontsize=8)
+
+def make_outputs(ev: pd.DataFrame, runs: pd.DataFrame, png: str, pdf: str, csv: str, md: str) -> pd.DataFrame:
+    poi = comparison_tables.poi_over_steps(ev[["method", "seed", "step", "mean_return"]], "td3", k=K, runs=runs)
+    poi.to_csv(csv, index=False)
+    comparison_tables.to_markdown(summary_table(poi), md)
+
+    methods = list(dict.fromkeys(poi["method_b"]))
+    fig, axes = plotting.plt.subplots(
+        2, len(methods), figsize=(3.3 * len(methods), 5.6), constrained_layout=True, sharex=True, squeeze=False
+    )
+    steps = sorted(poi["step"].unique())
+    every = int(min(b - a for a, b in zip(steps, steps[1:]))) if len(steps) > 1 else 0
+    for j, method in enumerate(methods):
+        t = poi[poi["method_b"] == method]
+        color, short = plotting.METHOD_COLORS.get(method), plotting.METHOD_SHORT.get(method, method)
+        top, bottom = axes[0, j], axes[1, j]
+        top.plot(t["step"], t["diff"], color=color, lw=1.6)
+        top.fill_between(t["step"], t["diff_lo"], t["diff_hi"], color=color, alpha=0.2, lw=0)
+        top.axhline(0.0, color="grey", ls=":", lw=1)
+        top.set_title(f"TD3 − {short} ({int(t['n'].max())} pairs)")
+        bottom.plot(t["step"], t["paired_poi"], color=color, lw=1.6)
+        bottom.fill_between(t["step"], t["paired_poi_lo"], t["paired_poi_hi"], color=color, alpha=0.2, lw=0)
+        bottom.plot(t["step"], t["poi"], color="black", lw=1.1, ls="--")
+        for bound in ("lo", "hi"):
+            bottom.plot(t["step"], t[bound], color="black", lw=0.6, ls=":")
+        bottom.axhline(0.5, color="grey", ls=":", lw=1)
+        bottom.set_ylim(-0.02, 1.02)
+        bottom.set_xlabel("environment steps")
+        for ax in (top, bottom):
+            ax.grid(alpha=0.3)
+            ax.set_xlim(left=0)
+    # One legend below the panels: inside, it would cover a curve.
+    handles = [
+        plotting.plt.Line2D([], [], color="grey", lw=1.6, label="paired by seed (band: 95% bootstrap CI)"),
+        plotting.plt.Line2D([], [], color="black", lw=1.1, ls="--", label="unpaired PoI, rliable (dotted: 95% CI)"),
+    ]
+    fig.legend(handles=handles, loc="outside lower center", ncol=2, fontsize=8)
+    axes[0, 0].set_ylabel("paired difference in final score\n(95% bootstrap CI)")
+    axes[1, 0].set_ylabel("P(TD3 > ablation)")
+    window = f"the mean of the last {K} evaluations up to the step"
+    if every:
+        window += f" ({K * every:,} steps: it lags the policy by about {K * every // 2:,})"
+    fig.suptitle(f"TD3 against each ablation as training goes\nrunning final score: {window}", fontsize=9)
     plotting.save(fig, png, pdf)
     return poi
 
@@ -60,5 +93,4 @@ def make_outputs(ev: pd.DataFrame, png: str, pdf: str, csv: str, md: str) -> pd.
 if __name__ == "__main__":
     joblog.to_log(snakemake)  # noqa: F821 (snakemake script)
     o = snakemake.output  # noqa: F821
-    ev = pd.read_csv(snakemake.input.evaluations)  # noqa: F821
-    make_outputs(ev, o.png, o.pdf, o.csv, o.md)
+    make_outputs(pd.read_csv(snakemake.input.evaluations), pd.read_csv(snakemake.input.runs), o.png, o.pdf, o.csv, o.md)  # noqa: F821

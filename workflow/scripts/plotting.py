@@ -50,6 +50,8 @@ REFERENCE_STYLES = {  # (source, algorithm) -> colour; all dashed
     ("tianshou", "sac"): "#17becf",
 }
 REFERENCE_NAMES = {"sfujim": "TD3 authors", "tianshou": "Tianshou"}
+# What every band of the curve figures is (their legends' title).
+BAND = "line: mean over n seeds; band: 95% bootstrap CI of that mean"
 
 
 def new_axes(title: str, figsize=(6.4, 4.2)):
@@ -65,7 +67,7 @@ def band(ax, curves: pd.DataFrame, label: str, color: str, confidence: float = 0
     """Mean over seeds with a bootstrap CI band of the mean; label gets the number of seeds."""
     b = studystats.mean_ci_band(curves[["seed", "step", "mean_return"]], confidence=confidence)
     n = int(b["n_seeds"].max())
-    ax.plot(b["step"], b["mean"], color=color, lw=1.6, label=f"{label} (n={n})")
+    ax.plot(b["step"], b["mean"], color=color, lw=1.6, label=f"{label} (n={n} seeds)")
     ax.fill_between(b["step"], b["lo"], b["hi"], color=color, alpha=0.2, lw=0)
     return b
 
@@ -107,7 +109,7 @@ def curve_figure(evaluations: pd.DataFrame, groups, title: str, references=None,
         lo, hi = min(lows), max(highs)
         pad = 0.08 * ((hi - lo) or 1.0)
         ax.set_ylim(lo - pad, hi + pad)
-    ax.legend(fontsize=7, loc="lower right")
+    ax.legend(fontsize=7, loc="lower right", title=BAND, title_fontsize=7)
     return fig, ax
 
 

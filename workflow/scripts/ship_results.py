@@ -19,6 +19,13 @@ provenance.json keeps the first training's commit, machine and wall time, and ad
 `retrained` with the experiments, this commit and machine, the wall time and their runs' cost.
 A fixed-policy experiment retrained with new source runs for its actors (its source's shipped
 tables kept) records those runs under the entry's `actors` (--actors-runs): which, cost, machines.
+
+A scale extended from DEST's own tables (--extended: snakemake --config tables_from=DEST/tables with
+more runs than they hold) ships the union, and provenance.json lists its `parts`: the runs DEST
+already shipped, with the commit, machine, command and cost they were shipped with, and the runs
+trained now, with theirs and the UTC span their runs record (started_at to finished_at). --actors
+also ships each run trained now's actor.pt and run.json under DEST/actors/<run folder below
+results/runs>/, so that a later evaluation (python -m td3core evaluate --run DIR) needs no retraining.
 """
 
 import argparse
@@ -144,6 +151,67 @@ def cost(tables: Path | pd.DataFrame, experiments=None) -> dict:
     }
 
 
+def run_dirs(tables: Path) -> set[str]:
+    """The run folders a shipped scale's runs tables hold (every experiment's, on every task)."""
+    return set(_runs(tables)["run_dir"]) if list(tables.glob("**/*_runs.csv")) else set()
+
+
+def time_span(runs: pd.DataFrame) -> dict:
+    """The UTC span of runs: the earliest started_at and the latest finished_at their run.json record."""
+    span = {}
+    for col, pick in (("started_at", min), ("finished_at", max)):
+        times = [t for t in runs.get(col, pd.Series(dtype=object)).dropna() if isinstance(t, str) and t]
+        span[f"first_{col}" if pick is min else f"last_{col}"] = pick(times) if times else None
+    return span
+
+
+def extended_parts(old_info: dict, old_dirs: set[str], tables: Path, new_part: dict) -> list[dict]:
+    """provenance.json's parts of an extended scale: what was shipped before (its own provenance, less
+    what the whole scale now says), and what was trained now (new_part: command, commit, machine, wall)."""
+    runs = _runs(tables)
+    before, now = runs[runs["run_dir"].isin(old_dirs)], runs[~runs["run_dir"].isin(old_dirs)]
+    earlier = old_info.get("parts") or [
+        {k: v for k, v in old_info.items() if k not in ("scale", "trained_on")}
+        | {"trained_on": old_info.get("trained_on")}
+    ]
+    parts = [dict(p) for p in earlier]
+    if len(parts) == 1:
+        parts[0] = {"part": "shipped", "seeds": _seeds(before), **parts[0], **cost(before)}
+    latest = {"part": "extension", "seeds": _seeds(now), **new_part, **cost(now)}
+    latest["trained_commit"] = new_part.get("trained_commit") or _commit_of(now) or new_part["commit"]
+    latest |= time_span(now)
+    latest["trained_on"] = trained_on(now)
+    return [*parts, latest]
+
+
+def _seeds(runs: pd.DataFrame) -> str:
+    from td3core.config import seed_spec
+
+    return seed_spec(sorted({int(s) for s in runs["seed"]})) if "seed" in runs and len(runs) else ""
+
+
+def _commit_of(runs: pd.DataFrame):
+    commits = {seg.get("commit") for _, run in runs.iterrows() for seg in _segments(run)}
+    commits.discard(None)
+    return commits.pop() if len(commits) == 1 else sorted(commits) or None
+
+
+def ship_actors(results: Path, dest: Path, dirs: list[str]) -> list[Path]:
+    """Each run's actor.pt and run.json, from RESULTS/runs/<id>/ to DEST/actors/<id>/."""
+    written = []
+    for d in sorted(dirs):
+        rel = Path(d).relative_to("results/runs") if d.startswith("results/runs/") else Path(d)
+        for name in ("actor.pt", "run.json"):
+            src = results / "runs" / rel / name
+            if not src.is_file():
+                sys.exit(f"--actors: {src} is missing (ship from the results/ that trained the runs)")
+            target = dest / "actors" / rel / name
+            target.parent.mkdir(parents=True, exist_ok=True)
+            shutil.copyfile(src, target)
+            written.append(target)
+    return written
+
+
 def ship(results: Path, dest: Path) -> list[Path]:
     """Copy exhibits and tidy tables, each task's in its own folder as under results/ (Hopper-v5/...);
     return the files written. DEST's old figures/tables go first."""
@@ -179,6 +247,22 @@ def main(argv=None) -> int:
         help="comma-separated experiments retrained (the rest as DEST shipped them): adds a `retrained` entry",
     )
     p.add_argument(
+        "--extended",
+        action="store_true",
+        help="RESULTS extends DEST's own tables (tables_from=DEST/tables): provenance lists both parts",
+    )
+    p.add_argument(
+        "--rebuilt",
+        action="store_true",
+        help="RESULTS rebuilt DEST's exhibits from its own tables (tables_from=DEST/tables), training nothing:"
+        " the runs' provenance stays, `commit` becomes this one (the exhibits') and `rebuilt` records it",
+    )
+    p.add_argument(
+        "--actors",
+        action="store_true",
+        help="with --extended: also ship the actor.pt and run.json of every run trained now (DEST/actors/)",
+    )
+    p.add_argument(
         "--actors-runs",
         type=Path,
         help="with --retrained: the runs table (RESULTS/tables/<task>/<experiment>_runs.csv of the run folders)"
@@ -194,6 +278,16 @@ def main(argv=None) -> int:
         sys.exit(f"--retrained: {base} does not exist (nothing shipped to add to)")
     if a.actors_runs and not (a.retrained and a.actors_runs.is_file()):
         sys.exit(f"--actors-runs {a.actors_runs}: " + ("no such file" if a.retrained else "needs --retrained"))
+    if (a.extended or a.rebuilt) and not base.exists():
+        sys.exit(f"--extended/--rebuilt: {base} does not exist (nothing shipped to extend or rebuild)")
+    if sum(map(bool, (a.extended, a.rebuilt, a.retrained))) > 1:
+        sys.exit("--extended, --rebuilt and --retrained exclude each other")
+    if a.actors and not a.extended:
+        sys.exit("--actors: needs --extended (the runs trained now are those DEST's tables lacked)")
+    old_info = json.loads(base.read_text()) if a.extended or a.rebuilt else None
+    old_dirs = run_dirs(a.dest / "tables") if a.extended or a.rebuilt else set()
+    if a.rebuilt and old_dirs != run_dirs(a.results / "tables"):
+        sys.exit(f"--rebuilt: {a.results}/tables holds other runs than {a.dest}/tables (an extension: --extended)")
     # A rebuild from tables (tables_from) writes neither the tidy tables no exhibit reads nor Figure 1's
     # renders (they film the runs' actors): a retrain keeps DEST's files that it does not write.
     kept = {}
@@ -208,7 +302,29 @@ def main(argv=None) -> int:
             f.write_bytes(data)
             written.append(f)
     machine = this_machine()
-    if a.retrained:
+    if a.extended:
+        new_part = {"command": a.command, "commit": commit, "machine": machine, "wall_seconds": round(a.wall_s)}
+        if a.trained_commit:
+            new_part["trained_commit"] = a.trained_commit
+        parts = extended_parts(old_info, old_dirs, a.dest / "tables", new_part)
+        if a.actors:
+            written += ship_actors(a.results, a.dest, sorted(run_dirs(a.dest / "tables") - old_dirs))
+        info = {
+            "scale": a.scale,
+            "command": a.command,
+            "commit": commit,
+            "trained_commit": [p["trained_commit"] for p in parts],
+            "machine": machine,
+            "wall_seconds": sum(p["wall_seconds"] for p in parts),
+            **cost(a.dest / "tables"),
+            "parts": parts,
+        }
+        if (where := trained_on(a.dest / "tables")) is not None:
+            info["trained_on"] = where
+    elif a.rebuilt:
+        info = old_info | {"commit": commit}
+        info["rebuilt"] = [*old_info.get("rebuilt", []), {"commit": commit, "machine": machine}]
+    elif a.retrained:
         experiments = a.retrained.split(",")
         info = json.loads(base.read_text())
         entry = {"experiments": experiments, "commit": commit, "machine": machine, "wall_seconds": round(a.wall_s)}

@@ -27,6 +27,8 @@ if str(REPO) not in sys.path:  # td3core from this checkout, also when it is not
     sys.path.insert(0, str(REPO))
 import td3core.config  # noqa: E402
 
+seed_spec = td3core.config.seed_spec  # [0, 1, 2, 5] -> '0-2,5', for the tables that name seeds
+
 SCHEMA = REPO / "workflow" / "schemas" / "config.schema.yaml"
 CONFIG = REPO / "config.yaml"
 # The scales, as the schema's `scale` enum names them (written there once).

@@ -217,6 +217,66 @@ def poi_ci(a, b, confidence: float = 0.95, n_resamples: int = 5000, seed: int = 
     return point, float(lo), float(hi)
 
 
+# ----------------------------------------------------------------------------- paired by seed
+
+
+def _paired_poi_stat(d, axis=-1):
+    """P(A beats B on the same seed): the share of positive differences, ties counted half."""
+    d = np.asarray(d, dtype=float)
+    return (d > 0).mean(axis=axis) + 0.5 * (d == 0).mean(axis=axis)
+
+
+def paired_difference(a, b, confidence: float = 0.95, n_resamples: int = 10000, seed: int = 0) -> dict:
+    """A - B paired by seed (a[i] and b[i] are one seed's two runs): what the study's design allows.
+
+    Seed s of every method shares its initial actor, environment seeds and evaluation targets, so the
+    seed's own luck (most of the spread between seeds on Reacher: which targets it draws) cancels in
+    its difference. Returns {"n", "mean_a", "mean_b", "diff" (mean of a - b), "lo", "hi" (its bootstrap
+    CI, seeds resampled with their pairs kept together: BCa, percentile where BCa is undefined), "won"
+    (seeds with a > b), "tied", "wilcoxon_p" (two-sided signed-rank test of the differences: exact
+    for small n without ties), "poi", "poi_lo", "poi_hi" (the paired probability of improvement: the
+    share of seeds A wins, ties half, with its bootstrap CI)}. Bounds and p are NaN below two pairs.
+    """
+    a, b = _as_1d(a), _as_1d(b)
+    if a.shape != b.shape:
+        raise ValueError(f"paired samples differ in length: {a.size} and {b.size}")
+    d = a - b
+    n = int(d.size)
+    out = {
+        "n": n,
+        "mean_a": float(a.mean()) if n else float("nan"),
+        "mean_b": float(b.mean()) if n else float("nan"),
+        "diff": float(d.mean()) if n else float("nan"),
+        "won": int((d > 0).sum()),
+        "tied": int((d == 0).sum()),
+        "poi": float(_paired_poi_stat(d)) if n else float("nan"),
+    }
+    nan = float("nan")
+    if n < 2:
+        return out | {"lo": nan, "hi": nan, "wilcoxon_p": nan, "poi_lo": nan, "poi_hi": nan}
+    kw = dict(confidence=confidence, n_resamples=n_resamples, seed=seed)
+    lo, hi = _bootstrap((d,), _mean_stat, **kw)
+    p_lo, p_hi = _bootstrap((d,), _paired_poi_stat, **kw)
+    # All differences zero: no evidence either way (scipy refuses an all-zero sample).
+    p = 1.0 if not np.any(d) else float(stats.wilcoxon(d, alternative="two-sided").pvalue)
+    return out | {"lo": float(lo), "hi": float(hi), "wilcoxon_p": p, "poi_lo": float(p_lo), "poi_hi": float(p_hi)}
+
+
+def holm(pvalues) -> np.ndarray:
+    """Holm-adjusted p-values (step-down Bonferroni) of one family of tests, in the input's order; NaN
+    entries are not tests and stay NaN. Rejecting where adjusted p < alpha controls the family-wise
+    error rate at alpha."""
+    p = _as_1d(pvalues)
+    out = np.full(p.shape, np.nan)
+    idx = np.flatnonzero(np.isfinite(p))
+    order = idx[np.argsort(p[idx], kind="stable")]
+    m, running = len(order), 0.0
+    for rank, i in enumerate(order):
+        running = max(running, min(1.0, (m - rank) * p[i]))
+        out[i] = running
+    return out
+
+
 # ----------------------------------------------------------------------------- curve bands
 
 

@@ -2,7 +2,10 @@
 
 Max average return (TD3 paper): mean over seeds at each evaluation, the best evaluation, and the
 std across seeds at that evaluation. With params.extended, also the IQM of per-seed final
-scores (mean of each seed's last 10 evaluations) with a 95% bootstrap CI (issue 7).
+scores (mean of each seed's last 10 evaluations) with a 95% bootstrap CI (unpaired: rliable's),
+the final evaluation's mean where the runs have one, and TD3 − method paired by seed on the last 10
+evaluations with its CI, the seeds TD3 wins and the Holm-adjusted Wilcoxon p
+(comparison_tables.paired_comparisons, as the paired_comparisons exhibit reports it).
 """
 
 import pandas as pd
@@ -19,13 +22,33 @@ def pm(mean, std):
     return f"{mean:.2f} ± {std:.2f}"
 
 
-def table3(ev: pd.DataFrame, extended: bool, study: bool = True) -> tuple[pd.DataFrame, pd.DataFrame]:
-    """(numeric table for CSV, display table for Markdown); study: beside the study's Reacher numbers."""
+def _paired_columns(t: pd.DataFrame, ev, runs, final) -> pd.DataFrame:
+    """Per method: its final evaluation (mean, std over seeds, seeds) and TD3 − method paired by seed."""
+    for m in t["method"]:
+        scores = comparison_tables.seed_scores(ev, final, m)["final"]
+        t.loc[t["method"] == m, ["final_eval_mean", "final_eval_std", "final_eval_n"]] = (
+            [scores.mean(), scores.std(ddof=0), len(scores)] if len(scores) else [float("nan"), float("nan"), 0]
+        )
+    t["final_eval_n"] = t["final_eval_n"].astype(int)
+    pc = comparison_tables.paired_comparisons(ev, runs, final, "td3", k=10)
+    pc = pc[(pc["score"] == "last10") & (pc["seed_set"] == "all pairs")].set_index("method_b")
+    names = {"diff": "paired_diff", "diff_lo": "paired_lo", "diff_hi": "paired_hi", "won": "paired_won"}
+    names |= {"n": "paired_n", "holm_p": "paired_holm_p"}
+    return t.join(pc[list(names)].rename(columns=names), on="method")
+
+
+def table3(
+    ev: pd.DataFrame, extended: bool, study: bool = True, runs=None, final=None
+) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """(numeric table for CSV, display table for Markdown); study: beside the study's Reacher numbers.
+    extended needs the runs (to pair seeds) and the final evaluations."""
     t = comparison_tables.returns_table(ev[["method", "seed", "step", "mean_return"]], k=10)
     t["study_reacher_v2"] = t["method"].map(STUDY_TABLE3) if study else float("nan")
     cols = ["method", "max_avg", "max_avg_std", "max_avg_step", "last10_mean", "last10_std"]
     if extended:
-        cols += ["iqm_final", "iqm_lo", "iqm_hi"]
+        t = _paired_columns(t, ev, runs, final)
+        cols += ["iqm_final", "iqm_lo", "iqm_hi", "final_eval_mean", "final_eval_std", "final_eval_n"]
+        cols += ["paired_diff", "paired_lo", "paired_hi", "paired_won", "paired_n", "paired_holm_p"]
     cols += ["n_seeds", "study_reacher_v2"]
     t = t[cols]
     show = pd.DataFrame(
@@ -37,9 +60,20 @@ def table3(ev: pd.DataFrame, extended: bool, study: bool = True) -> tuple[pd.Dat
         }
     )
     if extended:
-        show["IQM of final [95% CI]"] = [
+        show["IQM of final [95% CI], unpaired"] = [
             f"{q:.2f} [{lo:.2f}, {hi:.2f}]" for q, lo, hi in zip(t["iqm_final"], t["iqm_lo"], t["iqm_hi"])
         ]
+        if t["final_eval_n"].any():  # where the runs have a final evaluation (td3core.final_eval)
+            show["final evaluation ± std (seeds)"] = [
+                f"{m:.2f} ± {sd:.2f} ({n})" if n else ""
+                for m, sd, n in zip(*(t[c] for c in ("final_eval_mean", "final_eval_std", "final_eval_n")))
+            ]
+        show["TD3 − method, paired [95% CI]"] = [
+            "" if pd.isna(d) else f"{d:+.2f} [{lo:+.2f}, {hi:+.2f}]"
+            for d, lo, hi in zip(t["paired_diff"], t["paired_lo"], t["paired_hi"])
+        ]
+        show["TD3 ahead"] = ["" if pd.isna(n) else f"{int(w)}/{int(n)}" for w, n in zip(t["paired_won"], t["paired_n"])]
+        show["Holm p"] = ["" if pd.isna(p) else f"{p:.3f}" for p in t["paired_holm_p"]]
     show["seeds"] = t["n_seeds"]
     show["study (Reacher-v2)"] = t["study_reacher_v2"].map(lambda v: "" if pd.isna(v) else f"{v:.1f}")
     return t, show
@@ -47,8 +81,10 @@ def table3(ev: pd.DataFrame, extended: bool, study: bool = True) -> tuple[pd.Dat
 
 if __name__ == "__main__":
     joblog.to_log(snakemake)  # noqa: F821 (snakemake script)
-    ev = pd.read_csv(snakemake.input.evaluations)  # noqa: F821
+    i = snakemake.input  # noqa: F821
+    ev = pd.read_csv(i.evaluations)
     on_reacher = study_grid.task_of_path(snakemake.output.csv).startswith("Reacher-")  # noqa: F821
-    numeric, show = table3(ev, snakemake.params.extended, study=on_reacher)  # noqa: F821
+    extra = {"runs": pd.read_csv(i.runs), "final": pd.read_csv(i.final)} if snakemake.params.extended else {}  # noqa: F821
+    numeric, show = table3(ev, snakemake.params.extended, study=on_reacher, **extra)  # noqa: F821
     numeric.to_csv(snakemake.output.csv, index=False)  # noqa: F821
     comparison_tables.to_markdown(show, snakemake.output.md)  # noqa: F821

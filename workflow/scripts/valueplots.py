@@ -1,8 +1,10 @@
 """Plot helpers of the value-estimate figures (Figs 3-5 and the d x tau grid).
 
 Style as in plotting.py: mean over seeds with a 95% bootstrap band of that mean
-(studystats.mean_ci_band via valuestats.band). Diverged runs get an x marker at the divergence
-step and, when values span orders of magnitude, the y axis becomes symlog.
+(studystats.mean_ci_band via valuestats.band; BAND says so in every legend). A diverged run gets a
+marker on the top edge of the panel at its divergence step (its value there is not a number to
+draw) and, when values span orders of magnitude, the y axis becomes symlog. Legends sit below the
+panels, where they cover no curve.
 """
 
 from __future__ import annotations
@@ -11,7 +13,7 @@ import numpy as np
 import pandas as pd
 
 # isort: off
-import plotting  # noqa: F401  (sets the Agg backend before pyplot is imported)
+import plotting  # sets the Agg backend before pyplot is imported
 import matplotlib.pyplot as plt
 from matplotlib.lines import Line2D
 from matplotlib.ticker import FuncFormatter
@@ -26,6 +28,8 @@ TRUE_COLOR = "#1f77b4"  # blue true value, red estimate: as in the study's Figur
 ESTIMATE_COLOR = "#d62728"
 # A symlog axis is used when finite values exceed this many times the typical magnitude.
 SYMLOG_RATIO = 30.0
+# What every band of these figures is (plotting.BAND: the same for the learning curves).
+BAND = plotting.BAND
 
 
 def tau_color(tau: float):
@@ -37,12 +41,12 @@ def tau_label(tau: float) -> str:
 
 
 def draw_band(ax, b: pd.DataFrame, label: str, color, ls="-", lw=1.6, alpha=0.18, fill=True):
-    """A mean_ci_band frame as line (+ band); label gets the largest number of seeds."""
+    """A mean_ci_band frame as line (+ band); label gets the largest number of seeds it averages."""
     if b is None or b.empty:
         return
     n = int(b["n_seeds"].max())
     # Small dots: a curve of one measurement (e.g. a run that diverged early) stays visible.
-    ax.plot(b["step"], b["mean"], color=color, ls=ls, lw=lw, marker="o", ms=2.5, label=f"{label} (n={n})")
+    ax.plot(b["step"], b["mean"], color=color, ls=ls, lw=lw, marker="o", ms=2.5, label=f"{label} (n={n} seeds)")
     if fill:
         ax.fill_between(b["step"], b["lo"], b["hi"], color=color, alpha=alpha, lw=0)
 
@@ -68,21 +72,20 @@ def bias_band(ax, values: pd.DataFrame, label: str, color, estimate=valuestats.E
 
 
 def mark_divergence(ax, values: pd.DataFrame, runs: pd.DataFrame, kind: str, color) -> int:
-    """x at each diverged run's divergence step, at its last finite `kind` value; returns count.
+    """A marker on the panel's top edge at each diverged run's divergence step; returns their count.
 
-    A run that diverged before its first measurement is marked at y = 0.
+    At its divergence a run's |Q| is past the bound or non-finite, and it measures nothing from there:
+    no value to draw, so the marker says when, not how much (its curve ends at its last measurement).
     """
+    from matplotlib.transforms import blended_transform_factory
+
     div = valuestats.divergence(runs)
     div = div[div["diverged"]]
-    v = valuestats.finite(values[values["kind"] == kind])
+    edge = blended_transform_factory(ax.transData, ax.transAxes)  # x in steps, y in the panel's height
+    last = values["step"].max() if len(values) else 0
     for _, r in div.iterrows():
-        own = v[v["seed"] == r["seed"]]
-        for k in ("tau", "d", "method"):
-            if k in own and k in r:
-                own = own[own[k] == r[k]]
-        y = float(own.sort_values("step")["value"].iloc[-1]) if len(own) else 0.0
-        x = r["diverged_step"] if np.isfinite(r["diverged_step"]) else v["step"].max()
-        ax.plot([x], [y], marker="X", ms=9, color=color, mec="black", mew=0.8, ls="none", zorder=5)
+        x = r["diverged_step"] if np.isfinite(r["diverged_step"]) else last
+        ax.plot([x], [0.97], marker="v", ms=8, color=color, mec="black", mew=0.8, ls="none", zorder=5, transform=edge)
     return int(len(div))
 
 
@@ -90,13 +93,13 @@ def divergence_legend_handle(n: int):
     return Line2D(
         [],
         [],
-        marker="X",
-        ms=9,
+        marker="v",
+        ms=8,
         color="grey",
         mec="black",
         mew=0.8,
         ls="none",
-        label=f"diverged run: |Q| > bound or non-finite, at its divergence step ({n})",
+        label=f"a run diverged here (|Q| > bound or non-finite; {n} in all)",
     )
 
 
@@ -118,7 +121,7 @@ def maybe_symlog(ax, arrays, force: bool = False) -> bool:
     return False
 
 
-def axes_row(n: int, titles, width=4.6, height=4.0):
+def axes_row(n: int, titles, width=4.6, height=5.4):
     fig, axes = plt.subplots(1, n, figsize=(width * n, height), constrained_layout=True, squeeze=False)
     axes = axes[0]
     for ax, t in zip(axes, titles):
@@ -183,9 +186,22 @@ def finish_value_pair(fig, ax, bx, seen, runs, png, pdf, n_div: int, divergence_
         if n_div and (divergence_in_both or a is ax):
             handles.append(divergence_legend_handle(n_div))
         if handles:
-            a.legend(handles=handles, fontsize=7, loc="best")
+            below(a, handles)
     steps_xlim((ax, bx), runs)
     save(fig, png, pdf)
+
+
+def below(ax, handles, fontsize=7):
+    """The panel's legend under it (where it covers no curve), titled with what the bands are."""
+    ax.legend(
+        handles=handles,
+        fontsize=fontsize,
+        title=BAND,
+        title_fontsize=fontsize,
+        loc="upper center",
+        bbox_to_anchor=(0.5, -0.2),
+        ncol=1,
+    )
 
 
 def per_tau(values: pd.DataFrame, runs: pd.DataFrame, policy: str):

@@ -150,6 +150,93 @@ def findings(values: pd.DataFrame, runs: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
+def bias_by_step(values: pd.DataFrame) -> pd.DataFrame:
+    """Per cell (experiment, method, tau, d) and measured step: the bias (estimate_min_paired − true
+    value) per seed, as rows: CELL, step, seed, bias, estimate (finite measurements only)."""
+    if values.empty:
+        return pd.DataFrame(columns=CELL + ["step", "seed", "bias", "estimate"])
+    w = wide(values, keys=CELL + ["step", "seed"])
+    for kind in (ESTIMATE, TRUE):
+        if kind not in w:
+            w[kind] = np.nan
+    w["bias"], w["estimate"] = w[ESTIMATE] - w[TRUE], w[ESTIMATE]
+    return w.loc[np.isfinite(w["bias"]), CELL + ["step", "seed", "bias", "estimate"]].reset_index(drop=True)
+
+
+def overestimation_by_step(values: pd.DataFrame) -> pd.DataFrame:
+    """Per method of the overestimation experiment and measured step: mean bias over seeds with its 95%
+    bootstrap CI, and how many seeds sit above the true value. Columns: method, step, bias, lo, hi,
+    n_measured, n_overestimating."""
+    b = bias_by_step(values[values["experiment"] == "overestimation"]) if len(values) else bias_by_step(values)
+    rows = []
+    for (method, step), g in b.groupby(["method", "step"], sort=False):
+        mean, lo, hi = studystats.mean_ci(g["bias"])
+        rows.append([method, int(step), mean, lo, hi, len(g), int((g["bias"] > 0).sum())])
+    return pd.DataFrame(rows, columns=["method", "step", "bias", "lo", "hi", "n_measured", "n_overestimating"])
+
+
+def paired_bias_by_step(values: pd.DataFrame, runs: pd.DataFrame, a: str = "td3", b: str = "ourddpg") -> pd.DataFrame:
+    """a's bias minus b's at every step both measured, paired by seed (pairing.pair on the overestimation
+    runs): studystats.paired_difference of the per-seed bias, the seeds where a's |bias| is the smaller,
+    and Holm over the steps. Columns: step, n, diff, lo, hi, won (seeds where a's bias is lower),
+    smaller_abs (seeds where |a's bias| < |b's|), wilcoxon_p, holm_p, left_out."""
+    import pairing  # the runs table says which seeds pair
+
+    over = runs[runs["experiment"] == "overestimation"] if "experiment" in runs else runs
+    if not {a, b} <= set(over.get("method", ())):
+        return pd.DataFrame(columns=["step", "n", "diff", "lo", "hi", "won", "smaller_abs", "wilcoxon_p", "holm_p"])
+    pairs = pairing.pair(over, a, b)
+    bias = bias_by_step(values[values["experiment"] == "overestimation"])
+    wide_bias = bias.pivot_table(index=["step", "seed"], columns="method", values="bias").reset_index()
+    rows = []
+    for step, g in wide_bias.groupby("step"):
+        g = g[g["seed"].isin(pairs.seeds)].dropna(subset=[a, b])
+        d = studystats.paired_difference(g[b].to_numpy(), g[a].to_numpy())  # won: a's bias the lower
+        d_ab = studystats.paired_difference(g[a].to_numpy(), g[b].to_numpy())
+        rows.append(
+            {
+                "step": int(step),
+                "n": d_ab["n"],
+                "diff": d_ab["diff"],
+                "lo": d_ab["lo"],
+                "hi": d_ab["hi"],
+                "won": d["won"],
+                "smaller_abs": int((g[a].abs() < g[b].abs()).sum()),
+                "wilcoxon_p": d_ab["wilcoxon_p"],
+                "left_out": pairs.left_out(),
+            }
+        )
+    out = pd.DataFrame(rows)
+    if len(out):
+        out.insert(out.columns.get_loc("wilcoxon_p") + 1, "holm_p", studystats.holm(out["wilcoxon_p"]))
+    return out
+
+
+# A critic has settled when, over the last SETTLE_WINDOW of its run, the least-squares trend of its
+# estimate moves it by at most SETTLE_TOLERANCE of its value, on every seed.
+SETTLE_WINDOW, SETTLE_TOLERANCE = 0.25, 0.10
+
+
+def settling(values: pd.DataFrame, window: float = SETTLE_WINDOW) -> pd.DataFrame:
+    """Per cell and seed: the least-squares trend of the estimate over the measurements in the last
+    `window` of the run (at least two), as the change it makes over that window. Columns: CELL, seed,
+    step (the last), from_step, estimate (the last), trend_change, relative (|trend_change| / |estimate|)."""
+    b = bias_by_step(values).sort_values("step")
+    rows = []
+    for key, g in b.groupby(CELL + ["seed"], sort=False, dropna=False):
+        last = int(g["step"].max())
+        w = g[g["step"] >= last * (1 - window)]
+        if len(w) < 2:
+            w = g.tail(2)
+        if len(w) < 2:
+            continue
+        slope = np.polyfit(w["step"].to_numpy(float), w["estimate"].to_numpy(float), 1)[0]
+        change = float(slope * (last - w["step"].min()))
+        estimate = float(w["estimate"].iloc[-1])
+        rows.append([*key, last, int(w["step"].min()), estimate, change, abs(change) / max(abs(estimate), 1e-12)])
+    return pd.DataFrame(rows, columns=CELL + ["seed", "step", "from_step", "estimate", "trend_change", "relative"])
+
+
 # The decomposition's columns: name -> how a seed's value is computed from its final measurement.
 DECOMPOSITION = {
     # what the critic gets wrong

@@ -2,17 +2,16 @@
 # (unknown keys, wrong types and unknown methods stop the workflow before any job runs).
 #
 # Pick a scale on the command line:   snakemake --config scale=quick
-#   paper  the study's own scale (10 seeds x 500k steps); days on 2 cores, see docs/workflow.md
-#   verify the study's findings at 10 seeds and 30k steps, about 2 hours on 2 cores; its results
-#          ship in docs/results/verify/
-#   quick  every figure and table at reduced scale, about an hour on 2 cores
-#   smoke  a few thousand steps per run, the whole DAG in minutes (used by the tests)
+#   paper  the study's own scale (10 seeds x 500k steps)
+#   verify the study's findings at 10 seeds and 30k steps; its results ship in docs/results/verify/
+#   quick  every figure and table at reduced scale
+#   smoke  a few thousand steps per run, the whole DAG (used by the tests)
 #   locomotion  the TD3 paper's value experiments on Hopper-v5 and Walker2d-v5 (its Figures 1
-#          and 3) and TD3's learning curves there, about 2 hours on 2 cores; only the experiments
-#          that name this scale run at it; results ship in docs/results/locomotion/
-#   horizon  TD3 and its ablations, 10 seeds x 45k steps: the study's question later in training
-#          (about 2 hours on 2 cores of an AVX2 CPU in fp32; ask study_cost.py for yours)
-# Ask what a scale costs before running it:   python workflow/scripts/study_cost.py --scale paper
+#          and 3) and TD3's learning curves there; only the experiments that name this scale run
+#          at it; results ship in docs/results/locomotion/
+#   horizon  TD3 and its ablations at 45k steps: the study's question later in training; results
+#          ship in docs/results/horizon/
+# What a scale costs on your machine (docs/workflow.md):   python workflow/tools/study_cost.py --scale paper
 #
 # A run is identified by its parameters (method, tau, d, steps, seed), not by the figure that
 # asks for it: e.g. td3-dp is td3 with d = 1, and the td3 default run is shared by every figure.
@@ -39,7 +38,7 @@ scales:
     # bf16 groups learn as fp32 ones do (10 seeds x 50k, paired difference +0.11 [-0.09, +0.30],
     # benchmarks/group_quality.py) and train 1.65x faster where the CPU has bf16 instructions.
     precision: auto
-  verify:                     # 10 seeds of every Table 3 method, sized to ~2 h on 2 cores
+  verify:                     # 10 seeds of every Table 3 method
     eval_every: 1000          # the last 10 evaluations (final score) are the last third of a run
     eval_episodes: 10
     checkpoint_every: 10000
@@ -70,7 +69,7 @@ scales:
       value_states: 500
       true_value_rollouts: 10
       true_value_horizon: 500     # as at every scale (0.08 s per measurement at 10 rollouts)
-  locomotion:                 # Hopper-v5 and Walker2d-v5, sized to ~2.5 h on 2 cores
+  locomotion:                 # Hopper-v5 and Walker2d-v5
     eval_every: 5000          # the authors' evaluation grid: their curves compare step for step
     eval_episodes: 10
     checkpoint_every: 25000
@@ -119,7 +118,7 @@ experiments:
     methods: [td3, td3-cdq, td3-dp, td3-tps]
     budget: table3
     seeds: {horizon: 10}     # and the horizon scale: the same question past 30k steps
-    steps: {horizon: 45000}  # what trains in ~2 h on 2 cores (why: docs/results/horizon/README.md)
+    steps: {horizon: 45000}  # its size: docs/results/horizon/README.md
   ddpg_baseline:             # Fig 9: TD3 settings against DDPG (paper settings) and OurDDPG
     methods: [td3, ourddpg, ddpg]
     budget: table3
@@ -131,7 +130,7 @@ experiments:
     methods: [td3, td3-cdq, td3-dp, td3-tps, ddpg, ourddpg]
     budget: table3
 
-  # Value-estimation experiments (issue 4; exhibits in workflow/scripts/exhibits.py). Their runs are
+  # Value-estimation experiments (exhibits in workflow/lib/exhibits.py). Their runs are
   # ordinary training runs with the measurement above, so they share runs with the curves.
   # measure_every: the steps an experiment's exhibits read measurements at (Figures 3-5 draw
   # curves); without it, the final step only (every run measures its last step: the d x tau grid

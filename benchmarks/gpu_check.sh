@@ -2,7 +2,7 @@
 # The GPU checks, as one prepared script for a lent device machine (at most ~8 minutes):
 #   1. the CUDA tests (tests/test_cuda.py: a member is its single run; auto is bf16 there);
 #   2. the group rate on CUDA, K = 10 and 60, fp32 and bf16 (benchmarks/train_speed.py);
-#   3. the paper scale's estimated time at the measured rate (workflow/scripts/study_cost.py).
+#   3. the paper scale's estimated time at the measured rate (workflow/tools/study_cost.py).
 # The device image has torch but neither mujoco nor gymnasium, and no network: carry their wheels,
 # fetched here beforehand for its Python (3.12):
 #   pip download --no-deps --python-version 3.12 --only-binary=:all: -d .gpu_wheels \
@@ -21,4 +21,4 @@ $PY -m pytest -q tests/test_cuda.py 2>&1 | tee "$OUT/cuda_tests.txt"
 timeout 300 $PY benchmarks/train_speed.py --impls ours --members 10,60 --precisions fp32,bf16 \
   --steps 500 --reps 1 --json "$OUT/train_speed.json" 2>&1 | tee "$OUT/train_speed.txt"
 RATE=$($PY -c "import json,sys; r=json.load(open('$OUT/train_speed.json')); print(max(v[0]['steps_per_second'] for v in r.values()))")
-$PY workflow/scripts/study_cost.py --scale paper --steps-per-second "$RATE" 2>&1 | tee "$OUT/study_cost.txt"
+$PY workflow/tools/study_cost.py --scale paper --steps-per-second "$RATE" 2>&1 | tee "$OUT/study_cost.txt"

@@ -46,7 +46,7 @@ def worker(a) -> dict:
 
     try:
         from td3core.group import Group
-    except ImportError:  # a --baseline from before td3core.group (issue 21)
+    except ImportError:  # a --baseline from before td3core.group
         from td3core.train import Group
 
     configure_process(1)

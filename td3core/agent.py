@@ -13,24 +13,21 @@ member draws its own target smoothing noise. A single run is the group of one.
 
 from __future__ import annotations
 
-from typing import NamedTuple
-
 import numpy as np
 import torch
 
 from td3core import backprop
+from td3core.buffer import Batch
 from td3core.config import TD3Config
-from td3core.networks import Actor, Critic, StackedActor, StackedCritic, load_stacked_state, stacked_state
-
-
-class Batch(NamedTuple):
-    """One minibatch per member: obs (K, B, obs_dim), action (K, B, act_dim), reward, not_done (K, B, 1)."""
-
-    obs: torch.Tensor
-    action: torch.Tensor
-    reward: torch.Tensor
-    next_obs: torch.Tensor
-    not_done: torch.Tensor
+from td3core.networks import (
+    Actor,
+    Critic,
+    StackedActor,
+    StackedCritic,
+    load_stacked_state,
+    param_order,
+    stacked_state,
+)
 
 
 def member_networks(cfg: TD3Config, seed: int, obs_dim: int, act_dim: int, max_action: float):
@@ -157,12 +154,12 @@ class TD3Agent:
 
     def critic_loss_gradient(self, b: Batch, y: torch.Tensor) -> list[torch.Tensor]:
         """d/d(critic) of the sum over heads of each head's mean squared error to y (every critic
-        regresses to y): weights, then biases."""
+        regresses to y), in networks.param_order."""
         q, inputs = backprop.forward(self._critic, b.obs, b.action)
         self._last_q = q
         grad_q = torch.sub(self._heads(q), y).mul_(2.0 / q.shape[1]).view(q.shape)
         w_grads, b_grads, _ = backprop.critic_backward(self._critic, inputs, grad_q)
-        return [*w_grads, *b_grads]
+        return param_order(w_grads, b_grads)
 
     def actor_loss_gradient(self, b: Batch) -> list[torch.Tensor]:
         """The deterministic policy gradient through the first head: d/d(actor) of -mean Q1(s, pi(s))."""

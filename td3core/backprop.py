@@ -20,7 +20,7 @@ from typing import NamedTuple
 
 import torch
 
-from td3core.networks import StackedActor, StackedCritic, StackedParams
+from td3core.networks import StackedActor, StackedCritic, StackedParams, param_order
 
 # Layers at least this wide on both sides are "hidden" layers: the bf16 option runs their products
 # in bf16. The thin first and last layers (12 -> 256, 256 -> 1) are memory-bound and stay fp32.
@@ -144,7 +144,7 @@ def _backward(layers: Layers, inputs, g: torch.Tensor, need_weights: bool, need_
                 # Q's weights: a weighted sum of the inputs over the batch, elementwise in fp32. As a
                 # product it has a unit dimension, which MKL computes with another kernel for a batch
                 # of one (sgemm) than for G >= 2 (sgemm_batch), rounding differently: a member's
-                # numbers would depend on whether it trains alone (issue 19).
+                # numbers would depend on whether it trains alone.
                 w_grads.append(torch.mul(x, g).sum(dim=1)[..., None])
             elif w.shape[-1] < WIDE:  # thin output: (G, out, B) @ (G, B, in), transposed back
                 w_grads.append(torch.bmm(g.transpose(1, 2), x).transpose(1, 2).float().contiguous())
@@ -177,10 +177,10 @@ def critic_backward(layers: Layers, inputs, grad_q: torch.Tensor, need_weights: 
 
 
 def actor_backward(layers: Layers, cache, grad_action: torch.Tensor) -> list[torch.Tensor]:
-    """Weight and bias grads of the actor's layers (weight0, bias0, weight1, ...), given dLoss/da."""
+    """The actor's gradients given dLoss/da, in networks.param_order (every weight, then every bias)."""
     inputs, t = cache
     g = grad_action * (1 - t * t)  # d tanh = 1 - tanh^2
     if layers.max_action != 1.0:
         g.mul_(layers.max_action)
     w_grads, b_grads, _ = _backward(layers, inputs, g, True, False)
-    return [p for wb in zip(w_grads, b_grads) for p in wb]
+    return param_order(w_grads, b_grads)

@@ -8,10 +8,20 @@ the current policy out from there.
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 import torch
 
-from td3core.agent import Batch
+
+class Batch(NamedTuple):
+    """One minibatch per member: obs (K, B, obs_dim), action (K, B, act_dim), reward, not_done (K, B, 1)."""
+
+    obs: torch.Tensor
+    action: torch.Tensor
+    reward: torch.Tensor
+    next_obs: torch.Tensor
+    not_done: torch.Tensor
 
 
 class ReplayBuffer:

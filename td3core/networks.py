@@ -116,6 +116,12 @@ def soft_update(targets: list[torch.Tensor], sources: list[torch.Tensor], tau: f
         torch._foreach_lerp_(targets, sources, tau)
 
 
+def param_order(weights: list, biases: list) -> list:
+    """The one order of a network's parameters, and of the gradients `backprop` returns for them
+    (actor and critic alike): every layer's weight, then every layer's bias."""
+    return [*weights, *biases]
+
+
 class StackedParams:
     """One network's parameters, every member stacked: the one owner of their storage.
 
@@ -172,15 +178,11 @@ class StackedActor:
         layers = [[m for m in a.net if isinstance(m, nn.Linear)] for a in actors]
         weights = [torch.stack([ls[i].weight.detach().t() for ls in layers]) for i in range(len(layers[0]))]
         biases = [torch.stack([ls[i].bias.detach()[None] for ls in layers]) for i in range(len(layers[0]))]
-        self.params = StackedParams(self.ordered(weights, biases))
-        self.weights, self.biases = self.params.masters[0::2], self.params.masters[1::2]
+        self.params = StackedParams(param_order(weights, biases))
+        n = len(weights)
+        self.weights, self.biases = self.params.masters[:n], self.params.masters[n:]
         self.max_action = actors[0].max_action
         self.members = len(actors)
-
-    @staticmethod
-    def ordered(weights: list, biases: list) -> list:
-        """weight0, bias0, weight1, ...: the order of the gradients backprop returns."""
-        return [t for wb in zip(weights, biases) for t in wb]
 
     def member_state_dict(self, k: int) -> dict[str, torch.Tensor]:
         """Member k as an `Actor` state dict (the format of actor.pt)."""
@@ -211,14 +213,9 @@ class StackedCritic:
         self.action_layer, self.act_dim = c0.action_layer, c0.act_dim
         weights = [torch.stack([c.weights[i].detach() for c in critics], dim=1) for i in range(len(c0.weights))]
         biases = [torch.stack([c.biases[i].detach() for c in critics], dim=1) for i in range(len(c0.biases))]
-        self.params = StackedParams(self.ordered(weights, biases))
+        self.params = StackedParams(param_order(weights, biases))
         n = len(weights)
         self.weights, self.biases = self.params.masters[:n], self.params.masters[n:]
-
-    @staticmethod
-    def ordered(weights: list, biases: list) -> list:
-        """weight0, weight1, ..., bias0, bias1, ...: the order of the gradients backprop returns."""
-        return [*weights, *biases]
 
     def member_state_dict(self, k: int) -> dict[str, torch.Tensor]:
         """Member k as a `Critic` state dict (the format of critic.pt)."""
@@ -241,4 +238,4 @@ def stacked_state(net: StackedActor | StackedCritic) -> dict[str, list[torch.Ten
 
 def load_stacked_state(net: StackedActor | StackedCritic, state: dict[str, list[torch.Tensor]]) -> None:
     """In place, so that every alias of the tensors (optimiser, views, copies) sees the loaded values."""
-    net.params.load(net.ordered(state["weights"], state["biases"]))
+    net.params.load(param_order(state["weights"], state["biases"]))

@@ -30,7 +30,8 @@ from td3core.config import SCHEDULE_FIELDS, TD3Config, measurement_due, seed_spe
 from td3core.group import Group, History
 from td3core.runtime import choose_precision, code_commit, cpu_kind, machine, resolve_device
 
-CHECKPOINT_FORMAT = 2
+# 3: the actor's parameters (and its optimiser's state) in networks.param_order, as the critic's.
+CHECKPOINT_FORMAT = 3
 # Hyper-parameters that may differ between a checkpoint and the command that resumes it: they
 # change when the run ends or how often it saves, not what it computed so far.
 RESUMABLE_CHANGES = {"total_steps", "checkpoint_every", *SCHEDULE_FIELDS}
@@ -422,7 +423,7 @@ class Trainer:
         for k in members:
             h = g.histories[k]
             h.values += [[g.step, kind, v] for kind, v in kinds[k].items()]
-            # Each member's share of the group's measurement: what study_cost.py plans with.
+            # Each member's share of the group's measurement: what the workflow's cost model plans with.
             h.measurement_s += seconds / g.members
             h.measurement_copy_steps += copy_steps // g.members
             if self.live:

@@ -3,8 +3,10 @@
 import sys
 from pathlib import Path
 
-# Figure/statistics scripts live in workflow/scripts and import each other by module name
-# (they are run as `python workflow/scripts/X.py`); make the same imports work in tests.
-_SCRIPTS = Path(__file__).resolve().parents[1] / "workflow" / "scripts"
-if str(_SCRIPTS) not in sys.path:
-    sys.path.insert(0, str(_SCRIPTS))
+# The workflow's modules import each other by name, as its jobs do (workflow/rules/common.smk puts
+# them on the path): the library (workflow/lib), the exhibit scripts (workflow/scripts) and the
+# command-line tools (workflow/tools).
+_WORKFLOW = Path(__file__).resolve().parents[1] / "workflow"
+for _folder in ("tools", "scripts", "lib"):
+    if str(_WORKFLOW / _folder) not in sys.path:
+        sys.path.insert(0, str(_WORKFLOW / _folder))

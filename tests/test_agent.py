@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 import torch
 
-from td3core.agent import Batch, TD3Agent
+from td3core.agent import TD3Agent
+from td3core.buffer import Batch
 from td3core.config import resolve
 from td3core.networks import Critic, soft_update
 

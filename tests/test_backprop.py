@@ -5,7 +5,8 @@ import torch
 from reference_td3 import ReferenceTD3
 
 from td3core import backprop
-from td3core.agent import Batch, TD3Agent
+from td3core.agent import TD3Agent
+from td3core.buffer import Batch
 from td3core.config import resolve
 
 OBS, ACT, B = 10, 2, 32
@@ -52,12 +53,17 @@ def test_actor_backward_matches_autograd():
     with torch.no_grad():
         out, cache = backprop.forward(agent._actor, obs)
         grads = backprop.actor_backward(agent._actor, cache, ga)
+    # One declared order (networks.param_order) for the parameters and the gradients of both networks.
+    assert [g.shape for g in grads] == [m.shape for m in agent.actor.params.masters]
+    n = len(grads) // 2
     for k in range(len(SEEDS)):
         actor = agent.member_actor(k)
         (actor(obs[k]) * ga[k]).sum().backward()
         torch.testing.assert_close(out[k], actor(obs[k]).detach())
-        for p, g in zip(actor.parameters(), grads):
-            torch.testing.assert_close(g[k].t() if p.dim() == 2 else g[k, 0], p.grad, rtol=1e-5, atol=1e-6)
+        layers = [m for m in actor.net if isinstance(m, torch.nn.Linear)]
+        for lin, gw, gb in zip(layers, grads[:n], grads[n:]):
+            torch.testing.assert_close(gw[k].t(), lin.weight.grad, rtol=1e-5, atol=1e-6)
+            torch.testing.assert_close(gb[k, 0], lin.bias.grad, rtol=1e-5, atol=1e-6)
 
 
 @pytest.mark.parametrize("method", ["td3", "ddpg"])

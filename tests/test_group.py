@@ -54,7 +54,7 @@ def test_a_member_computes_what_it_computes_alone_and_in_any_group(method, preci
     """The first 100 updates of seed 3, in every placement: bit for bit the same actor, critic and
     targets. td3 (256-256, batch 256) and ddpg (400-300, batch 64, the action at the second layer)
     reach different kernels: ddpg's shapes once made MKL round a one-column product differently for
-    a batch of one than for a batch of two (issue 19). Nothing of a member may depend on its group."""
+    a batch of one than for a batch of two. Nothing of a member may depend on its group."""
     configure_process(1)
     cfg = resolve(method, {"start_steps": 100, "total_steps": 1000, "precision": precision})
     groups = {where: learn(cfg, seeds, 100) for where, seeds in PLACEMENTS.items()}

@@ -1,5 +1,5 @@
 """environment.lock is the one source of versions: the conda env of the rules and pyproject.toml
-must not pin anything else (issue 12)."""
+must not pin anything else."""
 
 from __future__ import annotations
 

@@ -14,9 +14,9 @@ import pandas as pd
 import pytest
 from PIL import Image
 
-import fig_value_error_methods
 import plotting
 import ship_results
+import value_error_methods
 import valuestats
 
 REPO = Path(__file__).resolve().parents[1]
@@ -217,7 +217,7 @@ def test_smoothing_decomposition_by_hand():
             for s in range(4)
         ]
     )
-    t = fig_value_error_methods.table(values, runs).set_index("method")
+    t = value_error_methods.table(values, runs).set_index("method")
     cdq, td3 = t.loc["td3-cdq"], t.loc["td3"]
     assert cdq["bias"] == pytest.approx(-2.0) and cdq["smoothing_gap"] == pytest.approx(-2.0)
     assert cdq["smoothing_gap_ctrl"] == pytest.approx(-1.5) and cdq["smoothing_gap_dist"] == pytest.approx(-0.5)
@@ -225,6 +225,65 @@ def test_smoothing_decomposition_by_hand():
     assert td3["bias"] == pytest.approx(-2.5) and td3["residual"] == pytest.approx(-0.5)
     assert td3["cdq_min"] == pytest.approx(-0.5) and td3["n_measured"] == 4
     assert bool(td3["clipped_double_q"]) and not bool(cdq["clipped_double_q"])
-    text = "\n".join(fig_value_error_methods.readings(t.reset_index()))
+    text = "\n".join(value_error_methods.readings(t.reset_index()))
     assert "TD3-CDQ: bias -2.00" in text and "residual +0.00" in text
     assert "min(Q1, Q2) − Q1 = -0.50" in text  # TD3's minimum, beside its bias
+
+
+def test_an_extended_scale_lists_both_parts_and_ships_the_new_actors(tmp_path):
+    """--extended: provenance keeps what DEST shipped as its first part and adds the runs trained now
+    (their seeds, cost, machines, commit and UTC span); --actors ships the new runs' actor.pt and
+    run.json; --rebuilt refuses results that hold other runs than DEST."""
+    results, dest = tmp_path / "results", tmp_path / "dest"
+    for d in (results / "figures", results / "tables", dest / "tables"):
+        d.mkdir(parents=True)
+    (results / "figures" / "fig8_ablations.png").write_text("png")
+    old_seg = json.dumps([{"machine": "CPU A", "commit": "c1", "from_step": 0, "from_seconds": 0.0}])
+
+    def row(seed, **extra):
+        base = {"method": "td3", "seed": seed, "run_dir": f"results/runs/td3/tau0.005_d2/steps100/seed{seed}"}
+        return base | {"completed_steps": 100, "total_seconds": 360.0, "diverged": False, "precision": "fp32"} | extra
+
+    old = [row(s, trained_on=old_seg, **{"group.members": 2}) for s in (0, 1)]
+    pd.DataFrame(old).to_csv(dest / "tables" / "ablations_runs.csv", index=False)
+    (dest / "provenance.json").write_text(
+        json.dumps({"scale": "s", "command": "first", "commit": "c1", "wall_seconds": 10, "runs": 2})
+    )
+    new_seg = [{"machine": "CPU B", "commit": "c2", "from_step": 0, "from_seconds": 0.0}]
+    new = [
+        row(
+            s, **{"group.members": 2, "started_at": f"2026-01-0{s}T00:00:00Z", "finished_at": f"2026-01-0{s}T01:00:00Z"}
+        )
+        | {"trained_on": json.dumps([dict(new_seg[0], started_at=f"2026-01-0{s}T00:00:00Z")])}
+        for s in (2, 3)
+    ]
+    pd.DataFrame(old + new).to_csv(results / "tables" / "ablations_runs.csv", index=False)
+    for r in new:
+        folder = results / "runs" / Path(r["run_dir"]).relative_to("results/runs")
+        folder.mkdir(parents=True)
+        (folder / "actor.pt").write_bytes(b"weights" + bytes([r["seed"]]))
+        (folder / "run.json").write_text("{}")
+    args = ["--results", str(results), "--dest", str(dest), "--wall-s", "7200", "--scale", "s"]
+    with pytest.raises(SystemExit, match="--rebuilt: .* holds other runs"):
+        ship_results.main([*args, "--rebuilt"])
+    assert ship_results.main([*args, "--extended", "--actors", "--command", "second"]) == 0
+    info = json.loads((dest / "provenance.json").read_text())
+    first, second = info["parts"]
+    assert (first["part"], first["seeds"], first["runs"], first["command"], first["commit"]) == (
+        "shipped",
+        "0-1",
+        2,
+        "first",
+        "c1",
+    )
+    assert (second["part"], second["seeds"], second["runs"], second["command"]) == ("extension", "2-3", 2, "second")
+    assert second["trained_commit"] == "c2" and second["trained_on"][0]["machine"] == "CPU B"
+    assert (second["first_started_at"], second["last_finished_at"]) == ("2026-01-02T00:00:00Z", "2026-01-03T01:00:00Z")
+    assert info["runs"] == 4 and info["wall_seconds"] == 10 + 7200 and info["trained_commit"] == ["c1", "c2"]
+    assert second["core_hours"] == 0.1  # two members of one group, 360 s each
+    for r in new:
+        shipped = dest / "actors" / Path(r["run_dir"]).relative_to("results/runs")
+        assert (shipped / "actor.pt").read_bytes() == b"weights" + bytes([r["seed"]]) and (
+            shipped / "run.json"
+        ).exists()
+    assert not (dest / "actors" / "td3" / "tau0.005_d2" / "steps100" / "seed0").exists()  # shipped before: none

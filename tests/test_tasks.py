@@ -1,4 +1,4 @@
-"""Tasks other than Reacher (issue 14): per-task protocol defaults, true termination through the
+"""Tasks other than Reacher: per-task protocol defaults, true termination through the
 training loop, and true-value rollouts that follow the task's own reward and termination."""
 
 import json
@@ -12,7 +12,8 @@ import pytest
 import torch
 from train_cli import train_cli
 
-from td3core.agent import Batch, TD3Agent
+from td3core.agent import TD3Agent
+from td3core.buffer import Batch
 from td3core.config import resolve
 from td3core.envs import Env, LockstepTask
 from td3core.group import Group

@@ -1,4 +1,4 @@
-"""Value-estimate exhibits (issue 4): figure scripts, grid aggregation and the findings table.
+"""Value-estimate exhibits: figure scripts, grid aggregation and the findings table.
 
 The figure scripts run on small synthetic tidy tables (as aggregate_runs.py writes them), with
 diverged runs (huge and non-finite values); the grid and the findings table are checked against
@@ -20,13 +20,13 @@ import pandas as pd
 import pytest
 
 import aggregate_runs
+import delay_tau_grid
 import fig3_overestimation
 import fig4_target_fixed_policy
 import fig5_target_learned_policy
-import fig_delay_tau_grid
 import plotting
-import table_value_findings
 import td3core.config
+import value_findings
 import valuestats
 
 REPO = Path(__file__).resolve().parents[1]
@@ -235,7 +235,7 @@ def test_grid_picks_the_right_cells(tmp_path):
     # The estimate is min(Q1, Q2) on the paired states: error = estimate - true value exactly.
     assert c["final_estimate"] - c["final_true_value"] == pytest.approx(c["final_error"])
     out = {k: str(tmp_path / f"grid.{k}") for k in ("png", "pdf", "csv", "md")}
-    fig_delay_tau_grid.make_outputs(ev, values, runs, out["png"], out["pdf"], out["csv"], out["md"])
+    delay_tau_grid.make_outputs(ev, values, runs, out["png"], out["pdf"], out["csv"], out["md"])
     heat_maps = [ax for ax in assert_figure(tmp_path, "grid") if ax["images"]]
     assert [ax["title"].split(" (")[0].split(":")[0] for ax in heat_maps] == ["final return", "final estimation error"]
     assert len(pd.read_csv(out["csv"])) == 4 and "n_diverged" in Path(out["md"]).read_text()
@@ -252,7 +252,7 @@ def test_findings_bias_is_estimate_minus_true_value(tmp_path):
         "target_learned_policy",
         [("ourddpg", 1.0, 1, 0, dict(bias=100.0, diverge_at=3000)), ("ourddpg", 0.01, 1, 0, dict(bias=1.0))],
     )
-    t = table_value_findings.table([values, lp_values], [runs, lp_runs])
+    t = value_findings.table([values, lp_values], [runs, lp_runs])
     for _, row in t.iterrows():
         raw = pd.concat([values, lp_values])
         raw = raw[
@@ -273,7 +273,7 @@ def test_findings_bias_is_estimate_minus_true_value(tmp_path):
     assert (td3["n_seeds"], td3["n_diverged"], td3["n_overestimating"]) == (3, 0, 0)
     fast = t[(t["experiment"] == "target_learned_policy") & (t["tau"] == 1.0)].iloc[0]
     assert (fast["n_diverged"], fast["step"]) == (1, 2000)
-    table_value_findings.write(t, str(tmp_path / "f.csv"), str(tmp_path / "f.md"), "smoke")
+    value_findings.write(t, str(tmp_path / "f.csv"), str(tmp_path / "f.md"), "smoke")
     md = (tmp_path / "f.md").read_text()
     assert "Single critic overestimates (OurDDPG): holds" in md
     assert "Clipped double Q at or below the true value (TD3): holds" in md
@@ -287,9 +287,9 @@ def test_measurement_off_gives_empty_but_valid_exhibits(tmp_path):
     empty = values.iloc[0:0]
     fig3_overestimation.make_figure(empty, runs, str(tmp_path / "f3.png"), str(tmp_path / "f3.pdf"))
     assert [ax["lines"] for ax in assert_figure(tmp_path, "f3")] == [0, 0, 1]  # only the zero line
-    t = table_value_findings.table([empty], [runs])
+    t = value_findings.table([empty], [runs])
     assert list(t["n_measured"]) == [0, 0] and t["bias"].isna().all()
-    table_value_findings.write(t, str(tmp_path / "f.csv"), str(tmp_path / "f.md"))
+    value_findings.write(t, str(tmp_path / "f.csv"), str(tmp_path / "f.md"))
     assert "Single critic overestimates (OurDDPG): not measured" in (tmp_path / "f.md").read_text()
     ev, values, runs = grid_inputs()
     g = valuestats.grid(ev, values.iloc[0:0], runs)
@@ -370,7 +370,7 @@ def test_a_diverged_run_is_recorded_and_goes_through_figure_and_table(tmp_path, 
     fig5_target_learned_policy.make_figure(va, runs, str(tmp_path / "f5.png"), str(tmp_path / "f5.pdf"))
     est, _ = assert_figure(tmp_path, "f5")
     assert est["legend"][0] == "estimate, τ = 1, 1/1 diverged (n=1)" and est["legend"][-1].endswith("(1)")
-    t = table_value_findings.table([va], [runs]).set_index("tau")
+    t = value_findings.table([va], [runs]).set_index("tau")
     assert (t.loc[1.0, "n_diverged"], t.loc[0.01, "n_diverged"]) == (1, 0)
     assert t.loc[1.0, "step"] == 500 and t.loc[0.01, "step"] == 2000
 
@@ -379,15 +379,16 @@ def test_a_diverged_run_is_recorded_and_goes_through_figure_and_table(tmp_path, 
 
 VALUE_TARGETS = [
     f"results/figures/{n}.{e}"
-    for n in ("fig3_overestimation", "fig4_target_fixed_policy", "fig5_target_learned_policy", "fig_delay_tau_grid")
+    for n in ("fig3_overestimation", "fig4_target_fixed_policy", "fig5_target_learned_policy", "delay_tau_grid")
     for e in ("png", "pdf")
 ]
-VALUE_TARGETS += [f"results/tables/{n}.{e}" for n in ("table_delay_tau_grid", "value_findings") for e in ("csv", "md")]
+VALUE_TARGETS += [f"results/tables/{n}.{e}" for n in ("delay_tau_grid", "value_findings") for e in ("csv", "md")]
 
 
 @pytest.mark.parametrize("scale", ["smoke", "quick", "paper"])
 def test_rule_all_builds_the_value_exhibits_and_fixed_policy_runs(tmp_path, scale):
     """At every scale, `rule all` asks for every value exhibit and trains each critic-only run once."""
+    import study_config
     import study_grid
 
     cmd = [
@@ -406,7 +407,7 @@ def test_rule_all_builds_the_value_exhibits_and_fixed_policy_runs(tmp_path, scal
     rule_all = out[out.rindex("rule all:") :]
     for target in VALUE_TARGETS:
         assert target in rule_all, target
-    cfg = study_grid.load_config(scale=scale)
+    cfg = study_config.load_config(scale=scale)
     fixed = {r.dir for r in study_grid.study_runs(cfg, study_grid.load_presets(), kind="fixed_policy")}
     from td3core.config import parse_seeds
 
@@ -445,10 +446,10 @@ def test_a_fixed_policy_far_from_its_true_value_has_not_converged():
         )
         for tau, bias in ((0.005, 1.9), (0.1, -30.2), (1.0, -2.6e4))
     ]
-    text = "\n".join(table_value_findings.verdicts(pd.DataFrame(rows)))
+    text = "\n".join(value_findings.verdicts(pd.DataFrame(rows)))
     assert (
         "fixed policy converges for every τ (no divergence, |bias| ≤ |true value|): does not hold at this scale" in text
     )
     assert "at τ = 0.1, 1)" in text
     rows = [dict(r, bias=0.5) for r in rows]
-    assert "|bias| ≤ |true value|): holds" in "\n".join(table_value_findings.verdicts(pd.DataFrame(rows)))
+    assert "|bias| ≤ |true value|): holds" in "\n".join(value_findings.verdicts(pd.DataFrame(rows)))

@@ -22,9 +22,10 @@ import pytest
 import yaml
 
 REPO = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(REPO / "workflow" / "scripts"))
 import exhibits  # noqa: E402
+import study_config  # noqa: E402
 import study_grid  # noqa: E402
+import study_paths  # noqa: E402
 import td3core.config  # noqa: E402
 
 # Every exhibit's files (folder, file, caption stem), from the registry the workflow builds them from.
@@ -83,7 +84,7 @@ def presets():
 
 
 def test_runs_are_named_by_parameters_and_deduplicated(presets):
-    cfg = study_grid.load_config(scale="paper")
+    cfg = study_config.load_config(scale="paper")
     members = study_grid.experiment_members(cfg, "ablations", presets)
     by_method = {m.method: m.run for m in members if m.seed == 0}
     # td3-dp is td3 with d = 1; the others keep their own name.
@@ -112,7 +113,7 @@ def test_any_hyper_parameter_is_an_axis_named_in_the_folder_only_where_it_differ
     cfg = yaml.safe_load((REPO / "config.yaml").read_text())
     cfg["experiments"]["ablations"]["grid"] = {"batch_size": [64, 256]}
     cfg["experiments"]["ddpg_baseline"]["grid"] = {"clipped_double_q": [False]}
-    study_grid.prepare(cfg)  # checked, budgets and defaults filled in
+    study_config.prepare(cfg)  # checked, budgets and defaults filled in
     cfg["scale"] = "smoke"
     runs = {
         (m.method, dict(m.axes)["batch_size"]): m.run for m in study_grid.experiment_members(cfg, "ablations", presets)
@@ -145,7 +146,7 @@ def test_every_method_of_the_registry_has_a_colour_and_labels():
 
 
 def test_fmt_float_is_stable():
-    assert [study_grid.fmt_float(x) for x in (0.005, 1, 1.0, 0.1, 0.001, 1e-5)] == [
+    assert [study_paths.fmt_float(x) for x in (0.005, 1, 1.0, 0.1, 0.001, 1e-5)] == [
         "0.005",
         "1",
         "1",
@@ -252,8 +253,8 @@ def test_fmt_float_is_stable():
 def test_check_config_names_the_key(mutate, needle):
     cfg = yaml.safe_load((REPO / "config.yaml").read_text())
     mutate(cfg)
-    with pytest.raises(study_grid.ConfigError, match=re.escape(needle)):
-        study_grid.check_config(cfg)
+    with pytest.raises(study_config.ConfigError, match=re.escape(needle)):
+        study_config.check_config(cfg)
 
 
 def test_a_budget_is_written_once_and_each_scale_default_once(presets, tmp_path):
@@ -265,7 +266,7 @@ def test_a_budget_is_written_once_and_each_scale_default_once(presets, tmp_path)
     raw["budgets"]["table3"]["seeds"]["smoke"] = 3
     path = tmp_path / "config.yaml"
     path.write_text(yaml.safe_dump(raw))
-    cfg = study_grid.load_config(path, scale="smoke")
+    cfg = study_config.load_config(path, scale="smoke")
     sharing = [n for n, e in raw["experiments"].items() if e.get("budget") == "table3"]
     assert {"ablations", "returns_table", "overestimation", "smoothing_noise"} <= set(sharing)
     for name in sharing:
@@ -276,18 +277,18 @@ def test_a_budget_is_written_once_and_each_scale_default_once(presets, tmp_path)
     assert {m.seed for m in study_grid.experiment_members(cfg, "smoothing_noise", presets)} == {0}
     assert cfg["experiments"]["learning_curve"]["steps"] == {**raw["budgets"]["table3"]["steps"], "locomotion": 125000}
     paper = cfg["scales"]["paper"]
-    for field in study_grid.PROTOCOL_FIELDS:
+    for field in study_config.PROTOCOL_FIELDS:
         if field not in raw["scales"]["paper"]:
             assert paper[field] == td3core.config.FIELDS[field].default, field
-    assert paper["measurement"] == {f: td3core.config.FIELDS[f].default for f in study_grid.MEASUREMENT_FIELDS}
+    assert paper["measurement"] == {f: td3core.config.FIELDS[f].default for f in study_config.MEASUREMENT_FIELDS}
     assert cfg["scales"]["verify"]["eval_every"] == raw["scales"]["verify"]["eval_every"] != paper["eval_every"]
 
 
 def test_cost_command(presets):
-    cfg = study_grid.load_config(scale="paper")
+    cfg = study_config.load_config(scale="paper")
     n = len(study_grid.study_runs(cfg, presets)) + len(study_grid.study_runs(cfg, presets, kind="fixed_policy"))
     out = subprocess.run(
-        [sys.executable, "workflow/scripts/study_cost.py", "--scale", "paper", "--results", "/nonexistent"],
+        [sys.executable, "workflow/tools/cost.py", "--scale", "paper", "--results", "/nonexistent"],
         cwd=REPO,
         capture_output=True,
         text=True,
@@ -299,30 +300,30 @@ def test_cost_command(presets):
 
 def test_cost_counts_learning_steps_not_the_start_steps(presets, tmp_path):
     """The start steps (no update) are free: locomotion's 25,000 per run are a quarter of a 100k run."""
-    import study_cost
+    import cost
 
-    cfg = study_grid.load_config(scale="locomotion")
-    c = study_cost.cost(cfg, presets, "locomotion")
+    cfg = study_config.load_config(scale="locomotion")
+    c = cost.cost(cfg, presets, "locomotion")
     # TD3 and OurDDPG on two tasks (4 configurations x 5 seeds x 125k), Walker2d's learned-policy
     # tau (3 x 2 x 100k) and fixed-policy tau (4 x 2 x 150k): each less its 25,000 start steps.
     assert c["steps"] == 20 * 125_000 + 6 * 100_000 + 8 * 150_000
     assert c["learning_steps"] == 20 * 100_000 + 6 * 75_000 + 8 * 125_000
-    quick = study_grid.load_config(scale="quick")
-    q = study_cost.cost(quick, presets, "quick")
+    quick = study_config.load_config(scale="quick")
+    q = cost.cost(quick, presets, "quick")
     assert q["learning_steps"] == q["steps"] - 1000 * q["runs"]  # Reacher: 1,000 start steps
     # Measured throughput: a finished group member's learning steps over its share of the process.
     run = tmp_path / "runs" / "x" / "seed0"
     run.mkdir(parents=True)
     info = {"completed_steps": 125_000, "total_seconds": 2000.0, "group": {"members": 5}}
     (run / "run.json").write_text(json.dumps({**info, "config": {"start_steps": 25_000}}))
-    assert study_cost.measured_throughput(tmp_path) == (100_000 / 400.0, 1)
+    assert cost.measured_throughput(tmp_path) == (100_000 / 400.0, 1)
 
 
 def test_a_run_measures_at_the_union_of_what_its_experiments_read(presets):
     """TD3's default run serves the curves (final only) and Figure 3 (every 10k): it measures every 10k;
     a run only the final-only experiments read measures its last step alone; adding a periodic
     experiment on a shared run changes its schedule, never its identity."""
-    cfg = study_grid.load_config(scale="paper")
+    cfg = study_config.load_config(scale="paper")
     periods = study_grid.run_periods(cfg, presets)
     td3 = study_grid.canonical_run(presets, "td3", "default", "default", 500_000, 0)
     cdq = study_grid.canonical_run(presets, "td3-cdq", "default", "default", 500_000, 0)
@@ -338,10 +339,10 @@ def test_a_run_measures_at_the_union_of_what_its_experiments_read(presets):
 def test_finished_runs_lacking_measurements_are_named_not_retrained(presets, tmp_path, monkeypatch):
     """A finished run measured at its last step alone, then an experiment that reads it every 500
     steps: the workflow names the run and the steps it lacks; a diverged run owes nothing after it stopped."""
-    import study_cost
+    import cost
 
     monkeypatch.chdir(tmp_path)
-    cfg = study_grid.load_config(scale="smoke")
+    cfg = study_config.load_config(scale="smoke")
     cdq = study_grid.canonical_run(presets, "td3-cdq", "default", "default", 2000, 0)
     cdq1 = study_grid.canonical_run(presets, "td3-cdq", "default", "default", 2000, 1)
     for run, measured, info in ((cdq, [2000], {}), (cdq1, [500], {"diverged": True, "diverged_step": 1000})):
@@ -353,49 +354,49 @@ def test_finished_runs_lacking_measurements_are_named_not_retrained(presets, tmp
     assert study_grid.missing_measurements(cfg, presets) == {}
     cfg["experiments"]["ablations"]["measure_every"] = {"smoke": 500}
     assert study_grid.missing_measurements(cfg, presets) == {cdq: [500, 1000, 1500]}
-    text = study_cost.announcement(cfg, presets, 2)
+    text = cost.announcement(cfg, presets, 2)
     assert "WARNING: 1 finished run(s) lack value measurements" in text
     assert f"{cdq.dir} (steps 500, 1000, 1500)" in text and "not retrained" in text
 
 
 def test_the_start_up_message_costs_the_groups_this_invocation_runs(presets, tmp_path, monkeypatch):
     """Naming one figure plans a few groups: the message counts their runs, beside the scale's."""
-    import study_cost
+    import cost
 
     monkeypatch.chdir(tmp_path)
-    cfg = study_grid.load_config(scale="smoke")
+    cfg = study_config.load_config(scale="smoke")
     groups = study_grid.study_groups(cfg, presets)
-    whole = study_cost.announcement(cfg, presets, 2)
+    whole = cost.announcement(cfg, presets, 2)
     n = sum(len(g.runs) for g in groups)
     assert f"{n} training runs in {len(groups)} groups" in whole and f"0 finished, {n} to train: about" in whole
     cdq = [g for g in groups if g.method == "td3-cdq"]
-    some = study_cost.announcement(cfg, presets, 2, planned={g.rule_name for g in cdq} | {"fig8_ablations"})
+    some = cost.announcement(cfg, presets, 2, planned={g.rule_name for g in cdq} | {"fig8_ablations"})
     k = sum(len(g.runs) for g in cdq)
     assert f"{n} training runs in {len(groups)} groups" in some
     assert f"0 finished, {k} to train for this invocation's targets ({len(cdq)} group(s)): about" in some
-    assert study_cost.announcement(cfg, presets, 2, planned={g.rule_name for g in groups}) == whole
+    assert cost.announcement(cfg, presets, 2, planned={g.rule_name for g in groups}) == whole
 
 
 def test_cost_counts_each_runs_measurements_at_their_measured_cost(presets, tmp_path):
     """Measurements are counted per run at its schedule (the last step's twice: the smoothed-policy
     rollouts), in simulator copy-steps, at the seconds per copy-step finished runs measured."""
-    import study_cost
+    import cost
 
-    cfg = study_grid.load_config(scale="smoke")
-    c = study_cost.cost(cfg, presets, "smoke")
+    cfg = study_config.load_config(scale="smoke")
+    c = cost.cost(cfg, presets, "smoke")
     periods = study_grid.run_periods(cfg, presets)
     per_set = 10 * 500  # smoke: 10 rollouts x 500 steps
     td3 = study_grid.canonical_run(presets, "td3", "default", "default", 2000, 0)
     cdq = study_grid.canonical_run(presets, "td3-cdq", "default", "default", 2000, 0)
-    assert study_cost.measurement_copy_steps(cfg, td3, periods[td3], "smoke") == per_set * (3 + 2)  # 500..1500, 2000
-    assert study_cost.measurement_copy_steps(cfg, cdq, periods[cdq], "smoke") == per_set * 2  # 2000 only
+    assert cost.measurement_copy_steps(cfg, td3, periods[td3], "smoke") == per_set * (3 + 2)  # 500..1500, 2000
+    assert cost.measurement_copy_steps(cfg, cdq, periods[cdq], "smoke") == per_set * 2  # 2000 only
     runs = study_grid.study_runs(cfg, presets) + study_grid.study_runs(cfg, presets, kind="fixed_policy")
     assert c["measurement_copy_steps"][True] == sum(
-        study_cost.measurement_copy_steps(cfg, r, periods[r], "smoke") for r in runs
+        cost.measurement_copy_steps(cfg, r, periods[r], "smoke") for r in runs
     )
     assert c["measurements"] < sum(r.steps // 500 for r in runs)  # the scale-wide period measured them all
-    assert study_cost.measurement_rate(tmp_path, True) == (
-        study_grid.DEFAULT_MEASUREMENT_US[True] * 1e-6,
+    assert cost.measurement_rate(tmp_path, True) == (
+        cost.DEFAULT_MEASUREMENT_US[True] * 1e-6,
         "the planning default",
     )
     run = tmp_path / "runs" / "x" / "seed0"
@@ -406,9 +407,9 @@ def test_cost_counts_each_runs_measurements_at_their_measured_cost(presets, tmp_
         "measurements": {"seconds": 5.0, "copy_steps": 250_000},
     }
     (run / "run.json").write_text(json.dumps(info))
-    assert study_cost.measurement_rate(tmp_path, True) == (5.0 / 250_000, "measured in 1 finished run(s)")
+    assert cost.measurement_rate(tmp_path, True) == (5.0 / 250_000, "measured in 1 finished run(s)")
     # Training throughput counts a member's share of the process less its measurements.
-    assert study_cost.measured_throughput(tmp_path) == (1000 / (15.0 - 5.0), 1)
+    assert cost.measured_throughput(tmp_path) == (1000 / (15.0 - 5.0), 1)
 
 
 # ----------------------------------------------------------------------------- aggregation
@@ -473,14 +474,21 @@ def test_aggregate_labels_rows_by_the_experiments_method(tmp_path, monkeypatch):
 
 
 def test_the_registry_owns_every_caption_and_exhibit_script():
-    """Adding an exhibit is one registry entry: a caption or a fig*/table* script that no entry names
-    is an exhibit the workflow would never build or show."""
+    """Adding an exhibit is one registry entry: a caption or a script that no entry names is an exhibit
+    the workflow would never build or show; every name follows the one naming rule."""
     captions = {caption for _, _, caption in EXHIBIT_FILES if caption}
     assert captions == {p.stem for p in (REPO / "workflow" / "report").glob("*.rst")} - {"workflow"}
     scripts = {ex.script_path() for ex in exhibits.EXHIBITS if not ex.from_actors}
     assert all(p.exists() for p in scripts)
     folder = REPO / "workflow" / "scripts"
-    assert scripts == set(folder.glob("fig*.py")) | set(folder.glob("table*.py"))
+    assert scripts == set(folder.glob("*.py")) - {folder / "aggregate_runs.py"}
+    assert exhibits.naming_problems() == []
+    bad = [exhibits.Exhibit("poi", ("ablations",), "x", figures=("fig_poi",), script="shared")]
+    assert exhibits.naming_problems(bad) == [
+        "poi: file fig_poi.png is not named poi[_<part>]",
+        "poi: file fig_poi.pdf is not named poi[_<part>]",
+        "poi: script shared.py serves it alone; name the script after it",
+    ]
     # Its shared code is what the script imports, through helpers too: value figures rerun on
     # valuestats.py (through valueplots), Table 3 not on plotting.py.
     code = {
@@ -499,7 +507,7 @@ def test_lint_reports_nothing(tmp_path):
 
 
 def test_paper_dry_run_schedules_each_run_once(tmp_path, presets):
-    cfg = study_grid.load_config(scale="paper")
+    cfg = study_config.load_config(scale="paper")
     train = {r.dir for r in study_grid.study_runs(cfg, presets)}
     # The critic-only runs of the fixed-policy figure (Figure 4) train as groups of their own.
     fixed = {r.dir for r in study_grid.study_runs(cfg, presets, kind="fixed_policy")}
@@ -554,14 +562,25 @@ def test_horizon_dry_run_plans_td3_and_its_ablations_at_45k(tmp_path):
     assert sorted(groups) == sorted(["0-4", "5-9"] * 4)
     assert out.count("--eval-every 2500 --measure-every 0 --measure-final true") == 8
     exhibits = {Path(f).name for f in dry_run_jobs(out) if f.startswith(("results/figures/", "results/tables/"))}
-    assert {"fig8_ablations.png", "fig_poi_steps.png", "table_poi_steps.md", "table3_returns.md"} <= exhibits
-    assert not exhibits & {"fig7_learning_curve.png", "fig9_ddpg.png", "fig3_overestimation.png", "poi_pairwise.png"}
+    assert {
+        "fig8_ablations.png",
+        "poi_steps.png",
+        "poi_steps.md",
+        "paired_comparisons.png",
+        "table3_returns.md",
+    } <= exhibits
+    assert not exhibits & {
+        "fig7_learning_curve.png",
+        "fig9_ddpg.png",
+        "fig3_overestimation.png",
+        "table1_hyperparameters.md",
+    }
 
 
 def test_locomotion_scale_runs_the_task_experiments_alone(presets):
     """The locomotion scale plans only the experiments that name it, on their own tasks; every other
     scale keeps the study's task (the tests of the paper, verify and quick dry runs hold them)."""
-    cfg = study_grid.load_config(scale="locomotion")
+    cfg = study_config.load_config(scale="locomotion")
     assert study_grid.experiment_names(cfg) == [
         "learning_curve",
         "overestimation",
@@ -723,7 +742,7 @@ def smoke(tmp_path_factory):
 
 
 def smoke_study(workdir: Path) -> dict:
-    return study_grid.load_config(workdir / "config.snapshot.yaml", scale="smoke")
+    return study_config.load_config(workdir / "config.snapshot.yaml", scale="smoke")
 
 
 @pytest.mark.slow
@@ -757,21 +776,26 @@ def test_smoke_figures_draw_each_experiments_series(smoke):
         ("fig9_ddpg", "ddpg_baseline"),
     ]:
         (ax,) = drawn(name)
-        ours = [f"{plotting.METHOD_LABELS[m]} (n={seeds(exp)})" for m in methods(exp)]
+        ours = [f"{plotting.METHOD_LABELS[m]} (n={seeds(exp)} seeds)" for m in methods(exp)]
         assert ax["legend"][: len(ours)] == ours, name
         assert all("(published)" in label for label in ax["legend"][len(ours) :]), name
     (ax,) = drawn("fig6_policy_delay")
     n = seeds("policy_delay")
-    assert ax["legend"][:3] == [f"d = 1 (no delay) (n={n})", f"d = 2 (TD3 default) (n={n})", f"d = 4 (n={n})"]
-    (ax,) = drawn("poi_pairwise")
-    assert sorted(ax["yticklabels"]) == sorted(
-        f"TD3 > {plotting.METHOD_SHORT[m]}" for m in methods("returns_table") if m != "td3"
+    assert ax["legend"][:3] == [
+        f"d = 1 (no delay) (n={n} seeds)",
+        f"d = 2 (TD3 default) (n={n} seeds)",
+        f"d = 4 (n={n} seeds)",
+    ]
+    left, right = drawn("paired_comparisons")
+    assert sorted(left["yticklabels"]) == sorted(
+        f"TD3 − {plotting.METHOD_SHORT[m]}" for m in methods("returns_table") if m != "td3"
     )
+    assert any("paired" in e for e in right["legend"]) and any("unpaired" in e for e in right["legend"])
     titles = [ax["title"] for ax in drawn("fig3_overestimation")]
     assert titles[:-1] == [plotting.METHOD_SHORT[m] for m in methods("overestimation")]
     for name in ("fig3_overestimation", "fig4_target_fixed_policy", "fig5_target_learned_policy"):
         assert all(ax["lines"] > 0 and ax["legend"] for ax in drawn(name)), name
-    assert sum(ax["images"] for ax in drawn("fig_delay_tau_grid")) == 2  # return and error heat maps
+    assert sum(ax["images"] for ax in drawn("delay_tau_grid")) == 2  # return and error heat maps
 
 
 @pytest.mark.slow
@@ -833,7 +857,7 @@ def test_deleting_one_run_retrains_that_run_alone(smoke, presets):
     others = {p: p.stat().st_mtime_ns for p in files if group.dir not in str(p)}
     kept = {p: p.read_bytes() for p in files if companion.dir in str(p)}
     assert others and kept
-    for f in study_grid.RUN_FILES:
+    for f in study_paths.RUN_FILES:
         (smoke / run.dir / f).unlink()
     _, out = snakemake("-n", *smoke_config(smoke), workdir=smoke)
     rules = planned_rules(out)
@@ -841,14 +865,16 @@ def test_deleting_one_run_retrains_that_run_alone(smoke, presets):
     # td3-cdq is in the ablations (Figure 8, PoI against steps) and the returns table (and its value
     # error exhibit), nowhere else.
     assert {r: n for r, n in rules.items() if not r.startswith("train_")} == {
+        "final_evaluation": 1,
         "aggregate": 2,
         "fig8_ablations": 1,
         "poi_steps": 1,
         "table3_returns": 1,
         "table3_extended": 1,
-        "poi_pairwise": 1,
+        "paired_comparisons": 1,
         "reference_comparison": 1,
-        "tables_hyperparameters": 1,
+        "table1_hyperparameters": 1,
+        "table2_architecture": 1,
         "value_error_methods": 1,
         "all": 1,
     }, out
@@ -875,7 +901,7 @@ def test_changing_plot_code_reruns_only_plots(smoke):
 
     (A mere touch is not a change: snakemake compares the checksums of small inputs.)
     """
-    plotting = REPO / "workflow" / "scripts" / "plotting.py"
+    plotting = REPO / "workflow" / "lib" / "plotting.py"
     original, st = plotting.read_bytes(), plotting.stat()
     try:
         plotting.write_bytes(original + b"\n# a change to the plotting code\n")
@@ -891,7 +917,7 @@ def test_changing_plot_code_reruns_only_plots(smoke):
 @pytest.mark.slow
 def test_killed_run_resumes_from_its_checkpoint(tmp_path, presets):
     """Kill the workflow in the middle of a run; the rerun continues from the checkpoint."""
-    cfg = study_grid.load_config(scale="smoke")
+    cfg = study_config.load_config(scale="smoke")
     run = next(m.run for m in study_grid.experiment_members(cfg, "learning_curve", presets))
     group = next(g for g in study_grid.study_groups(cfg, presets) if run in g.runs)
     target = f"{run.dir}/run.json"

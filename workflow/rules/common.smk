@@ -11,18 +11,22 @@ from snakemake.utils import min_version
 min_version("9.0")
 
 REPO = workflow.basedir
-# study_grid and the figure scripts' helpers live in workflow/scripts/.
-sys.path.insert(0, os.path.join(REPO, "workflow", "scripts"))
+# The workflow's library (workflow/lib/: the grid, the registry, statistics, plotting). Script jobs
+# put it on their path themselves (workflow/scripts/lib_path.py); shell jobs get it below.
+LIB = os.path.join(REPO, "workflow", "lib")
+sys.path.insert(0, LIB)
+import cost
 import exhibits
 import references
 import shipped_runs
-import study_cost
+import study_config
 import study_grid
+import study_paths
 
-# A short message naming the bad key first; then budgets and defaults filled in (study_grid.prepare).
+# A short message naming the bad key first; then budgets and defaults filled in (study_config.prepare).
 try:
-    study_grid.prepare(config)
-except study_grid.ConfigError as e:
+    study_config.prepare(config)
+except study_config.ConfigError as e:
     raise WorkflowError(f"config.yaml (or --config/--configfile): {e}") from None
 
 # Jobs run `python -m td3core` from wherever --directory points, with the interpreter that runs
@@ -31,7 +35,8 @@ except study_grid.ConfigError as e:
 # environment does not count as a parameter change that retrains every run.
 PYTHON_BIN = os.path.dirname(sys.executable)
 shell.prefix(
-    f"export PATH={shlex.quote(PYTHON_BIN)}:$PATH" f" PYTHONPATH={shlex.quote(REPO)}${{{{PYTHONPATH:+:$PYTHONPATH}}}}; "
+    f"export PATH={shlex.quote(PYTHON_BIN)}:$PATH"
+    f" PYTHONPATH={shlex.quote(REPO)}:{shlex.quote(LIB)}${{{{PYTHONPATH:+:$PYTHONPATH}}}}; "
 )
 
 SCALE = config["scale"]
@@ -47,6 +52,12 @@ MEMBERS = {
 # Runs that the shipped tables of tables_from hold count as finished (shipped_runs.py): {experiment:
 # its members' run folders found there}. A scale is extended by asking for more runs than they hold.
 SHIPPED = {}
+if TABLES_FROM and not glob.glob(os.path.join(TABLES_FROM, "**", "*_runs.csv"), recursive=True):
+    # Refused, not read as "nothing shipped": that would train the whole scale again.
+    raise WorkflowError(
+        f"tables_from={TABLES_FROM}: no shipped tidy tables (<experiment>_runs.csv) there, seen from the"
+        f" working directory {os.getcwd()}; give the folder of a scale's tables (an absolute path with --directory)"
+    )
 if TABLES_FROM:
     SHIPPED, _problems = shipped_runs.shipped(
         TABLES_FROM,
@@ -64,17 +75,17 @@ REFERENCE_DIR = os.path.join(REPO, "workflow", "resources", "reference")
 REFERENCE_CSVS = sorted(glob.glob(os.path.join(REFERENCE_DIR, "*.csv")))
 
 # Tasks: every table and exhibit rule has an {envdir} wildcard, '' for the study's task (today's
-# paths) and 'Hopper-v5/' for another (study_grid.envdir); TASKS are those of any experiment.
+# paths) and 'Hopper-v5/' for another (study_paths.envdir); TASKS are those of any experiment.
 TASKS = sorted({m.env for members in MEMBERS.values() for m in members})
 
 
 wildcard_constraints:
-    envdir="(" + "|".join(re.escape(study_grid.envdir(env)) for env in TASKS) + ")",
+    envdir="(" + "|".join(re.escape(study_paths.envdir(env)) for env in TASKS) + ")",
 
 
 def env_of(wildcards):
     """The task of a job whose outputs carry {envdir}."""
-    return study_grid.env_of_dir(wildcards.envdir)
+    return study_paths.env_of_dir(wildcards.envdir)
 
 
 def enabled(experiment, env=None):
@@ -115,7 +126,7 @@ TIDY_KINDS = ("evaluations", "values", "runs", "final")
 
 def tables(experiment, env=None):
     """An experiment's tidy tables on task env (default: the job's {envdir} wildcard)."""
-    folder = "{envdir}" if env is None else study_grid.envdir(env)
+    folder = "{envdir}" if env is None else study_paths.envdir(env)
     return {kind: f"results/tables/{folder}{experiment}_{kind}.csv" for kind in TIDY_KINDS}
 
 
@@ -128,7 +139,7 @@ def train_runtime_min(group):
     """Scheduler hint for a group's job: its member-steps at 1/1.5 of the planning throughput per
     member (a group is never slower per member than its runs alone), plus measurement slack."""
     member_steps = len(group.runs) * group.runs[0].steps
-    return int(1.5 * member_steps / study_grid.DEFAULT_STEPS_PER_SECOND / 60) + 10
+    return int(1.5 * member_steps / cost.DEFAULT_STEPS_PER_SECOND / 60) + 10
 
 
 def train_mem_mb(group):
@@ -145,7 +156,7 @@ def final_targets():
     everything downstream is up to date, so a deleted run would otherwise never be retrained.
     """
     exhibit_files = [
-        path.format(envdir=study_grid.envdir(env))
+        path.format(envdir=study_paths.envdir(env))
         for ex in exhibits.EXHIBITS
         if not (TABLES_FROM and ex.from_actors)  # no runs: no actors to film
         for env in TASKS
@@ -165,7 +176,7 @@ def final_targets():
 
 
 def announce_cost():
-    """Print the scale, the runs and their estimated wall time (study_cost.announcement)."""
+    """Print the scale, the runs and their estimated wall time (cost.announcement)."""
     if workflow.remote_exec or workflow.subprocess_exec or not GROUPS:
         return  # a job of a cluster run, not the invocation the user started; or nothing trains
     parallel = workflow.cores if workflow.local_exec else workflow.nodes
@@ -173,7 +184,7 @@ def announce_cost():
         planned = {job.rule.name for job in workflow.dag.needrun_jobs()}
     except AttributeError:  # another Snakemake's internals: cost the whole scale, and say so
         planned = None
-    print(study_cost.announcement(config, PRESETS, parallel, planned=planned), file=sys.stderr, flush=True)
+    print(cost.announcement(config, PRESETS, parallel, planned=planned), file=sys.stderr, flush=True)
 
 
 def train_params(group):
@@ -184,8 +195,8 @@ def train_params(group):
     # Options where the study's commands have none unless set (None: left out): a scale's settings,
     # the task unless it is the study's, a grid's hyper-parameters where they differ from the preset.
     extra = {
-        "--env-id": None if group.env == study_grid.DEFAULT_ENV else group.env,
-        **{f"--{field.replace('_', '-')}": study_grid.cli_text(v) for field, v in run.params},
+        "--env-id": None if group.env == study_paths.DEFAULT_ENV else group.env,
+        **{f"--{field.replace('_', '-')}": study_paths.cli_text(v) for field, v in run.params},
         "--precision": SETTINGS["precision"],
         "--eval-episodes": SETTINGS["eval_episodes"],
         "--start-steps": SETTINGS["start_steps"],
@@ -202,7 +213,7 @@ def train_params(group):
         "out": lambda wildcards, out=group.out: out,
         "fixed_actor": lambda wildcards, fixed=fixed: fixed,
         "steps": run.steps,
-        "tau": study_grid.fmt_float(run.tau),
+        "tau": study_paths.fmt_float(run.tau),
         "d": run.d,
         # The steps its experiments read measurements at (study_grid.run_periods); 0 = the last only.
         "measure_every": ",".join(map(str, group.measure_every)) or "0",

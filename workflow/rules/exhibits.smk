@@ -1,4 +1,4 @@
-# Every figure and table of the study: one rule per entry of the registry, workflow/scripts/exhibits.py
+# Every figure and table of the study: one rule per entry of the registry, workflow/lib/exhibits.py
 # (which also gives `rule all` its targets, the report its captions and the tests their files). A rule
 # reads only the tidy tables of its own experiments; the shared modules its script imports are inputs
 # too, so changing one reruns the exhibits that use it and nothing upstream. All run in seconds: on a
@@ -33,14 +33,14 @@ for _exhibit in exhibits.EXHIBITS:
 
 # Figure 1: the Reacher-v5 scene and the learning curve's first TD3 run reaching a target (its actor).
 # The submitting host has workflow/setup.sh's offscreen OpenGL libraries.
-rule fig1_render:
+rule fig1:
     input:
         actor=lambda wildcards: f"{render_run(env_of(wildcards)).dir}/actor.pt",
         run_json=lambda wildcards: f"{render_run(env_of(wildcards)).dir}/run.json",
     output:
-        **exhibit_outputs(exhibits.BY_NAME["fig1_render"]),
+        **exhibit_outputs(exhibits.BY_NAME["fig1"]),
     log:
-        "results/logs/exhibits/{envdir}fig1_render.log",
+        "results/logs/exhibits/{envdir}fig1.log",
     localrule: True
     conda:
         "../envs/td3.yaml"

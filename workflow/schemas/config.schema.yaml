@@ -246,17 +246,12 @@ properties:
         seeds: {$ref: "#/$defs/per_scale_seeds"}
         steps: {$ref: "#/$defs/per_scale_int"}
   experiments:
-    description: the study's experiments; names are fixed because rules and figures refer to them
+    description: >
+      the study's experiments, by name (lower case, digits and underscores); the exhibits name the
+      experiments they show (workflow/lib/exhibits.py), and an experiment no exhibit names still
+      trains its runs and writes its tidy tables
     type: object
+    minProperties: 1
     additionalProperties: false
-    properties:
-      learning_curve: {$ref: "#/$defs/experiment"}
-      ablations: {$ref: "#/$defs/experiment"}
-      ddpg_baseline: {$ref: "#/$defs/experiment"}
-      policy_delay: {$ref: "#/$defs/experiment"}
-      returns_table: {$ref: "#/$defs/experiment"}
-      overestimation: {$ref: "#/$defs/experiment"}
-      target_fixed_policy: {$ref: "#/$defs/experiment"}
-      target_learned_policy: {$ref: "#/$defs/experiment"}
-      delay_tau_grid: {$ref: "#/$defs/experiment"}
-      smoothing_noise: {$ref: "#/$defs/experiment"}
+    patternProperties:
+      "^[a-z][a-z0-9_]*$": {$ref: "#/$defs/experiment"}

@@ -6,6 +6,8 @@ rollouts thin and dotted), then the bias estimate - true value on the identical 
 (estimate_*_paired vs true_value) of every method. Mean over seeds, 95% bootstrap band.
 """
 
+import lib_path  # noqa: F401  isort: skip (workflow/lib on the path, before the imports below)
+
 import pandas as pd
 
 import plotting

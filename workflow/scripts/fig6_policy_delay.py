@@ -1,5 +1,7 @@
 """Figure 6: TD3 with policy delay d in {1, 2, 4} (tau = 0.005)."""
 
+import lib_path  # noqa: F401  isort: skip (workflow/lib on the path, before the imports below)
+
 import pandas as pd
 
 import joblog

@@ -5,6 +5,8 @@ algorithms to overlay: Figure 7 TD3's learning curve, Figure 8 TD3 against its a
 DP, TPS), Figure 9 TD3 settings against the DDPG baselines.
 """
 
+import lib_path  # noqa: F401  isort: skip (workflow/lib on the path, before the imports below)
+
 import pandas as pd
 
 import joblog

@@ -9,6 +9,8 @@ the unpaired PoI (rliable's, both groups resampled independently), labelled as s
 rows per final score: the final evaluation where the runs have one, the last 10 evaluations always.
 """
 
+import lib_path  # noqa: F401  isort: skip (workflow/lib on the path, before the imports below)
+
 import numpy as np
 import pandas as pd
 

@@ -8,11 +8,13 @@ evaluations with its CI, the seeds TD3 wins and the Holm-adjusted Wilcoxon p
 (comparison_tables.paired_comparisons, as the paired_comparisons exhibit reports it).
 """
 
+import lib_path  # noqa: F401  isort: skip (workflow/lib on the path, before the imports below)
+
 import pandas as pd
 
 import comparison_tables
 import joblog
-import study_grid
+import study_paths
 
 # The study's own Table 3 (Reacher-v2, 10 seeds x 0.5M steps), for comparison; OurDDPG absent.
 STUDY_TABLE3 = {"td3": -6.4, "td3-cdq": -9.1, "td3-dp": -9.0, "td3-tps": -9.1, "ddpg": -7.0}
@@ -83,7 +85,7 @@ if __name__ == "__main__":
     joblog.to_log(snakemake)  # noqa: F821 (snakemake script)
     i = snakemake.input  # noqa: F821
     ev = pd.read_csv(i.evaluations)
-    on_reacher = study_grid.task_of_path(snakemake.output.csv).startswith("Reacher-")  # noqa: F821
+    on_reacher = study_paths.task_of_path(snakemake.output.csv).startswith("Reacher-")  # noqa: F821
     extra = {"runs": pd.read_csv(i.runs), "final": pd.read_csv(i.final)} if snakemake.params.extended else {}  # noqa: F821
     numeric, show = table3(ev, snakemake.params.extended, study=on_reacher, **extra)  # noqa: F821
     numeric.to_csv(snakemake.output.csv, index=False)  # noqa: F821

@@ -4,6 +4,8 @@ Read from the runs' run.json (flattened into <experiment>_runs.csv by aggregate_
 typed by hand: a preset or CLI change shows up here.
 """
 
+import lib_path  # noqa: F401  isort: skip (workflow/lib on the path, before the imports below)
+
 import pandas as pd
 
 import comparison_tables
@@ -99,8 +101,8 @@ def table2(runs: pd.DataFrame) -> pd.DataFrame:
 if __name__ == "__main__":
     joblog.to_log(snakemake)  # noqa: F821 (snakemake script)
     runs = pd.read_csv(snakemake.input.runs)  # noqa: F821
-    t1, t2 = table1(runs), table2(runs)
-    t1.to_csv(snakemake.output.table1_hyperparameters_csv, index=False)  # noqa: F821
-    comparison_tables.to_markdown(t1, snakemake.output.table1_hyperparameters_md, float_format="{:g}")  # noqa: F821
-    t2.to_csv(snakemake.output.table2_architecture_csv, index=False)  # noqa: F821
-    comparison_tables.to_markdown(t2, snakemake.output.table2_architecture_md)  # noqa: F821
+    # Two exhibits, one script: the rule's name says which table (workflow/lib/exhibits.py).
+    first = snakemake.rule == "table1_hyperparameters"  # noqa: F821
+    t = table1(runs) if first else table2(runs)
+    t.to_csv(snakemake.output.csv, index=False)  # noqa: F821
+    comparison_tables.to_markdown(t, snakemake.output.md, **({"float_format": "{:g}"} if first else {}))  # noqa: F821

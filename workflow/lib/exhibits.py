@@ -2,11 +2,19 @@
 rule (workflow/rules/exhibits.smk), `rule all` its targets, the report its captions and categories, and
 the tests their expected files.
 
-Adding an exhibit is one entry here and one script, workflow/scripts/<script>.py, that reads
+Adding an exhibit is one entry here and one script, workflow/scripts/<name>.py, that reads
 `snakemake.input.<kind>` (the tidy tables of `reads`) and writes `snakemake.output.<key>` (see
 `Exhibit.outputs`), plus one caption per report file in workflow/report/<stem>.rst. The shared modules a
-script imports are found by reading it (`shared_code`), so that changing one reruns exactly the
-exhibits that use it.
+script imports (workflow/lib/) are found by reading it (`shared_code`), so that changing one reruns
+exactly the exhibits that use it.
+
+One naming rule (naming_problems checks it): an exhibit's name is its rule's, its script's and its
+files' stem: results/figures/<name>.png (and .pdf), results/tables/<name>.csv (and .md), and
+<name>_<part> where it writes several files of one kind (fig1_scene.png, value_findings_steps.csv).
+The study's own exhibits carry its numbering (fig3_overestimation, table3_returns); the project's
+own have none (paired_comparisons, poi_steps). Where one script draws several exhibits (Figures
+7-9; Table 3 and its extension; Tables 1 and 2) the entry names it with `script`. A figure's table
+shares its caption stem with `_table` added (workflow/report/poi_steps_table.rst).
 """
 
 from __future__ import annotations
@@ -15,7 +23,8 @@ import ast
 from dataclasses import dataclass
 from pathlib import Path
 
-SCRIPTS = Path(__file__).resolve().parent
+SCRIPTS = Path(__file__).resolve().parents[1] / "scripts"  # one per exhibit (and the aggregation)
+LIB = Path(__file__).resolve().parent  # the modules scripts share
 KINDS = ("evaluations", "values", "runs")  # an experiment's tidy tables (aggregate_runs.py), and "final"
 
 
@@ -77,7 +86,7 @@ class Exhibit:
 
 
 def shared_code(script: Path) -> list[str]:
-    """The workflow/scripts modules that a script imports, directly or through each other (sorted paths)."""
+    """The workflow/lib modules that a script imports, directly or through each other (sorted paths)."""
     seen: set[Path] = set()
     todo = [script]
     while todo:
@@ -87,7 +96,7 @@ def shared_code(script: Path) -> list[str]:
             if isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
                 names = [node.module]
             for name in names:
-                path = SCRIPTS / f"{name.split('.')[0]}.py"
+                path = LIB / f"{name.split('.')[0]}.py"
                 if path.exists() and path != script and path not in seen:
                     seen.add(path)
                     todo.append(path)
@@ -121,7 +130,7 @@ def _value_figure(name, experiment):
 EXHIBITS = [
     # Figure 1: the Reacher-v5 scene and a trained TD3 policy reaching its target.
     Exhibit(
-        "fig1_render",
+        "fig1",
         ("learning_curve",),
         "Environment",
         renders=("fig1_scene.png", "fig1_filmstrip.png", "fig1_reach.gif"),
@@ -148,13 +157,10 @@ EXHIBITS = [
         params=(("extended", True),),
         script="table3_returns",
     ),
-    Exhibit(
-        "tables_hyperparameters",
-        ("returns_table",),
-        TABLES,
-        tables=("table1_hyperparameters", "table2_architecture"),
-        reads=("runs",),
-        script="table_hyperparameters",
+    # Tables 1 and 2, generated from the runs' run.json.
+    *(
+        Exhibit(name, ("returns_table",), TABLES, tables=(name,), reads=("runs",), script="table_hyperparameters")
+        for name in ("table1_hyperparameters", "table2_architecture")
     ),
     # TD3 against each method paired by seed, beside the unpaired PoI; Table 3's methods where the scale
     # has them, else TD3's ablations (the horizon scale).
@@ -166,15 +172,14 @@ EXHIBITS = [
         tables=("paired_comparisons",),
         reads=COMPARISON_READS,
     ),
-    # Does TD3 pull away from its ablations as training goes, and from when? PoI at every evaluation step.
+    # Does TD3 pull away from its ablations as training goes, and from when?
     Exhibit(
         "poi_steps",
         ("ablations",),
         COMPARISONS,
-        figures=("fig_poi_steps",),
-        tables=("table_poi_steps",),
+        figures=("poi_steps",),
+        tables=("poi_steps",),
         reads=("evaluations", "runs"),
-        script="fig_poi_steps",
     ),
     # Table 3's runs where the task has them (every scale of the study), else TD3's learning curve, else
     # TD3's among its ablations (the horizon scale).
@@ -185,17 +190,16 @@ EXHIBITS = [
         tables=("reference_comparison",),
         references=True,
         settings=("reference_steps",),
-        script="table_reference_comparison",
     ),
     _value_figure("fig3_overestimation", "overestimation"),
     _value_figure("fig4_target_fixed_policy", "target_fixed_policy"),
     _value_figure("fig5_target_learned_policy", "target_learned_policy"),
     Exhibit(
-        "fig_delay_tau_grid",
+        "delay_tau_grid",
         ("delay_tau_grid",),
         VALUES,
-        figures=("fig_delay_tau_grid",),
-        tables=("table_delay_tau_grid",),
+        figures=("delay_tau_grid",),
+        tables=("delay_tau_grid",),
         reads=KINDS,
     ),
     # The three value experiments' findings, each where the task has it.
@@ -206,7 +210,6 @@ EXHIBITS = [
         tables=("value_findings", "value_findings_steps.csv"),
         reads=VALUE_READS,
         read_all=True,
-        script="table_value_findings",
     ),
     # Every Table 3 method's value error and what target smoothing's noise explains of it; policy_delay's
     # other delays (d = 4) join it as td3-d4 where the task has them.
@@ -214,21 +217,37 @@ EXHIBITS = [
         "value_error_methods",
         ("returns_table",),
         VALUES,
-        figures=("fig_value_error_methods",),
-        tables=("table_value_error_methods",),
+        figures=("value_error_methods",),
+        tables=("value_error_methods",),
         reads=VALUE_READS,
         also=(("delay", "policy_delay"),),
-        script="fig_value_error_methods",
     ),
     Exhibit(
         "smoothing_noise",
         ("smoothing_noise",),
         VALUES,
-        figures=("fig_smoothing_noise",),
-        tables=("table_smoothing_noise",),
+        figures=("smoothing_noise",),
+        tables=("smoothing_noise",),
         reads=VALUE_READS,
-        script="fig_smoothing_noise",
     ),
 ]
+
+
+def naming_problems(exhibits=None) -> list[str]:
+    """Where an exhibit breaks the naming rule (module docstring): a file whose stem is neither its
+    name nor <name>_<part>, or a script of another name that no other exhibit shares."""
+    exhibits = EXHIBITS if exhibits is None else exhibits
+    problems = []
+    scripts = [e.script or e.name for e in exhibits]
+    for e in exhibits:
+        for _, f, _ in e.files():
+            stem = f.rsplit(".", 1)[0]
+            if stem != e.name and not stem.startswith(f"{e.name}_"):
+                problems.append(f"{e.name}: file {f} is not named {e.name}[_<part>]")
+        if e.script and e.script != e.name and scripts.count(e.script) < 2:
+            problems.append(f"{e.name}: script {e.script}.py serves it alone; name the script after it")
+    return problems
+
+
 BY_NAME = {e.name: e for e in EXHIBITS}
 assert len(BY_NAME) == len(EXHIBITS), "two exhibits of one name"

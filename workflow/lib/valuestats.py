@@ -1,4 +1,4 @@
-"""Value-estimate statistics (issue 4): estimate vs true value, divergence, the d x tau grid.
+"""Value-estimate statistics: estimate vs true value, divergence, the d x tau grid.
 
 Inputs are the tidy tables written by aggregate_runs.py:
   values: experiment, method, run_method, tau, d, steps, seed, step, kind, value

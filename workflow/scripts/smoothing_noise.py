@@ -7,6 +7,8 @@ E|clip(eps)|^2 x sum of gamma^t. Per sigma (the experiment's grid axis policy_no
 seed's final measurement: valuestats.smoothing_decomposition, means over seeds with 95% bootstrap CIs.
 """
 
+import lib_path  # noqa: F401  isort: skip (workflow/lib on the path, before the imports below)
+
 import numpy as np
 import pandas as pd
 

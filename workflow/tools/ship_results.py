@@ -1,6 +1,6 @@
 """Copy a finished scale's exhibits and tidy tables into the repository, with where they came from.
 
-    python workflow/scripts/ship_results.py --results results --dest docs/results/verify --wall-s 6000
+    python workflow/tools/ship_results.py --results results --dest docs/results/verify --wall-s 6000
 
 Ships every figure as PNG (PDFs and Figure 1's GIF are left out: they only repeat the PNGs),
 every table as Markdown and CSV, and the tidy per-experiment tables that rebuild them all
@@ -8,8 +8,8 @@ every table as Markdown and CSV, and the tidy per-experiment tables that rebuild
 copied. DEST/provenance.json records the commit, the machine (CPU kind and matrix engine) and the
 cost: core-hours from the runs' own run.json (a group's K members share one process, so each
 counts total_seconds / K), and, where the runs record it, `trained_on`: the machines that trained
-them, with their runs, precision, td3core commits and core-hours (a scale trained over several
-sessions, or resumed on another machine or by another commit, says so there); `trained_commit` is
+them, with their runs, precision, td3core commits and core-hours (a scale trained in
+several parts, or resumed on another machine or by another commit, says so there); `trained_commit` is
 --trained-commit, else the commit(s) the runs record, else this one.
 
 Some experiments retrained, the rest as shipped (--retrained EXP,...): RESULTS holds exhibits built
@@ -37,6 +37,9 @@ import sys
 from pathlib import Path
 
 import pandas as pd
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "lib"))  # the workflow's library
+import study_paths  # noqa: E402  (and this checkout's td3core)
 
 
 def this_machine() -> dict:
@@ -177,6 +180,7 @@ def extended_parts(old_info: dict, old_dirs: set[str], tables: Path, new_part: d
     parts = [dict(p) for p in earlier]
     if len(parts) == 1:
         parts[0] = {"part": "shipped", "seeds": _seeds(before), **parts[0], **cost(before)}
+        parts[0].setdefault("trained_commit", _commit_of(before) or parts[0].get("commit"))
     latest = {"part": "extension", "seeds": _seeds(now), **new_part, **cost(now)}
     latest["trained_commit"] = new_part.get("trained_commit") or _commit_of(now) or new_part["commit"]
     latest |= time_span(now)
@@ -185,9 +189,7 @@ def extended_parts(old_info: dict, old_dirs: set[str], tables: Path, new_part: d
 
 
 def _seeds(runs: pd.DataFrame) -> str:
-    from td3core.config import seed_spec
-
-    return seed_spec(sorted({int(s) for s in runs["seed"]})) if "seed" in runs and len(runs) else ""
+    return study_paths.seed_spec(sorted({int(s) for s in runs["seed"]})) if "seed" in runs and len(runs) else ""
 
 
 def _commit_of(runs: pd.DataFrame):

@@ -4,7 +4,7 @@ One-off converter (run by hand, outputs committed): the raw data lives outside t
 (sfujim .npy per seed, tianshou wide CSVs), while figures need one tidy format:
 ``source, algorithm, env, seed, step, mean_return`` (one row per seed x evaluation).
 
-    python workflow/scripts/make_reference_csvs.py [--src /work/shared/reference]
+    python workflow/tools/make_reference_csvs.py [--src /work/shared/reference]
                                                     [--out workflow/resources/reference]
 """
 

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 
 import pandas as pd
 
-from study_grid import seed_spec  # td3core's, from this checkout (study_grid puts it on the path)
+from study_paths import seed_spec
 
 # Columns of the runs table (aggregate_runs.py) two runs must agree on to pair, and their names.
 PROTOCOL = {

@@ -4,6 +4,8 @@ Rows appear only where every one of our seeds reached the step (scales below pap
 their own, earlier steps: config scales.<scale>.reference_steps).
 """
 
+import lib_path  # noqa: F401  isort: skip (workflow/lib on the path, before the imports below)
+
 import sys
 
 import pandas as pd

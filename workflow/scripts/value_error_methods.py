@@ -11,6 +11,8 @@ Means over seeds with 95% bootstrap CIs (valuestats.smoothing_decomposition). Po
 policy_delay experiment that no Table 3 method has (d = 4) join as td3-d<d>.
 """
 
+import lib_path  # noqa: F401  isort: skip (workflow/lib on the path, before the imports below)
+
 import numpy as np
 import pandas as pd
 

@@ -10,6 +10,8 @@ whether each fixed-policy critic has settled (valuestats.settling). The steps ta
 (value_findings_steps.csv) holds the overestimation bias by step and the paired differences.
 """
 
+import lib_path  # noqa: F401  isort: skip (workflow/lib on the path, before the imports below)
+
 import numpy as np
 import pandas as pd
 

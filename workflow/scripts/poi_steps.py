@@ -9,6 +9,8 @@ per ablation, the last step's numbers and the step from which each CI stays clea
 (0 for the difference, 0.5 for a PoI) to the end (comparison_tables.resolved_from).
 """
 
+import lib_path  # noqa: F401  isort: skip (workflow/lib on the path, before the imports below)
+
 import pandas as pd
 
 import comparison_tables

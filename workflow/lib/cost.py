@@ -1,6 +1,6 @@
 """What a scale of the study costs, before running it.
 
-    python workflow/scripts/study_cost.py --scale paper [--cores 2] [--per-experiment]
+    python workflow/tools/study_cost.py --scale paper [--cores 2] [--per-experiment]   # its command line
 
 Prints the number of training runs after de-duplication (a run shared by several figures counts
 once), the groups they train in (one job, one process, one core each: the seeds of one
@@ -11,7 +11,7 @@ locomotion run, 1,000 of Reacher's) run some 20x faster and are counted as free.
 learning member-steps per core-second: measured from finished runs under results/runs/ (their
 run.json: a group's K members share its process, so each counts its learning steps over its wall
 time / K; evaluation and value measurement included), else the documented default of
-study_grid.DEFAULT_STEPS_PER_SECOND (180 steps/s on one core, a single run's rate: groups are at
+DEFAULT_STEPS_PER_SECOND (180 steps/s on one core, a single run's rate: groups are at
 least as fast per member). The wall time on N cores is the larger of core-hours / N and the
 longest group. Critic-only runs of the fixed-policy experiment are counted at the full step
 cost (an upper bound).
@@ -19,13 +19,22 @@ cost (an upper bound).
 
 from __future__ import annotations
 
-import argparse
 import json
-import sys
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-import study_grid  # noqa: E402
+import study_config
+import study_grid
+import study_paths
+
+# Planning throughput (environment steps per second per core, measurement included) used where
+# no finished run has measured it: the cost estimate and the scheduler's runtime hints.
+DEFAULT_STEPS_PER_SECOND = 180.0
+# Planning cost of a value measurement, in microseconds per simulator copy-step (one rollout's
+# environment step), {is Reacher: us}, where no finished run has measured it. Reacher's rollouts step
+# in C in lock-step: 26 us measured on an AMD EPYC, 62 on an Intel Xeon Skylake-SP
+# (benchmarks/value_measurement.py). Other tasks step through gymnasium one copy at a time: 100 us
+# is the locomotion scale's ~10 s per member-measurement (200 rollouts x 500 steps) on the AMD EPYC.
+DEFAULT_MEASUREMENT_US = {True: 30.0, False: 100.0}
 
 
 def start_steps(config: dict, run: study_grid.Run, scale: str) -> int:
@@ -73,7 +82,7 @@ def measured_measurement_cost(results: Path) -> dict[bool, tuple[float, int]]:
         m = info.get("measurements") or {}
         try:
             seconds, copy_steps = float(m["seconds"]), float(m["copy_steps"])
-            reacher = study_grid.is_reacher(info["config"]["env_id"])
+            reacher = study_paths.is_reacher(info["config"]["env_id"])
         except (KeyError, TypeError, ValueError):
             continue
         if seconds > 0 and copy_steps > 0:
@@ -99,7 +108,7 @@ def measurement_rates(results: Path) -> dict[bool, tuple[float, str]]:
         if reacher in measured:
             rates[reacher] = (measured[reacher][0], f"measured in {measured[reacher][1]} finished run(s)")
         else:
-            rates[reacher] = (study_grid.DEFAULT_MEASUREMENT_US[reacher] * 1e-6, "the planning default")
+            rates[reacher] = (DEFAULT_MEASUREMENT_US[reacher] * 1e-6, "the planning default")
     return rates
 
 
@@ -122,7 +131,7 @@ def cost(config: dict, presets: dict, scale: str) -> dict:
             reacher: sum(
                 measurement_copy_steps(config, r, periods[r], scale)
                 for r in train + fixed
-                if study_grid.is_reacher(r.env) == reacher
+                if study_paths.is_reacher(r.env) == reacher
             )
             for reacher in (True, False)
         },
@@ -145,14 +154,14 @@ def throughput(results: Path, steps_per_second: float | None = None) -> tuple[fl
         return steps_per_second, "given with --steps-per-second"
     sps, n = measured_throughput(results)
     if sps is None:
-        return study_grid.DEFAULT_STEPS_PER_SECOND, f"the planning default (no finished runs under {results}/runs)"
+        return DEFAULT_STEPS_PER_SECOND, f"the planning default (no finished runs under {results}/runs)"
     return sps, f"measured in {n} finished run(s) under {results}/runs"
 
 
 def run_seconds(config: dict, run: study_grid.Run, periods, scale: str, sps: float, per_copy_step: dict) -> tuple:
     """(training, measurement) core-seconds of one run."""
     copy_steps = measurement_copy_steps(config, run, periods, scale)
-    return learning_steps(config, run, scale) / sps, copy_steps * per_copy_step[study_grid.is_reacher(run.env)]
+    return learning_steps(config, run, scale) / sps, copy_steps * per_copy_step[study_paths.is_reacher(run.env)]
 
 
 def announcement(
@@ -201,7 +210,7 @@ def announcement(
         f"{train_s / 3600:,.1f} training at {sps:.0f} learning member-steps/s per core, {source}; "
         f"{measure_s / 3600:,.1f} value measurements at {reacher_us:.0f} us per Reacher copy-step, {rates[True][1]}).\n"
         "td3-reacher: not the scale you meant? Stop now (Ctrl-C) and choose one with "
-        f"--config scale={'|'.join(study_grid.SCALES)}."
+        f"--config scale={'|'.join(study_config.SCALES)}."
     )
     missing = study_grid.missing_measurements(config, presets, scale)
     if missing:
@@ -213,62 +222,3 @@ def announcement(
             "delete a run's folder to train it again with them."
         )
     return text
-
-
-def main(argv=None) -> int:
-    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("--scale", choices=study_grid.SCALES, help="default: config.yaml's scale")
-    p.add_argument("--config", type=Path, default=study_grid.CONFIG, help="default: config.yaml")
-    p.add_argument(
-        "--results",
-        type=Path,
-        default=Path("results"),
-        help="folder with finished runs to measure throughput from (default results/)",
-    )
-    p.add_argument("--steps-per-second", type=float, help="override the throughput per core")
-    p.add_argument("--measurement-us", type=float, help="override the cost of a Reacher copy-step (microseconds)")
-    p.add_argument("--cores", type=int, default=2, help="cores for the wall-time estimate (default 2)")
-    p.add_argument("--per-experiment", action="store_true", help="also list each experiment")
-    args = p.parse_args(argv)
-
-    try:
-        config = study_grid.load_config(args.config, scale=args.scale)
-    except study_grid.ConfigError as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 2
-    scale = config["scale"]
-    c = cost(config, study_grid.load_presets(), scale)
-    sps, source = throughput(args.results, args.steps_per_second)
-    train_h = c["learning_steps"] / sps / 3600
-    rates = measurement_rates(args.results)
-    if args.measurement_us:
-        rates[True] = (args.measurement_us * 1e-6, "given with --measurement-us")
-    measure_h = sum(c["measurement_copy_steps"][k] * rates[k][0] for k in (True, False)) / 3600
-    print(
-        f"scale {scale}: {c['runs']} runs after de-duplication "
-        f"({c['cells']} experiment cells; {c['train_runs']} training runs"
-        + (f" + {c['fixed_policy_runs']} fixed-policy critic runs" if c["fixed_policy_runs"] else "")
-        + f"), trained in {c['groups']} groups (jobs)"
-    )
-    print(f"  environment steps: {c['steps']:,} ({c['learning_steps']:,} learning steps, after the start steps)")
-    print(f"  training: {train_h:,.1f} core-hours at {sps:.0f} learning member-steps/s per core, {source}")
-    kinds = [(True, "Reacher"), (False, "other tasks")]
-    per_kind = ", ".join(
-        f"{name} {c['measurement_copy_steps'][k]:,} copy-steps at {1e6 * rates[k][0]:.0f} us ({rates[k][1]})"
-        for k, name in kinds
-        if c["measurement_copy_steps"][k]
-    )
-    print(f"  value measurements: {c['measurements']:,}, {measure_h:,.1f} core-hours ({per_kind or 'none'})")
-    total_h = train_h + measure_h
-    print(
-        f"  estimated cost: {total_h:,.1f} core-hours; about {total_h / args.cores:,.1f} h wall on {args.cores} cores"
-    )
-    if args.per_experiment:
-        print("  per experiment (runs shared between experiments are listed under each):")
-        for name, e in c["per_experiment"].items():
-            print(f"    {name:24s} {e['cells']:4d} cells {e['runs']:4d} runs {e['steps']:>13,} steps")
-    return 0
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())

@@ -6,6 +6,8 @@ the mean over seeds of estimate_min_paired - true_value at the seed's last measu
 shows its value and n (seeds); a cell with diverged runs is hatched and says how many.
 """
 
+import lib_path  # noqa: F401  isort: skip (workflow/lib on the path, before the imports below)
+
 import numpy as np
 import pandas as pd
 from matplotlib.colors import TwoSlopeNorm

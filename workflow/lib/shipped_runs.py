@@ -18,7 +18,7 @@ from pathlib import Path
 
 import pandas as pd
 
-import study_grid
+import study_paths
 
 # The run.json config fields that make two runs' evaluations comparable: how often and how many
 # episodes they were evaluated on, when the policy started acting, how values were measured.
@@ -27,7 +27,7 @@ PROTOCOL = ("eval_every", "eval_episodes", "start_steps", "value_states", "true_
 
 def table_path(tables_from: str | Path, experiment: str, env: str, kind: str = "runs") -> Path:
     """Where a scale's shipped tidy table of one experiment on one task is."""
-    return Path(tables_from) / f"{study_grid.envdir(env)}{experiment}_{kind}.csv"
+    return Path(tables_from) / f"{study_paths.envdir(env)}{experiment}_{kind}.csv"
 
 
 def expected_protocol(settings: dict, presets: dict, method: str) -> dict:

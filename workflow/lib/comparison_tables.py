@@ -11,7 +11,8 @@ import pandas as pd
 
 import pairing
 import studystats
-from study_grid import METHOD_ORDER, seed_spec  # display order: the registry, td3core.config.METHODS
+from study_grid import METHOD_ORDER  # display order: the registry, td3core.config.METHODS
+from study_paths import seed_spec
 
 # Which published algorithm each of our methods is compared with.
 REFERENCE_ALGORITHM = {"td3": "td3", "ddpg": "ddpg", "ourddpg": "ddpg"}

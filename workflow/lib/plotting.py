@@ -14,7 +14,7 @@ matplotlib.use("Agg")  # files only; no display on compute nodes
 import matplotlib.pyplot as plt  # noqa: E402
 import pandas as pd  # noqa: E402
 
-import study_grid  # noqa: E402
+import study_paths  # noqa: E402
 import studystats  # noqa: E402
 
 METHOD_COLORS = {
@@ -146,7 +146,7 @@ def read_drawn(png: str) -> list[dict]:
         return json.loads(im.text[DRAWN_KEY])
 
 
-task_of = study_grid.task_of_path
+task_of = study_paths.task_of_path
 
 
 def save(fig, png: str, pdf: str | None = None):
@@ -154,7 +154,7 @@ def save(fig, png: str, pdf: str | None = None):
     unless a title already names it (the study's figures stay as they are)."""
     task = task_of(png)
     titles = [ax.get_title() for ax in fig.axes] + [fig._suptitle.get_text() if fig._suptitle else ""]
-    if task != study_grid.DEFAULT_ENV and not any(task in t for t in titles):
+    if task != study_paths.DEFAULT_ENV and not any(task in t for t in titles):
         fig.suptitle(f"{task}: {fig._suptitle.get_text()}" if fig._suptitle else task, fontsize=10)
     fig.savefig(png, dpi=150, metadata={DRAWN_KEY: json.dumps(drawn(fig))})  # ASCII: latin-1 safe
     if pdf:

@@ -361,6 +361,7 @@ def test_paired_comparisons_use_the_final_evaluation_where_both_runs_have_it():
     cdq = t[t["method_b"] == "td3-cdq"].set_index(["score", "seed_set"])
     assert cdq.loc[("final", "final"), "seeds"] == "2-4" and cdq.loc[("final", "final"), "diff"] == pytest.approx(1.0)
     assert cdq.loc[("last10", "final's seeds"), "seeds"] == "2-4" and cdq.loc[("last10", "all pairs"), "n"] == 5
+    assert cdq.loc[("last10", "other seeds"), "seeds"] == "0-1"
     dp = t[(t["method_b"] == "td3-dp") & (t["score"] == "final")].iloc[0]
     assert dp["seeds"] == "2-3" and "no shared final evaluation: seed 0-1,4" in dp["left_out"]
     fam = t[t["score"] == "final"]
@@ -386,3 +387,39 @@ def test_the_shipped_horizon_runs_give_the_paired_numbers_known_from_them():
     for m, w in want.items():
         r = t.loc[m]
         assert (r["diff"], r["diff_lo"], r["diff_hi"], r["won"], r["wilcoxon_p"], r["unpaired_poi"]) == w, m
+
+
+def test_the_replications_verdicts_follow_the_plans_rules(tmp_path):
+    """PLAN.md's rules on synthetic primary rows: significance after Holm and the predicted sign confirm;
+    the opposite sign reverses; no effect with a CI inside ±0.3 confirms H-CDQ, a wider one is
+    inconclusive, a significant one refutes it. Rows of other scores are not the primary analysis."""
+    import replication_verdicts as rv
+
+    def rows(dp, tps, cdq):
+        base = {"method_a": "td3", "score": "final", "seed_set": "final", "seeds": "10-19", "n": 10, "won": 5}
+        base |= {"wilcoxon_p": 0.01}
+        made = [
+            base | {"method_b": m, "diff": d, "diff_lo": lo, "diff_hi": hi, "holm_p": p}
+            for m, (d, lo, hi, p) in (("td3-dp", dp), ("td3-tps", tps), ("td3-cdq", cdq))
+        ]
+        other = base | {"score": "last10", "seed_set": "all pairs", "method_b": "td3-dp", "diff": -9, "diff_lo": -10}
+        return pd.DataFrame([*made, other | {"diff_hi": -8, "holm_p": 0.001}])
+
+    got = {
+        r["hypothesis"]: r["verdict"]
+        for r in rv.verdicts(rows((0.4, 0.1, 0.7, 0.01), (-0.4, -0.6, -0.2, 0.02), (0.05, -0.1, 0.2, 0.5)))
+    }
+    assert got == {"H-DP": "confirmed", "H-TPS": "confirmed", "H-CDQ": "confirmed"}
+    got = {
+        r["hypothesis"]: r["verdict"]
+        for r in rv.verdicts(rows((-0.4, -0.7, -0.1, 0.01), (-0.4, -0.6, -0.2, 0.06), (0.05, -0.35, 0.4, 0.5)))
+    }
+    assert got == {"H-DP": "reversed", "H-TPS": "not confirmed", "H-CDQ": "inconclusive"}
+    got = {
+        r["hypothesis"]: r["verdict"]
+        for r in rv.verdicts(rows((0.4, 0.1, 0.7, 0.2), (0.4, 0.2, 0.6, 0.01), (0.5, 0.3, 0.7, 0.03)))
+    }
+    assert got == {"H-DP": "not confirmed", "H-TPS": "reversed", "H-CDQ": "refuted"}
+    table = tmp_path / "paired.csv"
+    rows((0.4, 0.1, 0.7, 0.01), (-0.4, -0.6, -0.2, 0.02), (0.05, -0.1, 0.2, 0.5)).iloc[1:].to_csv(table, index=False)
+    assert rv.main([str(table)]) == 2  # TD3-DP's final-evaluation row is missing: the runs are not all in

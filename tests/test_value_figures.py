@@ -122,13 +122,16 @@ def test_fig3_with_a_diverged_single_critic_run(tmp_path):
     assert (td3["title"], ddpg["title"]) == ("TD3", "OurDDPG")
     # Twin critics (TD3) show min(Q1, Q2) and Q1; the single critic Q; both the true value.
     assert td3["legend"][:3] == [
-        "estimate: min(Q1, Q2) (CDQ target) (n=3)",
-        "estimate: Q1 alone (n=3)",
-        "true value (discounted MC return) (n=3)",
+        "estimate: min(Q1, Q2) (CDQ target) (n=3 seeds)",
+        "estimate: Q1 alone (n=3 seeds)",
+        "true value (discounted MC return) (n=3 seeds)",
     ]
-    assert ddpg["legend"][:2] == ["estimate: Q (single critic) (n=3)", "true value (discounted MC return) (n=3)"]
-    assert ddpg["legend"][-1].startswith("diverged run") and ddpg["legend"][-1].endswith("(1)")
-    assert bias["legend"] == ["TD3: min(Q1, Q2) (n=3)", "TD3: Q1 alone (n=3)", "OurDDPG: Q (n=3)"]
+    assert ddpg["legend"][:2] == [
+        "estimate: Q (single critic) (n=3 seeds)",
+        "true value (discounted MC return) (n=3 seeds)",
+    ]
+    assert ddpg["legend"][-1].startswith("a run diverged here") and ddpg["legend"][-1].endswith("1 in all)")
+    assert bias["legend"] == ["TD3: min(Q1, Q2) (n=3 seeds)", "TD3: Q1 alone (n=3 seeds)", "OurDDPG: Q (n=3 seeds)"]
 
 
 def test_fig3_reads_twin_critics_from_the_runs_config_not_the_name(tmp_path):
@@ -136,8 +139,8 @@ def test_fig3_reads_twin_critics_from_the_runs_config_not_the_name(tmp_path):
     runs["config.clipped_double_q"] = [False, True]  # as if the presets were the other way round
     fig3_overestimation.make_figure(values, roundtrip(runs, tmp_path / "r.csv"), str(tmp_path / "f3.png"))
     td3, ddpg, _ = plotting.read_drawn(str(tmp_path / "f3.png"))
-    assert td3["legend"][0] == "estimate: Q (single critic) (n=1)"
-    assert ddpg["legend"][0] == "estimate: min(Q1, Q2) (CDQ target) (n=1)"
+    assert td3["legend"][0] == "estimate: Q (single critic) (n=1 seeds)"
+    assert ddpg["legend"][0] == "estimate: min(Q1, Q2) (CDQ target) (n=1 seeds)"
     with pytest.raises(ValueError, match=re.escape("'config.clipped_double_q'")):
         fig3_overestimation.make_figure(values, runs.drop(columns="config.clipped_double_q"), str(tmp_path / "x.png"))
 
@@ -157,8 +160,10 @@ def test_fig4_fixed_policy_per_tau(tmp_path):
     )
     est, bias = assert_figure(tmp_path, "f4")
     taus = ["1", "0.1", "0.01", "0.005"]
-    assert est["legend"] == [f"estimate, τ = {t} (n=2)" for t in taus] + ["true value of the fixed policy (n=2)"]
-    assert bias["legend"] == [f"τ = {t} (n=2)" for t in taus]
+    assert est["legend"] == [f"estimate, τ = {t} (n=2 seeds)" for t in taus] + [
+        "true value of the fixed policy (n=2 seeds)"
+    ]
+    assert bias["legend"] == [f"τ = {t} (n=2 seeds)" for t in taus]
 
 
 def test_fig5_marks_diverged_runs(tmp_path):
@@ -173,13 +178,13 @@ def test_fig5_marks_diverged_runs(tmp_path):
     assert not np.isfinite(values["value"]).all() and values["value"].abs().max() >= 1e9
     fig5_target_learned_policy.make_figure(values, runs, str(tmp_path / "f5.png"), str(tmp_path / "f5.pdf"))
     est, bias = assert_figure(tmp_path, "f5")
-    assert est["legend"][0] == "estimate, τ = 1, 2/2 diverged (n=1)"
+    assert est["legend"][0] == "estimate, τ = 1 (2 of 2 runs diverged) (n=1 seeds)"
     assert [t for t in est["legend"] if t.startswith("estimate")][1:] == [
-        "estimate, τ = 0.1 (n=1)",
-        "estimate, τ = 0.01 (n=1)",
+        "estimate, τ = 0.1 (n=1 seeds)",
+        "estimate, τ = 0.01 (n=1 seeds)",
     ]
     for ax in (est, bias):  # both runs of tau = 1 marked
-        assert ax["legend"][-1].startswith("diverged run") and ax["legend"][-1].endswith("(2)")
+        assert ax["legend"][-1].startswith("a run diverged here") and ax["legend"][-1].endswith("2 in all)")
 
 
 # ----------------------------------------------------------------------------- grid
@@ -276,7 +281,7 @@ def test_findings_bias_is_estimate_minus_true_value(tmp_path):
     value_findings.write(t, str(tmp_path / "f.csv"), str(tmp_path / "f.md"), "smoke")
     md = (tmp_path / "f.md").read_text()
     assert "Single critic overestimates (OurDDPG): holds" in md
-    assert "Clipped double Q at or below the true value (TD3): holds" in md
+    assert "Clipped double Q at or below the true value (TD3, min(Q1, Q2)): holds" in md
     assert "τ = 1 diverges with a learned policy: holds" in md
     assert "fixed policy converges for every τ: not measured" in md
 
@@ -365,11 +370,14 @@ def test_a_diverged_run_is_recorded_and_goes_through_figure_and_table(tmp_path, 
     for f in ("evaluations.csv", "values.csv", "run.json", "actor.pt", "critic.pt"):
         assert Path(members[0]["run_dir"], f).stat().st_size > 0, f
     assert info["diverged"] is True and info["diverged_step"] == 1000 and info["completed_steps"] == 1000
-    ev, va, runs = aggregate_runs.aggregate(members)
+    tidy = aggregate_runs.aggregate(members)
+    va, runs = tidy["values"], tidy["runs"]
     va, runs = roundtrip(va, tmp_path / "v.csv"), roundtrip(runs, tmp_path / "r.csv")
     fig5_target_learned_policy.make_figure(va, runs, str(tmp_path / "f5.png"), str(tmp_path / "f5.pdf"))
     est, _ = assert_figure(tmp_path, "f5")
-    assert est["legend"][0] == "estimate, τ = 1, 1/1 diverged (n=1)" and est["legend"][-1].endswith("(1)")
+    assert est["legend"][0] == "estimate, τ = 1 (1 of 1 runs diverged) (n=1 seeds)" and est["legend"][-1].endswith(
+        "1 in all)"
+    )
     t = value_findings.table([va], [runs]).set_index("tau")
     assert (t.loc[1.0, "n_diverged"], t.loc[0.01, "n_diverged"]) == (1, 0)
     assert t.loc[1.0, "step"] == 500 and t.loc[0.01, "step"] == 2000
@@ -447,9 +455,42 @@ def test_a_fixed_policy_far_from_its_true_value_has_not_converged():
         for tau, bias in ((0.005, 1.9), (0.1, -30.2), (1.0, -2.6e4))
     ]
     text = "\n".join(value_findings.verdicts(pd.DataFrame(rows)))
-    assert (
-        "fixed policy converges for every τ (no divergence, |bias| ≤ |true value|): does not hold at this scale" in text
-    )
-    assert "at τ = 0.1, 1)" in text
+    assert "fixed policy converges for every τ (no divergence, |bias| ≤ |true value|, and settled" in text
+    assert "does not hold at this scale (|bias| > |true value| at τ = 0.1, 1)" in text
     rows = [dict(r, bias=0.5) for r in rows]
-    assert "|bias| ≤ |true value|): holds" in "\n".join(value_findings.verdicts(pd.DataFrame(rows)))
+    assert "of it on every seed): holds —" in "\n".join(value_findings.verdicts(pd.DataFrame(rows)))
+    # Close to the true value but still moving over the last quarter of the run: not converged.
+    settled = pd.DataFrame(
+        [
+            {"experiment": "target_fixed_policy", "method": "td3", "tau": t, "d": 2, "seed": s, "step": 40000}
+            | {"from_step": 30000, "estimate": -20.0, "trend_change": c, "relative": abs(c) / 20.0}
+            for t, c in ((0.005, 0.4), (0.1, -0.2), (1.0, 0.1), (0.01, -3.3))
+            for s in (0, 1)
+        ]
+    )
+    text = "\n".join(value_findings.verdicts(pd.DataFrame(rows), settled=settled))
+    assert "does not hold at this scale (still moving at τ = 0.01)" in text
+    assert "trend from step 30,000 to 40,000, per seed: τ=0.005: +0.4, +0.4" in text
+
+
+def test_a_claim_that_holds_at_the_last_measurement_only_says_so():
+    """TD3 above its true value at 10k and 20k and below it at 30k: 'holds at step 30,000 only', with each
+    step's bias; against OurDDPG paired by seed at every step."""
+    by_step = pd.DataFrame(
+        [
+            {"method": m, "step": s, "bias": b, "lo": b - 1, "hi": b + 1, "n_measured": 10, "n_overestimating": n}
+            for m, s, b, n in (
+                ("td3", 10000, 8.86, 10),
+                ("td3", 20000, 2.6, 10),
+                ("td3", 30000, -2.72, 0),
+                ("ourddpg", 10000, 11.7, 10),
+                ("ourddpg", 20000, 13.2, 10),
+                ("ourddpg", 30000, 6.17, 10),
+            )
+        ]
+    )
+    empty = pd.DataFrame(columns=value_findings.COLUMNS)
+    text = "\n".join(value_findings.verdicts(empty, by_step))
+    assert "(TD3, min(Q1, Q2)): holds at step 30,000 only — 10,000: bias +8.86" in text
+    assert "10/10 seeds above; 20,000: bias +2.6" in text
+    assert "Single critic overestimates (OurDDPG): holds at every measured step" in text

@@ -450,7 +450,8 @@ def test_aggregate_labels_rows_by_the_experiments_method(tmp_path, monkeypatch):
                 "run_dir": run_dir,
             }
         )
-    ev, va, runs = aggregate_runs.aggregate(members)
+    tidy = aggregate_runs.aggregate(members)
+    ev, va, runs = tidy["evaluations"], tidy["values"], tidy["runs"]
     assert list(ev.columns[:11]) == [
         "experiment",
         "env",
@@ -1018,3 +1019,13 @@ def test_a_scale_extended_from_shipped_tables_trains_only_the_runs_they_lack(tmp
     code, out = snakemake("-n", *config(2, steps=3000, tables_from=shipped), workdir=tmp_path / "fourth", check=False)
     assert code != 0 and "shipped run results/runs/td3/tau0.005_d2/steps2000/seed0" in out
     assert "steps 2000 shipped, 3000 now" in out
+
+
+def test_tables_from_without_shipped_tables_is_refused(tmp_path):
+    """A tables_from folder with no shipped tables (a relative path seen from --directory, a typo) is an
+    error naming it, not a scale with nothing shipped: that would train every run again."""
+    code, out = snakemake(
+        "-n", "--config", "scale=horizon", f"tables_from={tmp_path / 'nope'}", workdir=tmp_path / "wd", check=False
+    )
+    assert code != 0 and f"tables_from={tmp_path / 'nope'}: no shipped tidy tables" in out
+    assert "rule train_" not in out

@@ -133,8 +133,9 @@ def paired_comparisons(
     the unpaired PoI of the same seeds' scores (rliable's, studystats.poi_ci).
 
     One family of rows per score: the final evaluation on the seeds whose pair both have one (on the
-    same episodes); the last 10 evaluations on those same seeds, where they are not all the pairs (so
-    the two scores are read on one set of seeds); the last 10 evaluations on every pair. Holm's
+    same episodes); where those are not all the pairs, the last 10 evaluations on those same seeds
+    (the two scores read on one set of seeds) and on the other seeds (two halves side by side); the
+    last 10 evaluations on every pair. Holm's
     adjustment runs within a family (over its comparisons). Pairs are checked (pairing.pair): seeds
     left out are named in `left_out`, pairs trained differently in `noted`. ``ci``: confidence,
     n_resamples, seed of the bootstraps.
@@ -150,7 +151,8 @@ def paired_comparisons(
         with_final = [s for s in pairs.seeds if s in ref_final and ref_final[s] == theirs_final.get(s)]
         families = [("final", "final", with_final)] if with_final else []
         if with_final and with_final != pairs.seeds:
-            families.append(("last10", "final's seeds", with_final))
+            others = [s for s in pairs.seeds if s not in with_final]
+            families += [("last10", "final's seeds", with_final), ("last10", "other seeds", others)]
         families.append(("last10", "all pairs", pairs.seeds))
         for score, seed_set, seeds in families:
             a = ref[score].reindex(seeds).to_numpy(float)

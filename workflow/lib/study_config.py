@@ -74,7 +74,9 @@ def _schema_problems(config, schema_path: Path) -> list[str]:
                 key_where = f"{where}.{key}" if err.absolute_path else key
                 moved = " (when to measure is per experiment: experiments.<name>.measure_every)"
                 hint = moved if key == "measure_every" and where.endswith("measurement") else ""
-                rule = f"allowed here: {', '.join(allowed)}" if allowed else f"a name here matches {' or '.join(patterns)}"
+                rule = (
+                    f"allowed here: {', '.join(allowed)}" if allowed else f"a name here matches {' or '.join(patterns)}"
+                )
                 problems.append(f"{key_where}: unknown key {key!r} ({rule}){hint}")
             continue
         if err.validator == "enum":

@@ -16,7 +16,7 @@ import pandas as pd
 import plotting  # sets the Agg backend before pyplot is imported
 import matplotlib.pyplot as plt
 from matplotlib.lines import Line2D
-from matplotlib.ticker import FuncFormatter
+from matplotlib.ticker import FuncFormatter, SymmetricalLogLocator
 # isort: on
 
 import joblog
@@ -103,6 +103,19 @@ def divergence_legend_handle(n: int):
     )
 
 
+class _OutsideLinear(SymmetricalLogLocator):
+    """A symlog axis's ticks at 0 and at the powers of ten outside its linear part: inside it, ±1
+    would sit on top of 0."""
+
+    def __init__(self, linthresh: float):
+        super().__init__(base=10, linthresh=linthresh, subs=[1.0])
+        self.threshold = linthresh
+
+    def tick_values(self, vmin, vmax):
+        ticks = super().tick_values(vmin, vmax)
+        return [t for t in ticks if t == 0 or abs(t) >= self.threshold]
+
+
 def maybe_symlog(ax, arrays, force: bool = False) -> bool:
     """Symlog y axis when values span orders of magnitude (e.g. a diverging run), or if forced.
 
@@ -116,6 +129,7 @@ def maybe_symlog(ax, arrays, force: bool = False) -> bool:
     typical = max(float(np.median(vals)), 1.0)
     if force or vals.max() > SYMLOG_RATIO * typical:
         ax.set_yscale("symlog", linthresh=typical)
+        ax.yaxis.set_major_locator(_OutsideLinear(typical))
         ax.set_ylabel(f"{ax.get_ylabel()}\n(symlog axis: linear within ±{typical:.3g})")
         return True
     return False

@@ -22,6 +22,7 @@ K = 10  # evaluations in a final score (Table 3's, studystats.last_k_mean)
 SCORE_LABELS = {
     ("final", "final"): "final evaluation",
     ("last10", "final's seeds"): "last 10 evaluations, same seeds",
+    ("last10", "other seeds"): "last 10 evaluations, the other seeds",
     ("last10", "all pairs"): "last 10 evaluations",
 }
 
@@ -66,7 +67,7 @@ def figure(t: pd.DataFrame, png: str, pdf: str) -> None:
         1, 2, figsize=(9.6, 1.5 + 0.55 * len(methods) * len(families)), constrained_layout=True, sharey=True
     )
     offsets = np.linspace(-0.22, 0.22, len(families)) if len(families) > 1 else [0.0]
-    markers = ["o", "s", "D"]
+    markers = ["o", "s", "D", "^"]
     for (score, seed_set), dy, marker in zip(families, offsets, markers):
         rows = t[(t["score"] == score) & (t["seed_set"] == seed_set)]
         label = f"{SCORE_LABELS[(score, seed_set)]} (seeds {rows['seeds'].iloc[0]})"

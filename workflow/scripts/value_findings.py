@@ -214,7 +214,7 @@ if __name__ == "__main__":
     every_value, every_run = pd.concat(values, ignore_index=True), pd.concat(runs, ignore_index=True)
     write(
         t,
-        o.csv,
+        o.value_findings_csv,  # two CSVs: keys by file (exhibits.Exhibit.outputs)
         o.md,
         snakemake.config.get("scale", ""),  # noqa: F821
         by_step=valuestats.overestimation_by_step(every_value),

@@ -7,6 +7,7 @@ import json
 import os
 import subprocess
 import sys
+from datetime import datetime
 from pathlib import Path
 
 import numpy as np
@@ -23,7 +24,7 @@ REPO = Path(__file__).resolve().parents[1]
 RESULTS = REPO / "docs" / "results"
 # The shipped scales, and their runs (what test_workflow's dry runs of each scale plan).
 SHIPPED_RUNS = {"verify": 113, "locomotion": 34, "horizon": 40}
-TIDY = ("_evaluations.csv", "_values.csv", "_runs.csv")
+TIDY = ("_evaluations.csv", "_values.csv", "_runs.csv", "_final.csv")
 RENDERS = {"fig1_scene.png", "fig1_filmstrip.png"}  # drawn from a run's actor, not from tables
 
 
@@ -92,6 +93,47 @@ def test_provenance_agrees_with_the_shipped_runs(scale):
             fixed = ship_results._runs(shipped / "tables", entry["experiments"])["fixed_actor"]
             assert set(entry["actors"]["run_dirs"]) == {str(Path(f).parent) for f in fixed}
             assert entry["actors"]["runs"] == len(entry["actors"]["run_dirs"]) and entry["actors"]["core_hours"] > 0
+
+
+def _git(*args) -> str:
+    return subprocess.run(["git", "-C", str(REPO), *args], capture_output=True, text=True, check=True).stdout.strip()
+
+
+def test_the_replications_plan_was_committed_before_its_runs_started():
+    """docs/results/horizon/PLAN.md: committed once, never edited since, and before the start time that
+    every run trained after it records (run.json's started_at and each trained_on entry's); the runs
+    that record one are the replication's seeds 10-19, and each has its actor shipped."""
+    if _git("rev-parse", "--is-shallow-repository") == "true":
+        pytest.skip("a shallow clone has no history to date the plan by")
+    plan = "docs/results/horizon/PLAN.md"
+    commits = _git("log", "--format=%H %cI", "--", plan).splitlines()
+    assert len(commits) == 1, f"{plan} was edited after it was committed: {commits}"
+    committed = datetime.fromisoformat(commits[0].split()[1])
+    runs = pd.read_csv(RESULTS / "horizon" / "tables" / "ablations_runs.csv")
+    new = runs[runs["seed"] >= 10]
+    assert len(new) == 40 and set(new["seed"]) == set(range(10, 20))
+    for _, run in new.iterrows():
+        starts = [run["started_at"]] + [seg["started_at"] for seg in json.loads(run["trained_on"])]
+        assert all(datetime.fromisoformat(t.replace("Z", "+00:00")) > committed for t in starts), run["run_dir"]
+        actor = RESULTS / "horizon" / "actors" / Path(run["run_dir"]).relative_to("results/runs") / "actor.pt"
+        assert actor.is_file(), actor
+    assert runs.loc[runs["seed"] < 10, "started_at"].isna().all()  # seeds 0-9 ran before the field existed
+
+
+def test_a_shipped_actor_gives_back_its_final_evaluation(tmp_path):
+    """The shipped actors are what the final evaluation scored: evaluating one again (python -m td3core
+    evaluate) gives its shipped episodes' returns on the same targets."""
+    final = pd.read_csv(RESULTS / "horizon" / "tables" / "ablations_final.csv")
+    run_dir = sorted(final["run_dir"].unique())[0]
+    actor = RESULTS / "horizon" / "actors" / Path(run_dir).relative_to("results/runs")
+    out = tmp_path / "final.csv"
+    cmd = [sys.executable, "-m", "td3core", "evaluate", "--run", str(actor), "--episodes", "5", "--out", str(out)]
+    p = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    assert p.returncode == 0, p.stderr
+    again = pd.read_csv(out)
+    shipped = final[final["run_dir"] == run_dir].sort_values("episode").head(5)
+    assert list(again["reset_seed"]) == list(shipped["reset_seed"])
+    np.testing.assert_allclose(again["return"], shipped["return"], rtol=1e-6)  # fp32 products: per machine
 
 
 def test_ship_copies_exhibits_and_tables_but_no_run_files(tmp_path):

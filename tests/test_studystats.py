@@ -387,6 +387,16 @@ def test_the_shipped_horizon_runs_give_the_paired_numbers_known_from_them():
     for m, w in want.items():
         r = t.loc[m]
         assert (r["diff"], r["diff_lo"], r["diff_hi"], r["won"], r["wilcoxon_p"], r["unpaired_poi"]) == w, m
+    # And at verify, on other runs (another CPU, bf16): TD3 − TD3-TPS -0.55, TD3 ahead on 1 of 10, p 0.004.
+    verify = tables.parents[1] / "verify" / "tables"
+    ev, runs = (pd.read_csv(verify / f"ablations_{k}.csv") for k in ("evaluations", "runs"))
+    tps = comparison_tables.paired_comparisons(ev, runs, None).set_index("method_b").loc["td3-tps"]
+    assert (round(tps["diff"], 2), tps["won"], round(tps["wilcoxon_p"], 3), round(tps["unpaired_poi"], 2)) == (
+        -0.55,
+        1,
+        0.004,
+        0.29,
+    )
 
 
 def test_the_replications_verdicts_follow_the_plans_rules(tmp_path):

@@ -552,16 +552,25 @@ def test_verify_dry_run_plans_ten_seeds_of_every_table3_method(tmp_path):
     assert "--total-steps 30000" in out and "--precision auto" in out
 
 
+HORIZON = ["td3/tau0.005_d2", "td3/tau0.005_d1", "td3-cdq/tau0.005_d2", "td3-tps/tau0.005_d2"]
+
+
 def test_horizon_dry_run_plans_td3_and_its_ablations_at_45k(tmp_path):
-    """The horizon scale: 10 seeds of TD3, TD3-CDQ, TD3-DP (td3 at d = 1) and TD3-TPS at 45k in groups
+    """The horizon scale: every seed of TD3, TD3-CDQ, TD3-DP (td3 at d = 1) and TD3-TPS at 45k in groups
     of 5, evaluated every 2,500 steps, measured at the last step only; the ablation exhibits alone."""
+    seeds = study_grid.seed_list(
+        study_config.load_config(scale="horizon")["experiments"]["ablations"]["seeds"]["horizon"]
+    )
+    assert seeds == list(range(len(seeds))) and len(seeds) % 5 == 0 and len(seeds) >= 10
     _, out = snakemake("-n", "--config", "scale=horizon", workdir=tmp_path)
     dirs = planned_train_dirs(out)
-    configs = ["td3/tau0.005_d2", "td3/tau0.005_d1", "td3-cdq/tau0.005_d2", "td3-tps/tau0.005_d2"]
-    assert Counter(d.rsplit("/seed", 1)[0] for d in dirs) == {f"results/runs/{c}/steps45000": 10 for c in configs}
+    assert Counter(d.rsplit("/seed", 1)[0] for d in dirs) == {
+        f"results/runs/{c}/steps45000": len(seeds) for c in HORIZON
+    }
     groups = re.findall(r"--seeds (\S+) --out results/runs/\S+/steps45000/", out)
-    assert sorted(groups) == sorted(["0-4", "5-9"] * 4)
-    assert out.count("--eval-every 2500 --measure-every 0 --measure-final true") == 8
+    chunks = [f"{s}-{s + 4}" for s in seeds[::5]]
+    assert sorted(groups) == sorted(chunks * 4)
+    assert out.count("--eval-every 2500 --measure-every 0 --measure-final true") == 4 * len(chunks)
     exhibits = {Path(f).name for f in dry_run_jobs(out) if f.startswith(("results/figures/", "results/tables/"))}
     assert {
         "fig8_ablations.png",
@@ -576,6 +585,30 @@ def test_horizon_dry_run_plans_td3_and_its_ablations_at_45k(tmp_path):
         "fig3_overestimation.png",
         "table1_hyperparameters.md",
     }
+
+
+def test_horizon_extended_from_its_first_ten_seeds_plans_seeds_10_to_19_alone(tmp_path):
+    """The replication's plan: with the shipped tables of seeds 0-9 (the shipped ones, less any later
+    seeds) and 20 seeds asked for, the dry run trains exactly the 40 runs of seeds 10-19."""
+    shipped = REPO / "docs" / "results" / "horizon" / "tables"
+    first = tmp_path / "first"
+    first.mkdir()
+    for f in shipped.glob("ablations_*.csv"):
+        t = pd.read_csv(f, dtype=str, keep_default_na=False)
+        (first / f.name).write_text(t[pd.to_numeric(t["seed"]) < 10].to_csv(index=False))
+    overlay = tmp_path / "seeds_0-19.yaml"
+    overlay.write_text(yaml.safe_dump({"experiments": {"ablations": {"seeds": {"horizon": 20}}}}))
+    config = [
+        "--configfile",
+        str(REPO / "config.yaml"),
+        str(overlay),
+        "--config",
+        "scale=horizon",
+        f"tables_from={first}",
+    ]
+    _, out = snakemake("-n", *config, workdir=tmp_path / "wd")
+    dirs = planned_train_dirs(out)
+    assert sorted(dirs) == sorted(f"results/runs/{c}/steps45000/seed{s}" for c in HORIZON for s in range(10, 20))
 
 
 def test_locomotion_scale_runs_the_task_experiments_alone(presets):

@@ -99,8 +99,14 @@ def verdicts(t: pd.DataFrame, by_step: pd.DataFrame | None = None, paired=None, 
     else:
         out.append("Clipped double Q at or below the true value (TD3): not measured.")
     if paired is not None and len(paired):
-        lower = all(r.hi < 0 and r.holm_p < 0.05 for r in paired.itertuples())
-        word = "holds at every measured step" if lower else "not at every measured step"
+        # Lower where the paired CI lies below 0 (with 5 pairs no Wilcoxon p reaches 0.05: 2/32 at least).
+        lower = [r.step for r in paired.itertuples() if r.hi < 0]
+        if len(lower) == len(paired):
+            word = "holds at every measured step"
+        elif lower:
+            word = "holds at step " + ", ".join(f"{s:,}" for s in lower) + " only"
+        else:
+            word = "does not hold at any measured step"
         numbers = "; ".join(
             f"{r.step:,}: TD3 − OurDDPG {r.diff:+.3g} [{r.lo:+.3g}, {r.hi:+.3g}], TD3 lower on {r.won}/{r.n},"
             f" |bias| smaller on {r.smaller_abs}/{r.n}, Holm p {r.holm_p:.3f}"
@@ -108,8 +114,8 @@ def verdicts(t: pd.DataFrame, by_step: pd.DataFrame | None = None, paired=None, 
         )
         left = paired["left_out"].iloc[0] if "left_out" in paired and paired["left_out"].iloc[0] else ""
         out.append(
-            "TD3's estimate below OurDDPG's relative to each one's true value, paired by seed (bias difference,"
-            f" 95% bootstrap CI, Wilcoxon with Holm over the steps): {word} — {numbers}"
+            "TD3's estimate below OurDDPG's relative to each one's true value, paired by seed (the bias"
+            f" difference's 95% bootstrap CI below 0; Wilcoxon with Holm over the steps beside it): {word} — {numbers}"
             + (f" (left out: {left})" if left else "")
             + "."
         )

@@ -179,9 +179,9 @@ def extended_parts(old_info: dict, old_dirs: set[str], tables: Path, new_part: d
     ]
     parts = [dict(p) for p in earlier]
     if len(parts) == 1:
-        parts[0] = {"part": "shipped", "seeds": _seeds(before), **parts[0], **cost(before)}
+        parts[0] = {"part": "shipped", "seeds": _seeds(before), "methods": _methods(before), **parts[0], **cost(before)}
         parts[0].setdefault("trained_commit", _commit_of(before) or parts[0].get("commit"))
-    latest = {"part": "extension", "seeds": _seeds(now), **new_part, **cost(now)}
+    latest = {"part": "extension", "seeds": _seeds(now), "methods": _methods(now), **new_part, **cost(now)}
     latest["trained_commit"] = new_part.get("trained_commit") or _commit_of(now) or new_part["commit"]
     latest |= time_span(now)
     latest["trained_on"] = trained_on(now)
@@ -190,6 +190,10 @@ def extended_parts(old_info: dict, old_dirs: set[str], tables: Path, new_part: d
 
 def _seeds(runs: pd.DataFrame) -> str:
     return study_paths.seed_spec(sorted({int(s) for s in runs["seed"]})) if "seed" in runs and len(runs) else ""
+
+
+def _methods(runs: pd.DataFrame) -> list[str]:
+    return sorted(set(runs["method"])) if "method" in runs else []
 
 
 def _commit_of(runs: pd.DataFrame):

@@ -14,7 +14,8 @@ several parts, or resumed on another machine or by another commit, says so there
 
 Some experiments retrained, the rest as shipped (--retrained EXP,...): RESULTS holds exhibits built
 from DEST's tables with those experiments' tables replaced (snakemake --config tables_from=...);
-DEST's files it does not hold (Figure 1's renders, tidy tables no exhibit reads) are kept.
+DEST's files it does not hold (Figure 1's renders, tidy tables no exhibit reads) are kept, as by
+--rebuilt and --extended.
 provenance.json keeps the first training's commit, machine and wall time, and adds an entry under
 `retrained` with the experiments, this commit and machine, the wall time and their runs' cost.
 A fixed-policy experiment retrained with new source runs for its actors (its source's shipped
@@ -218,6 +219,17 @@ def ship_actors(results: Path, dest: Path, dirs: list[str]) -> list[Path]:
     return written
 
 
+def _keepable(dest: Path) -> list[Path]:
+    """DEST's files that a rebuild from its tables cannot write: Figure 1's renders, and tidy tables."""
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "lib"))
+    import exhibits
+
+    renders = {f for ex in exhibits.EXHIBITS if ex.from_actors for _, f, _ in ex.files()}
+    figures = [f for f in (dest / "figures").glob("**/*") if f.is_file() and f.name in renders]
+    tidy = ("_evaluations.csv", "_values.csv", "_runs.csv", "_final.csv")
+    return figures + [f for f in (dest / "tables").glob("**/*") if f.is_file() and f.name.endswith(tidy)]
+
+
 def ship(results: Path, dest: Path) -> list[Path]:
     """Copy exhibits and tidy tables, each task's in its own folder as under results/ (Hopper-v5/...);
     return the files written. DEST's old figures/tables go first."""
@@ -295,10 +307,11 @@ def main(argv=None) -> int:
     if a.rebuilt and old_dirs != run_dirs(a.results / "tables"):
         sys.exit(f"--rebuilt: {a.results}/tables holds other runs than {a.dest}/tables (an extension: --extended)")
     # A rebuild from tables (tables_from) writes neither the tidy tables no exhibit reads nor Figure 1's
-    # renders (they film the runs' actors): a retrain keeps DEST's files that it does not write.
+    # renders (they film the runs' actors): a retrain, a rebuild or an extension keeps those of DEST's
+    # (renamed or retired exhibits are not kept: the rebuild is every exhibit there is).
     kept = {}
-    if a.retrained:
-        kept = {f: f.read_bytes() for sub in ("figures", "tables") for f in (a.dest / sub).glob("**/*") if f.is_file()}
+    if a.retrained or a.rebuilt or a.extended:
+        kept = {f: f.read_bytes() for f in _keepable(a.dest)}
     repo = Path(__file__).resolve().parents[2]
     commit = git_commit(repo)  # before shipping: its own writes would make every checkout "-dirty"
     written = ship(a.results, a.dest)

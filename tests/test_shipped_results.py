@@ -99,41 +99,55 @@ def _git(*args) -> str:
     return subprocess.run(["git", "-C", str(REPO), *args], capture_output=True, text=True, check=True).stdout.strip()
 
 
+# The replication on seeds 10-19 (docs/results/horizon/PLAN.md) ships in parts, each complete for its
+# methods on all ten seeds, into a folder of its own until all 40 runs are in: the horizon scale's
+# tables, and the exhibits rebuilt from them, stay those of seeds 0-9 until then.
+REPLICATION = RESULTS / "horizon" / "replication"
+ABLATIONS = {"td3", "td3-cdq", "td3-tps", "td3-dp"}
+
+
 def test_the_replications_plan_was_committed_before_its_runs_started():
     """docs/results/horizon/PLAN.md: committed once, never edited since, and before the start time that
-    every run trained after it records (run.json's started_at and each trained_on entry's); the runs
-    that record one are the replication's seeds 10-19, and each has its actor shipped."""
+    every replication run records (run.json's started_at and each trained_on entry's); each method
+    shipped so far has all ten seeds 10-19 at the plan's steps, and each run has its actor shipped."""
     if _git("rev-parse", "--is-shallow-repository") == "true":
         pytest.skip("a shallow clone has no history to date the plan by")
     plan = "docs/results/horizon/PLAN.md"
     commits = _git("log", "--format=%H %cI", "--", plan).splitlines()
     assert len(commits) == 1, f"{plan} was edited after it was committed: {commits}"
     committed = datetime.fromisoformat(commits[0].split()[1])
-    runs = pd.read_csv(RESULTS / "horizon" / "tables" / "ablations_runs.csv")
-    new = runs[runs["seed"] >= 10]
-    assert len(new) == 40 and set(new["seed"]) == set(range(10, 20))
-    for _, run in new.iterrows():
+    runs = pd.read_csv(REPLICATION / "tables" / "ablations_runs.csv")
+    methods = {m: set(g["seed"]) for m, g in runs.groupby("method")}
+    assert methods and set(methods) <= ABLATIONS, methods
+    assert all(seeds == set(range(10, 20)) for seeds in methods.values()), methods
+    assert len(runs) == 10 * len(methods) and set(runs["completed_steps"]) == {45_000}
+    for _, run in runs.iterrows():
         starts = [run["started_at"]] + [seg["started_at"] for seg in json.loads(run["trained_on"])]
         assert all(datetime.fromisoformat(t.replace("Z", "+00:00")) > committed for t in starts), run["run_dir"]
-        actor = RESULTS / "horizon" / "actors" / Path(run["run_dir"]).relative_to("results/runs") / "actor.pt"
+        actor = REPLICATION / "actors" / Path(run["run_dir"]).relative_to("results/runs") / "actor.pt"
         assert actor.is_file(), actor
-    assert runs.loc[runs["seed"] < 10, "started_at"].isna().all()  # seeds 0-9 ran before the field existed
+    horizon = pd.read_csv(RESULTS / "horizon" / "tables" / "ablations_runs.csv")
+    if len(methods) < len(ABLATIONS):  # not all in: the scale's own tables are seeds 0-9 alone
+        assert set(horizon["seed"]) == set(range(10))
 
 
 def test_a_shipped_actor_gives_back_its_final_evaluation(tmp_path):
     """The shipped actors are what the final evaluation scored: evaluating one again (python -m td3core
     evaluate) gives its shipped episodes' returns on the same targets."""
-    final = pd.read_csv(RESULTS / "horizon" / "tables" / "ablations_final.csv")
+    final = pd.read_csv(REPLICATION / "tables" / "ablations_final.csv")
+    assert set(final.groupby("run_dir")["episode"].count()) == {100}  # the plan's 100 episodes, every run
     run_dir = sorted(final["run_dir"].unique())[0]
-    actor = RESULTS / "horizon" / "actors" / Path(run_dir).relative_to("results/runs")
+    actor = REPLICATION / "actors" / Path(run_dir).relative_to("results/runs")
     out = tmp_path / "final.csv"
     cmd = [sys.executable, "-m", "td3core", "evaluate", "--run", str(actor), "--episodes", "5", "--out", str(out)]
     p = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
     assert p.returncode == 0, p.stderr
     again = pd.read_csv(out)
     shipped = final[final["run_dir"] == run_dir].sort_values("episode").head(5)
-    assert list(again["reset_seed"]) == list(shipped["reset_seed"])
-    np.testing.assert_allclose(again["return"], shipped["return"], rtol=1e-6)  # fp32 products: per machine
+    assert list(again["reset_seed"]) == list(shipped["reset_seed"]) == [1_000_000 + i for i in range(5)]
+    # Identical on the machine that shipped them; another CPU kind's fp32 kernels differ in the last bits,
+    # which 50 steps carry into a return far below 1e-3 (another actor's returns differ by tenths).
+    np.testing.assert_allclose(again["return"], shipped["return"], rtol=0, atol=1e-3)
 
 
 def test_ship_copies_exhibits_and_tables_but_no_run_files(tmp_path):
@@ -329,3 +343,38 @@ def test_an_extended_scale_lists_both_parts_and_ships_the_new_actors(tmp_path):
             shipped / "run.json"
         ).exists()
     assert not (dest / "actors" / "td3" / "tau0.005_d2" / "steps100" / "seed0").exists()  # shipped before: none
+
+
+def test_a_first_ship_with_actors_ships_every_runs_actor_and_its_span(tmp_path):
+    """A first ship (no --extended) with --actors: every run's actor.pt and run.json, and the UTC span
+    the runs record; --actors with --rebuilt (nothing trained now) is refused by name."""
+    results, dest = tmp_path / "results", tmp_path / "dest"
+    (results / "figures").mkdir(parents=True)
+    (results / "tables").mkdir()
+    rows = []
+    for seed in (10, 11):
+        run_dir = f"results/runs/td3/tau0.005_d2/steps100/seed{seed}"
+        rows.append(
+            {"method": "td3", "seed": seed, "run_dir": run_dir, "completed_steps": 100, "total_seconds": 100.0}
+            | {"diverged": False, "precision": "fp32", "started_at": f"2026-02-{seed}T00:00:00Z"}
+            | {"finished_at": f"2026-02-{seed}T02:00:00Z"}
+        )
+        folder = results / "runs" / Path(run_dir).relative_to("results/runs")
+        folder.mkdir(parents=True)
+        (folder / "actor.pt").write_bytes(bytes([seed]))
+        (folder / "run.json").write_text("{}")
+    pd.DataFrame(rows).to_csv(results / "tables" / "ablations_runs.csv", index=False)
+    args = ["--results", str(results), "--dest", str(dest), "--wall-s", "60", "--scale", "s", "--actors"]
+    assert ship_results.main(args) == 0
+    info = json.loads((dest / "provenance.json").read_text())
+    assert (info["runs"], info["first_started_at"], info["last_finished_at"]) == (
+        2,
+        "2026-02-10T00:00:00Z",
+        "2026-02-11T02:00:00Z",
+    )
+    shipped = sorted(p.relative_to(dest).as_posix() for p in (dest / "actors").rglob("*") if p.is_file())
+    run_files = ("actor.pt", "run.json")
+    assert shipped == [f"actors/td3/tau0.005_d2/steps100/seed{s}/{f}" for s in (10, 11) for f in run_files]
+    assert (dest / "actors/td3/tau0.005_d2/steps100/seed11/actor.pt").read_bytes() == bytes([11])
+    with pytest.raises(SystemExit, match="--actors: with --rebuilt or --retrained"):
+        ship_results.main([*args, "--rebuilt"])

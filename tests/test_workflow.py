@@ -6,6 +6,7 @@ touched. The slow tests train the whole smoke scale (a few minutes on 2 cores).
 
 from __future__ import annotations
 
+import csv
 import json
 import os
 import re
@@ -106,6 +107,16 @@ def test_runs_are_named_by_parameters_and_deduplicated(presets):
     assert len(set(resolved)) == len(runs)
 
 
+def test_seeds_may_be_a_number_a_range_or_a_list(presets):
+    """seeds: n is 0 .. n-1; '10-19' and [3, 1] are those seeds; a seed named twice is an error."""
+    cfg = study_config.load_config(scale="horizon")
+    for spec, want in ((3, [0, 1, 2]), ("10-12,15", [10, 11, 12, 15]), ([3, 1], [1, 3])):
+        cfg["experiments"]["ablations"]["seeds"]["horizon"] = spec
+        assert sorted({m.seed for m in study_grid.experiment_members(cfg, "ablations", presets)}) == want
+    with pytest.raises(td3core.config.ConfigError, match="names a seed twice"):
+        study_grid.seed_list([1, 1])
+
+
 def test_any_hyper_parameter_is_an_axis_named_in_the_folder_only_where_it_differs(presets, tmp_path):
     """A grid on a field nobody sweeps (batch_size): no code names it. Its runs are identified by their
     resolved parameters (td3 at DDPG's batch is its own folder, td3 at its own batch is td3's run; td3
@@ -183,8 +194,12 @@ def test_fmt_float_is_stable():
             "experiments.ablations.actor_from: only for kind: fixed_policy",
         ),
         (
+            lambda c: c["experiments"]["ablations"]["seeds"].update(horizon="19-10"),
+            "experiments.ablations.seeds.horizon: cannot read '19-10'",
+        ),
+        (
             lambda c: c["experiments"]["target_fixed_policy"]["seeds"].update(smoke=5),
-            "experiments.target_fixed_policy.seeds.smoke: 5 seeds, but actor_from 'learning_curve' has only 2",
+            "experiments.target_fixed_policy.seeds.smoke: actor_from 'learning_curve' has no seed 2-4 at that scale",
         ),
         # the locomotion scale: optional per experiment, but seeds, steps and envs must agree
         (
@@ -213,7 +228,7 @@ def test_fmt_float_is_stable():
         (
             lambda c: c["scales"]["verify"]["measurement"].update(measure_every=10000),
             "scales.verify.measurement.measure_every: unknown key 'measure_every' (allowed here: true_value_horizon, "
-            "true_value_rollouts, value_states) (when to measure is now per experiment",
+            "true_value_rollouts, value_states) (when to measure is per experiment",
         ),
         (
             lambda c: c["experiments"]["ablations"].update(measure_every={"locomotion": 5000}),
@@ -288,7 +303,7 @@ def test_cost_command(presets):
     cfg = study_config.load_config(scale="paper")
     n = len(study_grid.study_runs(cfg, presets)) + len(study_grid.study_runs(cfg, presets, kind="fixed_policy"))
     out = subprocess.run(
-        [sys.executable, "workflow/tools/cost.py", "--scale", "paper", "--results", "/nonexistent"],
+        [sys.executable, "workflow/tools/study_cost.py", "--scale", "paper", "--results", "/nonexistent"],
         cwd=REPO,
         capture_output=True,
         text=True,
@@ -296,6 +311,64 @@ def test_cost_command(presets):
     ).stdout
     assert f"scale paper: {n} runs after de-duplication" in out
     assert "core-hours" in out and "default" in out
+
+
+def test_the_scales_tables_state_the_runs_the_config_expands_to(presets):
+    """README's and docs/workflow.md's tables of scales: each scale's run count is what the config gives."""
+    for doc in ("README.md", "docs/workflow.md"):  # | `scale` | what | runs | ...
+        rows = re.findall(r"^\| `(\w+)`(?: \(default\))? \|(.*)$", (REPO / doc).read_text(), flags=re.M)
+        stated = {name: int(cells.split("|")[1]) for name, cells in rows if name in study_config.SCALES}
+        assert len(stated) >= 6, (doc, stated)
+        for scale, n in stated.items():
+            cfg = study_config.load_config(scale=scale)
+            runs = len(study_grid.study_runs(cfg, presets))
+            runs += len(study_grid.study_runs(cfg, presets, kind="fixed_policy"))
+            assert n == runs, f"{doc}: scale {scale} has {runs} runs, the table says {n}"
+
+
+def test_the_docs_list_every_exhibit_of_the_registry():
+    """docs/workflow.md's table of exhibits names exactly the registry's, and the README's table of what
+    it reproduces names each exhibit (by a file of its, or its name)."""
+    text = (REPO / "docs" / "workflow.md").read_text()
+    table = text.split("## The exhibits", 1)[1].split("\n\n", 2)[1]
+    listed = {n for line in table.splitlines()[2:] for n in re.findall(r"`(\w+)`", line.split("|")[1])}
+    assert listed == {ex.name for ex in exhibits.EXHIBITS}
+    readme = (REPO / "README.md").read_text().split("## What it reproduces", 1)[1].split("\n## ", 1)[0]
+    assert [ex.name for ex in exhibits.EXHIBITS if ex.name not in readme] == []
+
+
+DURATION = re.compile(r"about (\d[\d.,]*) ?(core-hours|hours|h|min)\b")
+SCALE_NAMED = re.compile(
+    r"\b(" + "|".join(study_config.SCALES) + r") scale\b|`(" + "|".join(study_config.SCALES) + ")`"
+)
+
+
+def _durations(text: str) -> dict[tuple[str, str], set[str]]:
+    """{(scale, unit): values}: the 'about N h' a sentence states where it names one scale alone."""
+    found: dict[tuple[str, str], set[str]] = {}
+    for sentence in re.split(r"(?<=[.!?])\s+", " ".join(text.split())):
+        scales = {a or b for a, b in SCALE_NAMED.findall(sentence)}
+        if len(scales) == 1:
+            for value, unit in DURATION.findall(sentence):
+                unit = {"hours": "h"}.get(unit, unit)
+                found.setdefault((next(iter(scales)), unit), set()).add(value)
+    return found
+
+
+def test_a_scales_duration_is_stated_in_one_place():
+    """docs/workflow.md states what a scale costs; the README, config.yaml and the other docs may quote
+    it, not state it otherwise."""
+    source = _durations((REPO / "docs" / "workflow.md").read_text())
+    assert source[("paper", "core-hours")] and source[("quick", "h")], source  # the cost model's own examples
+    others = [REPO / "README.md", REPO / "config.yaml", *sorted((REPO / "docs").glob("*.md"))]
+    for doc in others:
+        if doc.name == "workflow.md":
+            continue
+        for key, values in _durations(doc.read_text()).items():
+            assert values <= source.get(key, set()), (
+                f"{doc.relative_to(REPO)}: {key} {values}, workflow.md {source.get(key)}"
+            )
+    assert _durations("The `quick` scale is about 2 h here.") == {("quick", "h"): {"2"}}  # the reader itself
 
 
 def test_cost_counts_learning_steps_not_the_start_steps(presets, tmp_path):
@@ -482,7 +555,7 @@ def test_the_registry_owns_every_caption_and_exhibit_script():
     scripts = {ex.script_path() for ex in exhibits.EXHIBITS if not ex.from_actors}
     assert all(p.exists() for p in scripts)
     folder = REPO / "workflow" / "scripts"
-    assert scripts == set(folder.glob("*.py")) - {folder / "aggregate_runs.py"}
+    assert scripts == set(folder.glob("*.py")) - {folder / "aggregate_runs.py", folder / "lib_path.py"}
     assert exhibits.naming_problems() == []
     bad = [exhibits.Exhibit("poi", ("ablations",), "x", figures=("fig_poi",), script="shared")]
     assert exhibits.naming_problems(bad) == [
@@ -897,9 +970,10 @@ def test_deleting_one_run_retrains_that_run_alone(smoke, presets):
     rules = planned_rules(out)
     assert train_jobs(rules) == {group.rule_name: 1}, out
     # td3-cdq is in the ablations (Figure 8, PoI against steps) and the returns table (and its value
-    # error exhibit), nowhere else.
+    # error exhibit), nowhere else. Snakemake sees every output of the group's job as updated, so each
+    # member's final evaluation runs again: deterministic, its companion's comes back byte for byte.
     assert {r: n for r, n in rules.items() if not r.startswith("train_")} == {
-        "final_evaluation": 1,
+        "final_evaluation": len(group.runs),
         "aggregate": 2,
         "fig8_ablations": 1,
         "poi_steps": 1,
@@ -1020,6 +1094,13 @@ def test_a_scale_extended_from_shipped_tables_trains_only_the_runs_they_lack(tmp
     shipped.mkdir()
     for t in tables:
         (shipped / Path(t).name).write_bytes((first / t).read_bytes())
+    # As shipped before runs recorded when they ran: the runs table without started_at and finished_at.
+    with open(first / tables[2], newline="") as f:
+        rows = list(csv.reader(f))
+    keep = [i for i, c in enumerate(rows[0]) if c not in ("started_at", "finished_at")]
+    assert len(keep) == len(rows[0]) - 2, rows[0]
+    with open(shipped / Path(tables[2]).name, "w", newline="") as f:
+        csv.writer(f, lineterminator="\n").writerows([[r[i] for i in keep] for r in rows])
 
     second = tmp_path / "second"
     _, plan = snakemake("-n", "--cores", "2", *config(2, tables_from=shipped), "--", *tables, workdir=second)

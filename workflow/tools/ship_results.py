@@ -25,8 +25,9 @@ A scale extended from DEST's own tables (--extended: snakemake --config tables_f
 more runs than they hold) ships the union, and provenance.json lists its `parts`: the runs DEST
 already shipped, with the commit, machine, command and cost they were shipped with, and the runs
 trained now, with theirs and the UTC span their runs record (started_at to finished_at). --actors
-also ships each run trained now's actor.pt and run.json under DEST/actors/<run folder below
-results/runs>/, so that a later evaluation (python -m td3core evaluate --run DIR) needs no retraining.
+(or, on a first ship, every run's) also ships each run trained now's actor.pt and run.json under
+DEST/actors/<run folder below results/runs>/, so that a later evaluation (python -m td3core evaluate
+--run DIR) needs no retraining.
 """
 
 import argparse
@@ -278,7 +279,8 @@ def main(argv=None) -> int:
     p.add_argument(
         "--actors",
         action="store_true",
-        help="with --extended: also ship the actor.pt and run.json of every run trained now (DEST/actors/)",
+        help="also ship the actor.pt and run.json of every run trained now (DEST/actors/): all of RESULTS' runs,"
+        " or with --extended those DEST's tables lacked",
     )
     p.add_argument(
         "--actors-runs",
@@ -300,8 +302,8 @@ def main(argv=None) -> int:
         sys.exit(f"--extended/--rebuilt: {base} does not exist (nothing shipped to extend or rebuild)")
     if sum(map(bool, (a.extended, a.rebuilt, a.retrained))) > 1:
         sys.exit("--extended, --rebuilt and --retrained exclude each other")
-    if a.actors and not a.extended:
-        sys.exit("--actors: needs --extended (the runs trained now are those DEST's tables lacked)")
+    if a.actors and (a.rebuilt or a.retrained):
+        sys.exit("--actors: with --rebuilt or --retrained (it ships runs trained now: a first ship, or --extended)")
     old_info = json.loads(base.read_text()) if a.extended or a.rebuilt else None
     old_dirs = run_dirs(a.dest / "tables") if a.extended or a.rebuilt else set()
     if a.rebuilt and old_dirs != run_dirs(a.results / "tables"):
@@ -364,8 +366,11 @@ def main(argv=None) -> int:
             "wall_seconds": round(a.wall_s),
             **cost(a.dest / "tables"),
         }
+        info |= time_span(_runs(a.dest / "tables"))
         if (where := trained_on(a.dest / "tables")) is not None:
             info["trained_on"] = where  # what the runs themselves record, machine by machine
+        if a.actors:
+            written += ship_actors(a.results, a.dest, sorted(run_dirs(a.dest / "tables")))
     (a.dest / "provenance.json").write_text(json.dumps(info, indent=2) + "\n")
     size = sum(f.stat().st_size for f in written)
     print(f"shipped {len(written)} files ({size / 2**20:.1f} MiB) to {a.dest}; provenance: {json.dumps(info)}")

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import subprocess
 import sys
 from datetime import datetime
@@ -129,6 +130,17 @@ def test_the_replications_plan_was_committed_before_its_runs_started():
     horizon = pd.read_csv(RESULTS / "horizon" / "tables" / "ablations_runs.csv")
     if len(methods) < len(ABLATIONS):  # not all in: the scale's own tables are seeds 0-9 alone
         assert set(horizon["seed"]) == set(range(10))
+
+
+def test_the_replications_reading_states_the_methods_its_tables_hold():
+    """replication/README.md's table: runs per method as its runs table holds them, shipped or to train."""
+    runs = pd.read_csv(REPLICATION / "tables" / "ablations_runs.csv")
+    held = runs.groupby("method")["seed"].count().to_dict()
+    reading = (REPLICATION / "README.md").read_text()
+    rows = re.findall(r"^\| (TD3(?:-\w+)?)[^|]* \| 10-19 \| (\d+) \| (shipped|to train) \|$", reading, flags=re.M)
+    assert len(rows) == len(ABLATIONS), rows
+    for name, n, status in rows:
+        assert int(n) == held.get(name.lower(), 0) and (status == "shipped") == (int(n) == 10), (name, n, status)
 
 
 def test_a_shipped_actor_gives_back_its_final_evaluation(tmp_path):

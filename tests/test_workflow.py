@@ -684,6 +684,23 @@ def test_horizon_extended_from_its_first_ten_seeds_plans_seeds_10_to_19_alone(tm
     assert sorted(dirs) == sorted(f"results/runs/{c}/steps45000/seed{s}" for c in HORIZON for s in range(10, 20))
 
 
+def test_the_replications_next_part_trains_only_the_methods_it_lacks(tmp_path):
+    """Its parts build on each other: with the replication's shipped tables as tables_from and seeds
+    10-19 asked for, the dry run trains exactly the runs of the methods not shipped yet (none, once
+    all 40 are in), and the final evaluation of each of them."""
+    staged = REPO / "docs" / "results" / "horizon" / "replication" / "tables"
+    shipped = set(pd.read_csv(staged / "ablations_runs.csv")["run_dir"])
+    overlay = tmp_path / "part.yaml"
+    overlay.write_text(yaml.safe_dump({"experiments": {"ablations": {"seeds": {"horizon": "10-19"}}}}))
+    config = ["--configfile", str(REPO / "config.yaml"), str(overlay), "--config", "scale=horizon"]
+    tables = [f"results/tables/ablations_{k}.csv" for k in ("evaluations", "values", "runs", "final")]
+    _, out = snakemake("-n", *config, f"tables_from={staged}", "--", *tables, workdir=tmp_path / "wd")
+    every = {f"results/runs/{c}/steps45000/seed{s}" for c in HORIZON for s in range(10, 20)}
+    dirs = planned_train_dirs(out)
+    assert shipped <= every and sorted(dirs) == sorted(every - shipped)
+    assert planned_rules(out).get("final_evaluation", 0) == len(every - shipped)
+
+
 def test_locomotion_scale_runs_the_task_experiments_alone(presets):
     """The locomotion scale plans only the experiments that name it, on their own tasks; every other
     scale keeps the study's task (the tests of the paper, verify and quick dry runs hold them)."""

@@ -314,15 +314,15 @@ def test_cost_command(presets):
 
 
 def test_the_scales_tables_state_the_runs_the_config_expands_to(presets):
-    """README's and docs/workflow.md's tables of scales: each scale's run count is what the config gives."""
+    """README's and docs/workflow.md's tables of scales: each scale's run count is the cost model's."""
+    import cost
+
     for doc in ("README.md", "docs/workflow.md"):  # | `scale` | what | runs | ...
         rows = re.findall(r"^\| `(\w+)`(?: \(default\))? \|(.*)$", (REPO / doc).read_text(), flags=re.M)
         stated = {name: int(cells.split("|")[1]) for name, cells in rows if name in study_config.SCALES}
         assert len(stated) >= 6, (doc, stated)
         for scale, n in stated.items():
-            cfg = study_config.load_config(scale=scale)
-            runs = len(study_grid.study_runs(cfg, presets))
-            runs += len(study_grid.study_runs(cfg, presets, kind="fixed_policy"))
+            runs = cost.cost(study_config.load_config(scale=scale), presets, scale)["runs"]
             assert n == runs, f"{doc}: scale {scale} has {runs} runs, the table says {n}"
 
 
@@ -625,6 +625,8 @@ def test_verify_dry_run_plans_ten_seeds_of_every_table3_method(tmp_path):
     assert "--total-steps 30000" in out and "--precision auto" in out
 
 
+# The ablations' tidy tables, one per kind (tables_from reads these; index 2 is the runs table).
+ABLATION_TABLES = [f"results/tables/ablations_{k}.csv" for k in ("evaluations", "values", "runs", "final")]
 HORIZON = ["td3/tau0.005_d2", "td3/tau0.005_d1", "td3-cdq/tau0.005_d2", "td3-tps/tau0.005_d2"]
 
 
@@ -693,8 +695,7 @@ def test_the_replications_next_part_trains_only_the_methods_it_lacks(tmp_path):
     overlay = tmp_path / "part.yaml"
     overlay.write_text(yaml.safe_dump({"experiments": {"ablations": {"seeds": {"horizon": "10-19"}}}}))
     config = ["--configfile", str(REPO / "config.yaml"), str(overlay), "--config", "scale=horizon"]
-    tables = [f"results/tables/ablations_{k}.csv" for k in ("evaluations", "values", "runs", "final")]
-    _, out = snakemake("-n", *config, f"tables_from={staged}", "--", *tables, workdir=tmp_path / "wd")
+    _, out = snakemake("-n", *config, f"tables_from={staged}", "--", *ABLATION_TABLES, workdir=tmp_path / "wd")
     every = {f"results/runs/{c}/steps45000/seed{s}" for c in HORIZON for s in range(10, 20)}
     dirs = planned_train_dirs(out)
     assert shipped <= every and sorted(dirs) == sorted(every - shipped)
@@ -1092,7 +1093,7 @@ def test_a_scale_extended_from_shipped_tables_trains_only_the_runs_they_lack(tmp
     """Ship one seed of the ablations, ask for two with tables_from: only seed 1 trains; the union holds
     both, every shipped row byte for byte (the runs table's old rows gain empty cells for the new
     columns alone); a rebuild from the union trains nothing; a shipped run under other steps is refused."""
-    tables = [f"results/tables/ablations_{k}.csv" for k in ("evaluations", "values", "runs", "final")]
+    tables = ABLATION_TABLES
 
     others = [e for e in yaml.safe_load((REPO / "config.yaml").read_text())["experiments"] if e != "ablations"]
 

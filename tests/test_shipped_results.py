@@ -334,9 +334,22 @@ def test_an_extended_scale_lists_both_parts_and_ships_the_new_actors(tmp_path):
     args = ["--results", str(results), "--dest", str(dest), "--wall-s", "7200", "--scale", "s"]
     with pytest.raises(SystemExit, match="--rebuilt: .* holds other runs"):
         ship_results.main([*args, "--rebuilt"])
-    assert ship_results.main([*args, "--extended", "--actors", "--command", "second"]) == 0
+    # The new runs staged first, in two parts: the staging folder's tables must hold exactly them.
+    stage = tmp_path / "stage"
+    (stage / "tables").mkdir(parents=True)
+    staged_parts = [{"part": "shipped", "command": "part a"}, {"part": "extension", "command": "part b"}]
+    (stage / "provenance.json").write_text(json.dumps({"scale": "s", "parts": staged_parts}))
+    pd.DataFrame(new[:1]).to_csv(stage / "tables" / "ablations_runs.csv", index=False)
+    before = (dest / "provenance.json").read_text()
+    with pytest.raises(SystemExit, match="--staged .* other runs than the ones trained now"):
+        ship_results.main([*args, "--extended", "--staged", str(stage / "provenance.json")])
+    assert (dest / "provenance.json").read_text() == before and not (dest / "figures").exists()  # nothing written
+    pd.DataFrame(new).to_csv(stage / "tables" / "ablations_runs.csv", index=False)
+    extend = [*args, "--extended", "--actors", "--command", "second", "--staged", str(stage / "provenance.json")]
+    assert ship_results.main(extend) == 0
     info = json.loads((dest / "provenance.json").read_text())
     first, second = info["parts"]
+    assert second["staged"] == staged_parts
     assert (first["part"], first["seeds"], first["runs"], first["command"], first["commit"]) == (
         "shipped",
         "0-1",

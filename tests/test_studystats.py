@@ -433,3 +433,22 @@ def test_the_replications_verdicts_follow_the_plans_rules(tmp_path):
     table = tmp_path / "paired.csv"
     rows((0.4, 0.1, 0.7, 0.01), (-0.4, -0.6, -0.2, 0.02), (0.05, -0.1, 0.2, 0.5)).iloc[1:].to_csv(table, index=False)
     assert rv.main([str(table)]) == 2  # TD3-DP's final-evaluation row is missing: the runs are not all in
+
+
+def test_the_replications_final_iqm_is_the_iqm_of_each_seeds_mean_return():
+    """--final: per method, the IQM over seeds of each seed's mean final-evaluation return (the middle
+    half of 8 seeds: the 3rd to 6th), in the table's method order, with a CI around it."""
+    import replication_verdicts as rv
+
+    rows = [
+        {"method": m, "seed": s, "episode": e, "return": base + s + (0.5 if e else -0.5)}
+        for m, base in (("td3", -5.0), ("td3-dp", -6.0))
+        for s in range(10, 18)
+        for e in range(2)
+    ]
+    rows[0]["return"] -= 100.0  # one bad episode of seed 10: its seed mean is -55, trimmed by the IQM
+    got = rv.final_iqm(pd.DataFrame(rows))
+    assert [r["method"] for r in got] == ["td3", "td3-dp"] and all(r["seeds"] == "10-17" for r in got)
+    assert got[0]["iqm"] == pytest.approx(-5.0 + np.mean([12, 13, 14, 15]))
+    assert got[1]["iqm"] == pytest.approx(-6.0 + np.mean([12, 13, 14, 15]))
+    assert all(r["lo"] <= r["iqm"] <= r["hi"] for r in got)

@@ -8,7 +8,9 @@ per ablation, TD3 − ablation paired by seed with Holm's adjustment over the th
 alpha 0.05, two-sided. H-DP: confirmed if Holm p < alpha and the mean difference > 0 (reversed if
 < 0). H-TPS: confirmed if Holm p < alpha and the mean < 0 (reversed if > 0). H-CDQ: confirmed if Holm
 p >= alpha and the 95% CI lies inside [-MARGIN, +MARGIN]; refuted if Holm p < alpha; else
-inconclusive. Prints one line per hypothesis, with its numbers.
+inconclusive. Prints one line per hypothesis, with its numbers; with --final (the ablations' final
+evaluation table), also each method's IQM of the final evaluation over its seeds (unpaired, the
+plan's third secondary analysis; the other secondaries are rows of the paired comparisons).
 """
 
 from __future__ import annotations
@@ -18,6 +20,10 @@ import sys
 from pathlib import Path
 
 import pandas as pd
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "lib"))  # the workflow's library
+import studystats  # noqa: E402
+from study_paths import seed_spec  # noqa: E402
 
 ALPHA, MARGIN = 0.05, 0.3
 # Hypothesis -> (the ablation, the sign of TD3 − ablation it predicts; 0: no effect of MARGIN or more).
@@ -52,14 +58,31 @@ def verdicts(table: pd.DataFrame) -> list[dict]:
     return out
 
 
+def final_iqm(final: pd.DataFrame) -> list[dict]:
+    """Per method (in the table's order): the IQM over seeds of each seed's mean final-evaluation
+    return, with its 95% bootstrap CI (studystats.iqm_ci), and the seeds it covers."""
+    out = []
+    for method, rows in final.groupby("method", sort=False):
+        per_seed = rows.groupby("seed")["return"].mean()
+        point, lo, hi = studystats.iqm_ci(per_seed.to_numpy())
+        out.append({"method": method, "iqm": point, "lo": lo, "hi": hi, "seeds": seed_spec(list(per_seed.index))})
+    return out
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("table", type=Path, help="paired_comparisons.csv")
+    p.add_argument("--final", type=Path, help="ablations_final.csv: also each method's IQM of the final evaluation")
     a = p.parse_args(argv)
     try:
         rows = verdicts(pd.read_csv(a.table))
     except (OSError, ValueError, KeyError) as e:
         print(f"error: {a.table}: {e}", file=sys.stderr)
+        return 2
+    try:
+        iqms = final_iqm(pd.read_csv(a.final)) if a.final else []
+    except (OSError, ValueError, KeyError) as e:
+        print(f"error: --final {a.final}: {e}", file=sys.stderr)
         return 2
     for r in rows:
         print(
@@ -67,6 +90,9 @@ def main(argv=None) -> int:
             f" {r['diff']:+.3f} [{r['diff_lo']:+.3f}, {r['diff_hi']:+.3f}], TD3 ahead on {r['won']}/{r['n']},"
             f" Wilcoxon p {r['wilcoxon_p']:.4f}, Holm p {r['holm_p']:.4f}"
         )
+    for r in iqms:
+        interval = f"{r['iqm']:.2f} [{r['lo']:.2f}, {r['hi']:.2f}]"
+        print(f"IQM of the final evaluation, {r['method']} (seeds {r['seeds']}): {interval}")
     return 0
 
 

@@ -27,7 +27,10 @@ already shipped, with the commit, machine, command and cost they were shipped wi
 trained now, with theirs and the UTC span their runs record (started_at to finished_at). --actors
 (or, on a first ship, every run's) also ships each run trained now's actor.pt and run.json under
 DEST/actors/<run folder below results/runs>/, so that a later evaluation (python -m td3core evaluate
---run DIR) needs no retraining.
+--run DIR) needs no retraining. Runs trained in parts and shipped part by part to a staging folder
+first (each part extending the last, tables_from=STAGE/tables) join DEST with --staged
+STAGE/provenance.json: the extension's entry keeps the staging folder's parts (their commands,
+commits, machines and spans) under `staged`, and the runs trained now must be the staged ones.
 """
 
 import argparse
@@ -190,6 +193,20 @@ def extended_parts(old_info: dict, old_dirs: set[str], tables: Path, new_part: d
     return [*parts, latest]
 
 
+def staged_parts(provenance: Path, trained_now: set[str]) -> list[dict]:
+    """The parts of a staging folder (its provenance.json's, or the whole ship as one part), once its
+    tables hold exactly the runs trained now: anything else would credit one part with another's runs."""
+    staged = run_dirs(provenance.parent / "tables")
+    if staged != trained_now:
+        extra, missing = sorted(staged - trained_now), sorted(trained_now - staged)
+        sys.exit(
+            f"--staged {provenance}: its tables hold other runs than the ones trained now"
+            f" (only staged: {extra[:3]}; only trained now: {missing[:3]})"
+        )
+    info = json.loads(provenance.read_text())
+    return info.get("parts") or [{k: v for k, v in info.items() if k != "scale"}]
+
+
 def _seeds(runs: pd.DataFrame) -> str:
     return study_paths.seed_spec(sorted({int(s) for s in runs["seed"]})) if "seed" in runs and len(runs) else ""
 
@@ -283,6 +300,12 @@ def main(argv=None) -> int:
         " or with --extended those DEST's tables lacked",
     )
     p.add_argument(
+        "--staged",
+        type=Path,
+        help="with --extended: the provenance.json of the staging folder the runs trained now were shipped to"
+        " in parts; its parts go under the extension's `staged`",
+    )
+    p.add_argument(
         "--actors-runs",
         type=Path,
         help="with --retrained: the runs table (RESULTS/tables/<task>/<experiment>_runs.csv of the run folders)"
@@ -302,12 +325,16 @@ def main(argv=None) -> int:
         sys.exit(f"--extended/--rebuilt: {base} does not exist (nothing shipped to extend or rebuild)")
     if sum(map(bool, (a.extended, a.rebuilt, a.retrained))) > 1:
         sys.exit("--extended, --rebuilt and --retrained exclude each other")
+    if a.staged and not (a.extended and a.staged.is_file()):
+        sys.exit(f"--staged {a.staged}: " + ("no such file" if a.extended else "needs --extended"))
     if a.actors and (a.rebuilt or a.retrained):
         sys.exit("--actors: with --rebuilt or --retrained (it ships runs trained now: a first ship, or --extended)")
     old_info = json.loads(base.read_text()) if a.extended or a.rebuilt else None
     old_dirs = run_dirs(a.dest / "tables") if a.extended or a.rebuilt else set()
     if a.rebuilt and old_dirs != run_dirs(a.results / "tables"):
         sys.exit(f"--rebuilt: {a.results}/tables holds other runs than {a.dest}/tables (an extension: --extended)")
+    # Checked before anything is written to DEST.
+    staged = staged_parts(a.staged, run_dirs(a.results / "tables") - old_dirs) if a.staged else None
     # A rebuild from tables (tables_from) writes neither the tidy tables no exhibit reads nor Figure 1's
     # renders (they film the runs' actors): a retrain, a rebuild or an extension keeps those of DEST's
     # (renamed or retired exhibits are not kept: the rebuild is every exhibit there is).
@@ -328,6 +355,8 @@ def main(argv=None) -> int:
         if a.trained_commit:
             new_part["trained_commit"] = a.trained_commit
         parts = extended_parts(old_info, old_dirs, a.dest / "tables", new_part)
+        if staged is not None:
+            parts[-1]["staged"] = staged
         if a.actors:
             written += ship_actors(a.results, a.dest, sorted(run_dirs(a.dest / "tables") - old_dirs))
         info = {

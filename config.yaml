@@ -82,11 +82,11 @@ scales:
       true_value_rollouts: 200    # a rollout steps the task's own gymnasium step (no C batch):
       true_value_horizon: 500     # ~10 s per member per measurement; falls end rollouts early
 
-  horizon:                    # TD3 and its ablations, 10 seeds x 45k: do the components matter later?
+  horizon:                    # TD3 and its ablations, 20 seeds x 45k: do the components matter later?
     eval_every: 2500          # the PoI-against-steps exhibit reads every evaluation
     eval_episodes: 10
     checkpoint_every: 25000
-    group_seeds: 5            # 8 groups of 5: TD3-DP's slower updates still pack 2 cores evenly
+    group_seeds: 5            # 16 groups of 5: TD3-DP's slower updates still pack 2 cores evenly
     precision: auto
     reference_steps: [30000, 45000]   # the verify scale's last step, and this scale's
     measurement:              # the final step only (ablations reads no measurements over time)
@@ -117,7 +117,7 @@ experiments:
   ablations:                 # Fig 8: TD3 against TD3 without CDQ, DP or TPS
     methods: [td3, td3-cdq, td3-dp, td3-tps]
     budget: table3
-    seeds: {horizon: 10}     # and the horizon scale: the same question past 30k steps
+    seeds: {horizon: 20}     # and the horizon scale: 0-9, then 10-19 pre-registered (its PLAN.md)
     steps: {horizon: 45000}  # its size: docs/results/horizon/README.md
   ddpg_baseline:             # Fig 9: TD3 settings against DDPG (paper settings) and OurDDPG
     methods: [td3, ourddpg, ddpg]

@@ -663,43 +663,21 @@ def test_horizon_dry_run_plans_td3_and_its_ablations_at_45k(tmp_path):
 
 
 def test_horizon_extended_from_its_first_ten_seeds_plans_seeds_10_to_19_alone(tmp_path):
-    """The replication's plan: with the shipped tables of seeds 0-9 (the shipped ones, less any later
-    seeds) and 20 seeds asked for, the dry run trains exactly the 40 runs of seeds 10-19."""
+    """The replication's plan: with the shipped tables of seeds 0-9 alone (the shipped ones, less the
+    later seeds) and the config's 20 seeds, the dry run trains exactly the 40 runs of seeds 10-19."""
+    assert study_grid.seed_list(
+        study_config.load_config(scale="horizon")["experiments"]["ablations"]["seeds"]["horizon"]
+    ) == list(range(20))
     shipped = REPO / "docs" / "results" / "horizon" / "tables"
     first = tmp_path / "first"
     first.mkdir()
     for f in shipped.glob("ablations_*.csv"):
         t = pd.read_csv(f, dtype=str, keep_default_na=False)
         (first / f.name).write_text(t[pd.to_numeric(t["seed"]) < 10].to_csv(index=False))
-    overlay = tmp_path / "seeds_0-19.yaml"
-    overlay.write_text(yaml.safe_dump({"experiments": {"ablations": {"seeds": {"horizon": 20}}}}))
-    config = [
-        "--configfile",
-        str(REPO / "config.yaml"),
-        str(overlay),
-        "--config",
-        "scale=horizon",
-        f"tables_from={first}",
-    ]
-    _, out = snakemake("-n", *config, workdir=tmp_path / "wd")
+    _, out = snakemake("-n", "--config", "scale=horizon", f"tables_from={first}", workdir=tmp_path / "wd")
     dirs = planned_train_dirs(out)
     assert sorted(dirs) == sorted(f"results/runs/{c}/steps45000/seed{s}" for c in HORIZON for s in range(10, 20))
-
-
-def test_the_replications_next_part_trains_only_the_methods_it_lacks(tmp_path):
-    """Its parts build on each other: with the replication's shipped tables as tables_from and seeds
-    10-19 asked for, the dry run trains exactly the runs of the methods not shipped yet (none, once
-    all 40 are in), and the final evaluation of each of them."""
-    staged = REPO / "docs" / "results" / "horizon" / "replication" / "tables"
-    shipped = set(pd.read_csv(staged / "ablations_runs.csv")["run_dir"])
-    overlay = tmp_path / "part.yaml"
-    overlay.write_text(yaml.safe_dump({"experiments": {"ablations": {"seeds": {"horizon": "10-19"}}}}))
-    config = ["--configfile", str(REPO / "config.yaml"), str(overlay), "--config", "scale=horizon"]
-    _, out = snakemake("-n", *config, f"tables_from={staged}", "--", *ABLATION_TABLES, workdir=tmp_path / "wd")
-    every = {f"results/runs/{c}/steps45000/seed{s}" for c in HORIZON for s in range(10, 20)}
-    dirs = planned_train_dirs(out)
-    assert shipped <= every and sorted(dirs) == sorted(every - shipped)
-    assert planned_rules(out).get("final_evaluation", 0) == len(every - shipped)
+    assert planned_rules(out).get("final_evaluation", 0) == 40  # and each new run's final evaluation
 
 
 def test_locomotion_scale_runs_the_task_experiments_alone(presets):

@@ -24,7 +24,7 @@ import valuestats
 REPO = Path(__file__).resolve().parents[1]
 RESULTS = REPO / "docs" / "results"
 # The shipped scales, and their runs (what test_workflow's dry runs of each scale plan).
-SHIPPED_RUNS = {"verify": 113, "locomotion": 34, "horizon": 40}
+SHIPPED_RUNS = {"verify": 113, "locomotion": 34, "horizon": 80}
 TIDY = ("_evaluations.csv", "_values.csv", "_runs.csv", "_final.csv")
 RENDERS = {"fig1_scene.png", "fig1_filmstrip.png"}  # drawn from a run's actor, not from tables
 
@@ -100,56 +100,73 @@ def _git(*args) -> str:
     return subprocess.run(["git", "-C", str(REPO), *args], capture_output=True, text=True, check=True).stdout.strip()
 
 
-# The replication on seeds 10-19 (docs/results/horizon/PLAN.md) ships in parts, each complete for its
-# methods on all ten seeds, into a folder of its own until all 40 runs are in: the horizon scale's
-# tables, and the exhibits rebuilt from them, stay those of seeds 0-9 until then.
-REPLICATION = RESULTS / "horizon" / "replication"
+# The pre-registered replication (docs/results/horizon/PLAN.md): seeds 10-19 of the horizon scale,
+# trained after the plan's commit, each with its final evaluation and its actor (HORIZON/actors).
+HORIZON = RESULTS / "horizon"
 ABLATIONS = {"td3", "td3-cdq", "td3-tps", "td3-dp"}
+REPLICATION_SEEDS = set(range(10, 20))
 
 
 def test_the_replications_plan_was_committed_before_its_runs_started():
     """docs/results/horizon/PLAN.md: committed once, never edited since, and before the start time that
-    every replication run records (run.json's started_at and each trained_on entry's); each method
-    shipped so far has all ten seeds 10-19 at the plan's steps, and each run has its actor shipped."""
+    every replication run records (run.json's started_at and each trained_on entry's); every method has
+    seeds 0-19 at the plan's steps, and each replication run has its actor shipped."""
     if _git("rev-parse", "--is-shallow-repository") == "true":
         pytest.skip("a shallow clone has no history to date the plan by")
     plan = "docs/results/horizon/PLAN.md"
     commits = _git("log", "--format=%H %cI", "--", plan).splitlines()
     assert len(commits) == 1, f"{plan} was edited after it was committed: {commits}"
     committed = datetime.fromisoformat(commits[0].split()[1])
-    runs = pd.read_csv(REPLICATION / "tables" / "ablations_runs.csv")
-    methods = {m: set(g["seed"]) for m, g in runs.groupby("method")}
-    assert methods and set(methods) <= ABLATIONS, methods
-    assert all(seeds == set(range(10, 20)) for seeds in methods.values()), methods
-    assert len(runs) == 10 * len(methods) and set(runs["completed_steps"]) == {45_000}
-    for _, run in runs.iterrows():
+    runs = pd.read_csv(HORIZON / "tables" / "ablations_runs.csv")
+    assert {m: set(g["seed"]) for m, g in runs.groupby("method")} == {m: set(range(20)) for m in ABLATIONS}
+    assert set(runs["completed_steps"]) == {45_000}
+    new = runs[runs["seed"].isin(REPLICATION_SEEDS)]
+    assert len(new) == 40
+    for _, run in new.iterrows():
         starts = [run["started_at"]] + [seg["started_at"] for seg in json.loads(run["trained_on"])]
         assert all(datetime.fromisoformat(t.replace("Z", "+00:00")) > committed for t in starts), run["run_dir"]
-        actor = REPLICATION / "actors" / Path(run["run_dir"]).relative_to("results/runs") / "actor.pt"
+        actor = HORIZON / "actors" / Path(run["run_dir"]).relative_to("results/runs") / "actor.pt"
         assert actor.is_file(), actor
-    horizon = pd.read_csv(RESULTS / "horizon" / "tables" / "ablations_runs.csv")
-    if len(methods) < len(ABLATIONS):  # not all in: the scale's own tables are seeds 0-9 alone
-        assert set(horizon["seed"]) == set(range(10))
+    # The replication's parts, as they were staged and shipped one after another, in the provenance.
+    (extension,) = [p for p in json.loads((HORIZON / "provenance.json").read_text())["parts"] if p["seeds"] == "10-19"]
+    staged = [m for part in extension["staged"] for m in part["methods"]]
+    assert sorted(staged) == sorted(ABLATIONS) and extension["runs"] == 40
 
 
-def test_the_replications_reading_states_the_methods_its_tables_hold():
-    """replication/README.md's table: runs per method as its runs table holds them, shipped or to train."""
-    runs = pd.read_csv(REPLICATION / "tables" / "ablations_runs.csv")
-    held = runs.groupby("method")["seed"].count().to_dict()
-    reading = (REPLICATION / "README.md").read_text()
-    rows = re.findall(r"^\| (TD3(?:-\w+)?)[^|]* \| 10-19 \| (\d+) \| (shipped|to train) \|$", reading, flags=re.M)
-    assert len(rows) == len(ABLATIONS), rows
-    for name, n, status in rows:
-        assert int(n) == held.get(name.lower(), 0) and (status == "shipped") == (int(n) == 10), (name, n, status)
+def test_the_horizon_reading_states_the_plans_verdicts():
+    """docs/results/horizon/README.md's table of the plan's verdicts: per hypothesis, the verdict that
+    replication_verdicts.py gives on the shipped paired comparisons, the primary numbers (seeds 10-19,
+    final evaluation) and the pooled estimate (seeds 0-19, last 10 evaluations) as the table has them."""
+    import paired_comparisons as pc
+    import replication_verdicts as rv
+
+    table = pd.read_csv(HORIZON / "tables" / "paired_comparisons.csv")
+    pooled = table[(table["score"] == "last10") & (table["seed_set"] == "all pairs")].set_index("method_b")
+    reading = (HORIZON / "README.md").read_text()
+    for v in rv.verdicts(table):
+        row = re.search(rf"^\| {v['hypothesis']} [^\n]*$", reading, flags=re.M)
+        assert row, f"README.md has no row for {v['hypothesis']}"
+        cells = [c.strip() for c in row.group(0).strip("|").split("|")]
+        p = pooled.loc[v["ablation"]]
+        assert cells[2:] == [
+            pc.ci(v["diff"], v["diff_lo"], v["diff_hi"]),
+            f"{v['won']}/{v['n']}",
+            pc.p_text(v["holm_p"]),
+            f"**{v['verdict']}**",
+            pc.ci(p["diff"], p["diff_lo"], p["diff_hi"]),
+            f"{p['won']}/{p['n']}",
+        ], v["hypothesis"]
+        assert v["seeds"] == "10-19" and p["seeds"] == "0-19"
 
 
 def test_a_shipped_actor_gives_back_its_final_evaluation(tmp_path):
     """The shipped actors are what the final evaluation scored: evaluating one again (python -m td3core
     evaluate) gives its shipped episodes' returns on the same targets."""
-    final = pd.read_csv(REPLICATION / "tables" / "ablations_final.csv")
+    final = pd.read_csv(HORIZON / "tables" / "ablations_final.csv")
     assert set(final.groupby("run_dir")["episode"].count()) == {100}  # the plan's 100 episodes, every run
+    assert set(final["seed"]) == REPLICATION_SEEDS  # seeds 0-9 shipped no actors: no final evaluation
     run_dir = sorted(final["run_dir"].unique())[0]
-    actor = REPLICATION / "actors" / Path(run_dir).relative_to("results/runs")
+    actor = HORIZON / "actors" / Path(run_dir).relative_to("results/runs")
     out = tmp_path / "final.csv"
     cmd = [sys.executable, "-m", "td3core", "evaluate", "--run", str(actor), "--episodes", "5", "--out", str(out)]
     p = subprocess.run(cmd, capture_output=True, text=True, timeout=300)

@@ -94,8 +94,10 @@ def figure(t: pd.DataFrame, png: str, pdf: str) -> None:
     right.set_title("P(TD3 > B)")
     for ax in (left, right):
         ax.grid(alpha=0.3)
-        # Below the axes: a legend inside would cover an interval.
-        ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.16 - 0.6 / (1 + len(methods))), ncol=1)
+    # Below the axes (a legend inside would cover an interval), outside them: constrained layout makes
+    # room for however many score families there are.
+    for ax, where in ((left, "outside lower left"), (right, "outside lower right")):
+        fig.legend(*ax.get_legend_handles_labels(), loc=where, fontsize=7)
     plotting.save(fig, png, pdf)
 
 

@@ -13,6 +13,7 @@ import lib_path  # noqa: F401  isort: skip (workflow/lib on the path, before the
 
 import numpy as np
 import pandas as pd
+from matplotlib.transforms import ScaledTranslation
 
 import comparison_tables
 import joblog
@@ -92,12 +93,12 @@ def figure(t: pd.DataFrame, png: str, pdf: str) -> None:
     right.set_xlim(-0.03, 1.03)
     right.set_xlabel("probability of improvement (95% bootstrap CI)")
     right.set_title("P(TD3 > B)")
+    # Below the axes (a legend inside would cover an interval), a fixed half inch under each: past its
+    # tick labels and x label, and constrained layout makes room for however many score families.
+    below = ScaledTranslation(0, -0.5, fig.dpi_scale_trans)
     for ax in (left, right):
         ax.grid(alpha=0.3)
-    # Below the axes (a legend inside would cover an interval), outside them: constrained layout makes
-    # room for however many score families there are.
-    for ax, where in ((left, "outside lower left"), (right, "outside lower right")):
-        fig.legend(*ax.get_legend_handles_labels(), loc=where, fontsize=7)
+        ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, 0), bbox_transform=ax.transAxes + below)
     plotting.save(fig, png, pdf)
 
 

@@ -333,8 +333,10 @@ def main(argv=None) -> int:
     old_dirs = run_dirs(a.dest / "tables") if a.extended or a.rebuilt else set()
     if a.rebuilt and old_dirs != run_dirs(a.results / "tables"):
         sys.exit(f"--rebuilt: {a.results}/tables holds other runs than {a.dest}/tables (an extension: --extended)")
-    # Checked before anything is written to DEST.
-    staged = staged_parts(a.staged, run_dirs(a.results / "tables") - old_dirs) if a.staged else None
+    # The runs an extension adds (their actors ship with --actors); --staged is checked against them
+    # before anything is written to DEST.
+    trained_now = run_dirs(a.results / "tables") - old_dirs if a.extended else set()
+    staged = staged_parts(a.staged, trained_now) if a.staged else None
     # A rebuild from tables (tables_from) writes neither the tidy tables no exhibit reads nor Figure 1's
     # renders (they film the runs' actors): a retrain, a rebuild or an extension keeps those of DEST's
     # (renamed or retired exhibits are not kept: the rebuild is every exhibit there is).
@@ -358,7 +360,7 @@ def main(argv=None) -> int:
         if staged is not None:
             parts[-1]["staged"] = staged
         if a.actors:
-            written += ship_actors(a.results, a.dest, sorted(run_dirs(a.dest / "tables") - old_dirs))
+            written += ship_actors(a.results, a.dest, sorted(trained_now))
         info = {
             "scale": a.scale,
             "command": a.command,

@@ -35,9 +35,12 @@ scales:
     # default (td3core/config.py: evaluate every 5000 steps over 10 episodes, checkpoint every
     # 50000, measure over 10000 replay states and 1000 rollouts), group_seeds and reference_steps
     # the schema's.
-    # bf16 groups learn as fp32 ones do (10 seeds x 50k, paired difference +0.11 [-0.09, +0.30],
-    # benchmarks/group_quality.py) and train 1.65x faster where the CPU has bf16 instructions.
-    precision: auto
+    # One precision for every run and every pair, whatever CPU a part trains on (the paper
+    # scale trains in parts on several CPU kinds; auto would pick bf16 on some): docs/results/paper/PLAN.md.
+    precision: fp32
+    # One job per run: fp32 groups gain little from batching (docs/performance.md), and a part
+    # sized to a machine's hours then holds any number of whole 0.5M runs.
+    group_seeds: 1
   verify:                     # 10 seeds of every Table 3 method
     eval_every: 1000          # the last 10 evaluations (final score) are the last third of a run
     eval_episodes: 10

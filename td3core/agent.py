@@ -53,7 +53,7 @@ class TD3Agent:
         fixed_actor: bool = False,
     ):
         if cfg.precision == "auto":  # config.PRECISIONS' one name that is not a path
-            raise ValueError(f"precision: {cfg.precision!r} must be resolved first (train.resolve_precision)")
+            raise ValueError(f"precision: {cfg.precision!r} must be resolved first (resume.resolve_precision)")
         self.cfg = cfg
         self.seeds = list(seeds)
         self.members = len(self.seeds)
@@ -69,13 +69,14 @@ class TD3Agent:
         self.heads = self.critic.heads
         self.actor.params.optimize(cfg.actor_lr)
         self.critic.params.optimize(cfg.critic_lr, cfg.critic_weight_decay)
-        # Batched views of the layers (and their bf16 copies) that the update reuses every step.
+        # backprop.Layers: batched views of the networks' layers (and their bf16 copies) that the
+        # update reuses every step; self.actor and self.critic own the parameters they view.
         p = cfg.precision
-        self._critic = backprop.critic_layers(self.critic, p)
-        self._critic_q1 = backprop.first_head(self._critic, self.members)
-        self._critic_target = backprop.critic_layers(self.critic_target, p)
-        self._actor = backprop.actor_layers(self.actor, p)
-        self._actor_target = backprop.actor_layers(self.actor_target, p)
+        self._critic_layers = backprop.critic_layers(self.critic, p)
+        self._critic_q1_layers = backprop.first_head(self._critic_layers, self.members)
+        self._critic_target_layers = backprop.critic_layers(self.critic_target, p)
+        self._actor_layers = backprop.actor_layers(self.actor, p)
+        self._actor_target_layers = backprop.actor_layers(self.actor_target, p)
         # Fp32 views for measurement (value estimates), whatever the training precision.
         self.critic_fp32 = backprop.critic_layers(self.critic)
         self.actor_fp32 = backprop.actor_layers(self.actor)
@@ -94,7 +95,11 @@ class TD3Agent:
 
     @torch.no_grad()
     def act(self, obs: np.ndarray) -> np.ndarray:
-        """pi(s) of every member for one observation each: obs (K, obs_dim) -> actions (K, act_dim)."""
+        """pi(s) of every member for one observation each: obs (K, obs_dim) -> actions (K, act_dim).
+
+        A faster form of `networks.Actor.forward`, the reference it is checked against
+        (tests/test_agent.py::test_act_equals_each_members_actor_forward).
+        """
         if self.device.type != "cpu":
             o = torch.as_tensor(obs, dtype=torch.float32, device=self.device)[:, None]
             return backprop.forward(self.actor_fp32, o)[0][:, 0].cpu().numpy().astype(np.float64)
@@ -116,7 +121,7 @@ class TD3Agent:
 
     @torch.inference_mode()
     def target_action(self, next_obs: torch.Tensor) -> torch.Tensor:
-        a, _ = backprop.forward(self._actor_target, next_obs)
+        a, _ = backprop.forward(self._actor_target_layers, next_obs)
         if self.cfg.target_policy_smoothing:
             c, m = self.cfg.noise_clip * self.max_action, self.max_action
             noise = self._smoothing_noise(a.shape)
@@ -129,7 +134,7 @@ class TD3Agent:
 
     @torch.inference_mode()
     def bellman_target(self, b: Batch) -> torch.Tensor:
-        q_next, _ = backprop.forward(self._critic_target, b.next_obs, self.target_action(b.next_obs))
+        q_next, _ = backprop.forward(self._critic_target_layers, b.next_obs, self.target_action(b.next_obs))
         q_next = self._heads(q_next)
         q_next = q_next.amin(dim=0) if self.cfg.clipped_double_q else q_next[0]  # (K, B, 1)
         # not_done is 0 only at true terminations: a time-limit truncation still bootstraps.
@@ -155,23 +160,23 @@ class TD3Agent:
     def critic_loss_gradient(self, b: Batch, y: torch.Tensor) -> list[torch.Tensor]:
         """d/d(critic) of the sum over heads of each head's mean squared error to y (every critic
         regresses to y), in networks.param_order."""
-        q, inputs = backprop.forward(self._critic, b.obs, b.action)
+        q, inputs = backprop.forward(self._critic_layers, b.obs, b.action)
         self._last_q = q
         grad_q = torch.sub(self._heads(q), y).mul_(2.0 / q.shape[1]).view(q.shape)
-        w_grads, b_grads, _ = backprop.critic_backward(self._critic, inputs, grad_q)
+        w_grads, b_grads, _ = backprop.critic_backward(self._critic_layers, inputs, grad_q)
         return param_order(w_grads, b_grads)
 
     def actor_loss_gradient(self, b: Batch) -> list[torch.Tensor]:
         """The deterministic policy gradient through the first head: d/d(actor) of -mean Q1(s, pi(s))."""
-        a, cache = backprop.forward(self._actor, b.obs)
-        q1, q1_inputs = backprop.forward(self._critic_q1, b.obs, a)
+        a, cache = backprop.forward(self._actor_layers, b.obs)
+        q1, q1_inputs = backprop.forward(self._critic_q1_layers, b.obs, a)
         grad_q1 = self._minus_mean.get(q1.shape)
         if grad_q1 is None:
             grad_q1 = self._minus_mean[q1.shape] = torch.full_like(q1, -1.0 / q1.shape[1])
         _, _, grad_a = backprop.critic_backward(
-            self._critic_q1, q1_inputs, grad_q1, need_weights=False, need_action=True
+            self._critic_q1_layers, q1_inputs, grad_q1, need_weights=False, need_action=True
         )
-        return backprop.actor_backward(self._actor, cache, grad_a)
+        return backprop.actor_backward(self._actor_layers, cache, grad_a)
 
     # --- members as single runs ------------------------------------------------------------------
     def member_actor(self, k: int) -> Actor:

@@ -4,7 +4,7 @@ Each update allocates and frees a few dozen half-megabyte activations. glibc ret
 above its trim and mmap thresholds to the OS and page-faults them back in one step later;
 `keep_freed_memory()` keeps them in its heap instead (about 3% of a step here, within the noise of
 this shared machine; the heap grows by the update's working set, a few tens of MiB). jemalloc,
-preloaded, measured +2% (fp32) and +3% (bf16), also within the noise, so it was not adopted.
+preloaded, measures +2% (fp32) and +3% (bf16), also within the noise, so it is not used.
 """
 
 from __future__ import annotations

@@ -106,6 +106,8 @@ def forward(layers: Layers, x: torch.Tensor, action: torch.Tensor | None = None)
 
     Critic: x = obs (K, B, obs_dim), action (K, B, act_dim); output Q (H * K, B, 1).
     Actor: x = obs (K, B, obs_dim); output max_action * tanh(...) (K, B, act_dim).
+    The modules' `forward` (networks.Actor, networks.Critic) is the reference this is checked against
+    (tests/test_backprop.py).
     """
     inputs = []
     last = len(layers.weights) - 1

@@ -48,8 +48,8 @@ class ReplayBuffer:
         self.qvel = np.zeros((members, capacity, nv), np.float64)
         self.t = np.zeros((members, capacity), np.int32)  # time step of s within its episode
 
-    def add(self, obs, action, reward, next_obs, terminated, qpos, qvel, t) -> None:
-        """One transition per member (each argument has the member axis first)."""
+    def add(self, *, obs, action, reward, next_obs, terminated, qpos, qvel, t) -> None:
+        """One transition per member (each argument has the member axis first), every field by name."""
         i = self.ptr
         self.obs[:, i] = obs
         self.action[:, i] = action

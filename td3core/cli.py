@@ -1,11 +1,7 @@
-"""Command line: argument parsing only.
+"""The `python -m td3core` command: arguments are parsed here and each subcommand's work is its module's.
 
-python -m td3core train --method td3 --seed 0 --out DIR [--tau X] [--policy-delay D] ...
-python -m td3core train --method td3 --seeds 0-9 --out DIR/seed{seed} ...   # a group: 10 runs, one process
-python -m td3core train --env-id Hopper-v5 ...   # any gymnasium MuJoCo task (default Reacher-v5)
-python -m td3core evaluate --run DIR  # a finished run's final evaluation (td3core.final_eval)
-python -m td3core presets            # every method's resolved hyper-parameters, as JSON
-python -m td3core render ...          # scene image and policy filmstrip (td3core.render)
+`train` hands a configuration (td3core.config) and run options (td3core.options) to td3core.train;
+`evaluate` and `render` parse their own arguments (td3core.final_eval, td3core.render).
 """
 
 from __future__ import annotations
@@ -16,16 +12,59 @@ import shlex
 import sys
 from pathlib import Path
 
-from td3core.config import FIELDS, METHODS, ConfigError, field_docs, parse_seeds, read_config_file, resolve
+from td3core.config import (
+    FIELDS,
+    LOCOMOTION_START_STEPS,
+    METHODS,
+    SHORT_START_TASKS,
+    ConfigError,
+    field_docs,
+    parse_seeds,
+    read_config_file,
+    resolve,
+    task_defaults,
+)
 
 # Hyper-parameters settable on the command line; the flag is the field name with dashes.
 HYPER_FLAGS = [f for f in FIELDS if f not in ("method", "seed")]
+
+USAGE = """\
+usage: python -m td3core COMMAND [ARGS]    (python -m td3core COMMAND --help: its arguments)
+
+A compact TD3 (Fujimoto et al., 2018), its ablations and DDPG, on MuJoCo Reacher-v5 or any
+gymnasium MuJoCo task.
+
+commands:
+  train     train one run, or a group of runs that differ only in seed (--seeds)
+  evaluate  a finished run's final evaluation, on episodes every run shares
+  presets   print every method's resolved hyper-parameters, as JSON
+  render    a scene image and a policy filmstrip of a finished run
+
+examples:
+  python -m td3core train --method td3 --seed 0 --out DIR [--tau X] [--policy-delay D] ...
+  python -m td3core train --method td3 --seeds 0-9 --out DIR/seed{seed} ...   # a group: 10 runs, one process
+  python -m td3core train --env-id Hopper-v5 ...   # any gymnasium MuJoCo task (default Reacher-v5)
+  python -m td3core evaluate --run DIR             # writes DIR/final_evaluation.csv"""
+
+
+def _default_text(name: str) -> str:
+    """A hyper-parameter's default as a user types it on the command line (256,256, not (256, 256))."""
+    if name == "start_steps":  # set by the task (config.task_defaults), not by the field's default
+        short = task_defaults(SHORT_START_TASKS[0])["start_steps"]
+        return f"the task's own: {short} on {', '.join(SHORT_START_TASKS)}, {LOCOMOTION_START_STEPS} on the others"
+    value = FIELDS[name].default
+    if isinstance(value, bool):
+        return str(value).lower()
+    if isinstance(value, tuple):
+        return ",".join(str(v) for v in value) or "0"  # measure_every: no periods, typed as 0
+    return str(value)
 
 
 def _train_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="python -m td3core train",
-        description="Train one run, or a group of runs that differ only in seed (--seeds).",
+        description="Train one run, or a group of runs that differ only in seed (--seeds). The defaults"
+        " below are TD3's; a --method preset changes some (python -m td3core presets prints each method's).",
     )
     p.add_argument("--method", default=None, help=f"one of {', '.join(METHODS)} (default td3)")
     p.add_argument("--seed", default=None, help="random seed (default 0)")
@@ -49,7 +88,7 @@ def _train_parser() -> argparse.ArgumentParser:
             dest=name,
             default=None,
             metavar="X",
-            help=f"{docs.get(name, '')} (default {FIELDS[name].default!r})".replace("%", "%%"),
+            help=f"{docs.get(name, '')} (default {_default_text(name)})".replace("%", "%%"),
         )
     p.add_argument(
         "--checkpoint",
@@ -110,8 +149,9 @@ def train_main(argv: list[str]) -> int:
         return _fail(f"log-every: must be >= 1, got {args.log_every}")
 
     from td3core.checkpoint import CheckpointError
+    from td3core.options import RunOptions
     from td3core.runtime import configure_process
-    from td3core.train import RunOptions, train
+    from td3core.train import train
 
     opts = RunOptions(
         out=args.out,
@@ -143,7 +183,7 @@ def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     commands = "train, evaluate, presets, render"
     if not argv or argv[0] in ("-h", "--help"):
-        print(__doc__.strip())
+        print(USAGE)
         return 0 if argv else 2
     command, rest = argv[0], argv[1:]
     if command == "train":

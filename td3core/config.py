@@ -27,11 +27,11 @@ class TD3Config:
     seed: int = 0
     """Seeds torch, numpy and the training environment; the evaluation environment gets seed + 100."""
     env_id: str = "Reacher-v5"
-    """Gymnasium MuJoCo task (any id gymnasium registers, e.g. Hopper-v5); its protocol defaults: TASK_DEFAULTS."""
+    """Gymnasium MuJoCo task (any id gymnasium registers, e.g. Hopper-v5); it sets the default of start_steps."""
     total_steps: int = 1_000_000
     """Environment steps of training."""
     start_steps: int = 1000
-    """Uniform random actions before the policy acts and updates begin (per task: TASK_DEFAULTS)."""
+    """Uniform random actions before the policy acts and updates begin (the authors' protocol sets it per task)."""
     eval_every: int = 5000
     """Evaluate every this many steps (and once before training)."""
     eval_episodes: int = 10
@@ -107,7 +107,7 @@ def measurement_steps(measure_every, measure_final: bool, total_steps: int) -> l
     return sorted(periodic | ({total_steps} if measure_final and total_steps else set()))
 
 
-# auto is resolved when a run starts (train.resolve_precision): a run always records fp32 or bf16.
+# auto is resolved when a run starts (resume.resolve_precision): a run always records fp32 or bf16.
 PRECISIONS = ("fp32", "bf16", "auto")
 
 # Each preset is a set of overrides of the TD3 defaults above.

@@ -112,14 +112,14 @@ class Group:
         results = [e.step(a) for e, a in zip(self.envs, actions)]
         next_obs = np.stack([r[0] for r in results])
         self.buffer.add(
-            self.obs,
-            actions,
-            [r[1] for r in results],
-            next_obs,
-            [r[2] for r in results],
-            [p[0] for p in physics],
-            [p[1] for p in physics],
-            episode_t,
+            obs=self.obs,
+            action=actions,
+            reward=[r[1] for r in results],
+            next_obs=next_obs,
+            terminated=[r[2] for r in results],
+            qpos=[p[0] for p in physics],
+            qvel=[p[1] for p in physics],
+            t=episode_t,
         )
         for k, (e, (_, _, terminated, truncated)) in enumerate(zip(self.envs, results)):
             if terminated or truncated:

@@ -15,7 +15,13 @@ from td3core.optim import FusedAdam
 
 
 class Actor(nn.Module):
-    """pi(s) = max_action * tanh(MLP(s))."""
+    """pi(s) = max_action * tanh(MLP(s)); `forward` is the reference form of the actor's forward pass.
+
+    Two faster forms, batched over a group's members, are checked against it: `backprop.forward`
+    (the update's, and the policy of evaluation on CUDA and of value measurement;
+    tests/test_backprop.py::test_actor_backward_matches_autograd) and `TD3Agent.act`'s numpy products
+    (acting and evaluating on the CPU; tests/test_agent.py::test_act_equals_each_members_actor_forward).
+    """
 
     def __init__(self, obs_dim: int, act_dim: int, hidden: tuple[int, ...] = (256, 256), max_action: float = 1.0):
         super().__init__()
@@ -183,20 +189,23 @@ class StackedActor:
         self.weights, self.biases = self.params.masters[:n], self.params.masters[n:]
         self.max_action = actors[0].max_action
         self.members = len(actors)
+        # The Actor's own names of its Linear layers ("net.0", "net.2", ...): a member's state dict
+        # (actor.pt) is the Actor's, whatever layout its nn.Sequential has.
+        self.linear_names = [n for n, m in actors[0].named_modules() if isinstance(m, nn.Linear)]
 
     def member_state_dict(self, k: int) -> dict[str, torch.Tensor]:
         """Member k as an `Actor` state dict (the format of actor.pt)."""
         out = {}
-        for i, (w, b) in enumerate(zip(self.weights, self.biases)):
-            out[f"net.{2 * i}.weight"] = w[k].t().contiguous()
-            out[f"net.{2 * i}.bias"] = b[k, 0].clone()
+        for name, w, b in zip(self.linear_names, self.weights, self.biases):
+            out[f"{name}.weight"] = w[k].t().contiguous()
+            out[f"{name}.bias"] = b[k, 0].clone()
         return out
 
     def load_member_state_dict(self, k: int, state: dict[str, torch.Tensor]) -> None:
         with torch.no_grad():
-            for i, (w, b) in enumerate(zip(self.weights, self.biases)):
-                w[k].copy_(state[f"net.{2 * i}.weight"].t())
-                b[k, 0].copy_(state[f"net.{2 * i}.bias"])
+            for name, w, b in zip(self.linear_names, self.weights, self.biases):
+                w[k].copy_(state[f"{name}.weight"].t())
+                b[k, 0].copy_(state[f"{name}.bias"])
         self.params.loaded()
 
 

@@ -110,8 +110,8 @@ def choose_precision(device: torch.device, cpu: CpuKind | None = None) -> tuple[
     """`--precision auto`: the faster training precision on this device, and why.
 
     The update's time is mostly its wide products, so the choice follows what the CPU multiplies
-    bf16 with (README, Speed, measures each kind). On CUDA it is unmeasured: bf16, as the workflow
-    ran there before the choice existed.
+    bf16 with (docs/performance.md, "Training speed", measures each kind). On CUDA it is not
+    measured: bf16, which a GPU's tensor cores multiply at several times the fp32 rate.
     """
     if device.type == "cuda":
         return "bf16", "CUDA (unmeasured)"

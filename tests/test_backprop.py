@@ -33,9 +33,9 @@ def test_critic_backward_matches_autograd(method):
     agent = agent_with(method, "24,16")
     obs, act, y = inputs()
     with torch.no_grad():
-        q, ins = backprop.forward(agent._critic, obs, act)
+        q, ins = backprop.forward(agent._critic_layers, obs, act)
         grad_q = (agent._heads(q) - y).mul(2 / B).view(q.shape)
-        w, b, ga = backprop.critic_backward(agent._critic, ins, grad_q, need_action=True)
+        w, b, ga = backprop.critic_backward(agent._critic_layers, ins, grad_q, need_action=True)
     h = agent.heads
     for k in range(len(SEEDS)):
         c = agent.member_critic(k)
@@ -51,8 +51,8 @@ def test_actor_backward_matches_autograd():
     obs, _, _ = inputs()
     ga = torch.randn(len(SEEDS), B, ACT)
     with torch.no_grad():
-        out, cache = backprop.forward(agent._actor, obs)
-        grads = backprop.actor_backward(agent._actor, cache, ga)
+        out, cache = backprop.forward(agent._actor_layers, obs)
+        grads = backprop.actor_backward(agent._actor_layers, cache, ga)
     # One declared order (networks.param_order) for the parameters and the gradients of both networks.
     assert [g.shape for g in grads] == [m.shape for m in agent.actor.params.masters]
     n = len(grads) // 2
@@ -72,9 +72,9 @@ def test_first_head_action_gradient_matches_autograd(method):
     agent = agent_with(method)
     obs, act, _ = inputs(1)
     with torch.no_grad():
-        q, ins = backprop.forward(agent._critic_q1, obs, act)
+        q, ins = backprop.forward(agent._critic_q1_layers, obs, act)
         _, _, ga = backprop.critic_backward(
-            agent._critic_q1, ins, torch.full_like(q, 1 / B), need_weights=False, need_action=True
+            agent._critic_q1_layers, ins, torch.full_like(q, 1 / B), need_weights=False, need_action=True
         )
     for k in range(len(SEEDS)):
         c = agent.member_critic(k)
@@ -89,7 +89,13 @@ def test_every_change_of_the_weights_refreshes_their_bf16_copies():
     update, a checkpoint load and a fixed actor's load, each copy is its master in bf16, through
     every view the update reads (the critic's heads-major view and its first head included)."""
     agent = agent_with(hidden="64,64", precision="bf16")
-    views = (agent._critic, agent._critic_q1, agent._critic_target, agent._actor, agent._actor_target)
+    views = (
+        agent._critic_layers,
+        agent._critic_q1_layers,
+        agent._critic_target_layers,
+        agent._actor_layers,
+        agent._actor_target_layers,
+    )
 
     def copies_are_current():
         low = 0
@@ -100,9 +106,9 @@ def test_every_change_of_the_weights_refreshes_their_bf16_copies():
         assert low == 2 * len(views)  # the one wide (64 x 64) layer of each network: weight and bias
 
     copies_are_current()
-    before = agent._critic.mm_weights[1].clone()
+    before = agent._critic_layers.mm_weights[1].clone()
     agent.critic.params.step([torch.ones_like(p) for p in agent.critic.params.masters])
-    assert not torch.equal(before, agent._critic.mm_weights[1])
+    assert not torch.equal(before, agent._critic_layers.mm_weights[1])
     copies_are_current()
     agent.critic_target.params.track(agent.critic.params, 0.5)
     agent.actor_target.params.track(agent.actor.params, 1.0)
@@ -110,7 +116,7 @@ def test_every_change_of_the_weights_refreshes_their_bf16_copies():
     other = TD3Agent(resolve("td3", {"hidden": "64,64", "precision": "bf16"}), [7, 8], OBS, ACT, 1.0)
     agent.load_state_dict(other.state_dict())
     copies_are_current()
-    assert torch.equal(agent._critic_target.mm_weights[1], other._critic_target.mm_weights[1])
+    assert torch.equal(agent._critic_target_layers.mm_weights[1], other._critic_target_layers.mm_weights[1])
     agent.load_fixed_actor(0, other.member_actor(1).state_dict())
     copies_are_current()
 
@@ -153,17 +159,17 @@ def test_bf16_applies_to_hidden_layers_only_and_stays_close_to_fp32():
     thin first and last layers and Q itself stay fp32."""
     fp32, bf16 = agent_with(hidden="256,256"), agent_with(hidden="256,256", precision="bf16")
     bf16.load_state_dict(fp32.state_dict())
-    dtypes = [w.dtype for w in bf16._critic.mm_weights]
+    dtypes = [w.dtype for w in bf16._critic_layers.mm_weights]
     assert dtypes == [torch.float32, torch.bfloat16, torch.float32]
-    assert [w.dtype for w in bf16._actor.mm_weights] == dtypes
-    assert all(w.dtype == torch.float32 for w in fp32._critic.mm_weights + bf16.critic_fp32.mm_weights)
+    assert [w.dtype for w in bf16._actor_layers.mm_weights] == dtypes
+    assert all(w.dtype == torch.float32 for w in fp32._critic_layers.mm_weights + bf16.critic_fp32.mm_weights)
     obs, act, _ = inputs()
     grads, qs = [], []
     with torch.no_grad():
         for agent in (fp32, bf16):
-            q, ins = backprop.forward(agent._critic, obs, act)
+            q, ins = backprop.forward(agent._critic_layers, obs, act)
             qs.append(q)
-            grads.append(backprop.critic_backward(agent._critic, ins, q / B)[0])
+            grads.append(backprop.critic_backward(agent._critic_layers, ins, q / B)[0])
     assert qs[1].dtype == torch.float32
     assert 0 < (qs[1] - qs[0]).abs().max() < 2e-2 * qs[0].abs().max()
     for g32, g16 in zip(*grads):

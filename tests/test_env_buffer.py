@@ -17,7 +17,16 @@ def fill(env, buffer, steps, seed=0):
         qpos, qvel = env.physics_state()
         t = env.t
         nxt, r, term, trunc = env.step(a)
-        buffer.add(obs[None], a[None], [r], nxt[None], [term], qpos[None], qvel[None], [t])
+        buffer.add(
+            obs=obs[None],
+            action=a[None],
+            reward=[r],
+            next_obs=nxt[None],
+            terminated=[term],
+            qpos=qpos[None],
+            qvel=qvel[None],
+            t=[t],
+        )
         obs = env.reset() if term or trunc else nxt
 
 
@@ -174,7 +183,16 @@ def test_each_member_samples_its_own_rows_with_its_own_stream():
     buf = ReplayBuffer(3, 2, 1, 1, 1, 50)
     for i in range(40):
         m = np.arange(3)[:, None] * 1000.0 + i  # row i of member m holds m * 1000 + i
-        buf.add(m.repeat(2, 1), m, m[:, 0], m.repeat(2, 1), [False] * 3, m, m, [i] * 3)
+        buf.add(
+            obs=m.repeat(2, 1),
+            action=m,
+            reward=m[:, 0],
+            next_obs=m.repeat(2, 1),
+            terminated=[False] * 3,
+            qpos=m,
+            qvel=m,
+            t=[i] * 3,
+        )
     rngs = [np.random.default_rng(s) for s in (7, 8, 9)]
     b = buf.sample(rngs, 16, torch.device("cpu"))
     assert b.obs.shape == (3, 16, 2) and b.reward.shape == (3, 16, 1)

@@ -15,8 +15,9 @@ from train_cli import train_cli as cli
 
 from td3core.config import resolve, seed_spec
 from td3core.group import Group
+from td3core.options import RunOptions
 from td3core.runtime import configure_process, cpu_kind
-from td3core.train import RunOptions, train
+from td3core.train import train
 from td3core.values import FINAL_KINDS, KINDS
 
 RUN_FILES = ("evaluations.csv", "values.csv", "actor.pt", "critic.pt")

@@ -11,12 +11,15 @@ import pytest
 import torch
 from test_train import _partial_checkpoint
 from train_cli import train_cli as cli
+from workflow_support import script, tool
 
+from td3core import resume
 from td3core import train as train_module
 from td3core.agent import TD3Agent
 from td3core.config import ConfigError, resolve
+from td3core.options import RunOptions
 from td3core.runtime import CpuKind, choose_precision, code_commit, cpu_kind, git_commit
-from td3core.train import RunOptions, train
+from td3core.train import train
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -53,7 +56,7 @@ def test_an_unknown_precision_is_named_and_auto_must_be_resolved_before_an_agent
 
 
 def _mock_cpu(monkeypatch, kind):
-    monkeypatch.setattr(train_module, "choose_precision", lambda device: choose_precision(device, KINDS[kind]))
+    monkeypatch.setattr(resume, "choose_precision", lambda device: choose_precision(device, KINDS[kind]))
 
 
 def test_auto_trains_the_chosen_path_and_records_it(tmp_path, monkeypatch):
@@ -107,8 +110,8 @@ def test_a_resumed_auto_run_keeps_its_checkpoints_precision(tmp_path):
 def test_a_run_resumed_on_another_machine_says_so_and_records_both(tmp_path, monkeypatch):
     """Numbers are reproducible per machine: a checkpoint resumed on another CPU kind warns, and
     run.json's trained_on (and the shipped provenance, machine by machine) holds both machines."""
-    import aggregate_runs
-    import ship_results
+    aggregate_runs = script("aggregate_runs")
+    ship_results = tool("ship_results")
 
     out = _partial_checkpoint(tmp_path)  # written on this machine, stopped at step 300
     here, there = str(cpu_kind()), str(KINDS["avx2 only"])
@@ -144,17 +147,21 @@ def test_a_run_resumed_on_another_machine_says_so_and_records_both(tmp_path, mon
     assert ship_results.trained_commit(tables) == code_commit()
 
 
-def test_a_run_resumed_on_its_own_machine_and_commit_has_one_entry():
+def test_every_resume_has_its_own_entry_and_another_commit_or_machine_is_logged():
     a = {"machine": "A", "commit": "c1"}
     state = {"trained_on": [{**a, "from_step": 0, "from_seconds": 0.0}], "elapsed_s": 5.0}
     lines = []
-    assert train_module.trained_on_so_far(state, a, 300, lines.append) == state["trained_on"] and not lines
+    # Its own machine and commit: an entry of the same shape from the checkpoint's step, and nothing logged.
+    again = {**a, "started_at": "2026-01-02T00:00:00Z"}
+    (first, new) = resume.trained_on_so_far(state, again, 300, lines.append)
+    assert first == state["trained_on"][0] and not lines
+    assert list(new.items()) == [*again.items(), ("from_step", 300), ("from_seconds", 5.0)]
     # Another commit on the same machine: a new entry and a note, not a warning.
-    (_, new) = train_module.trained_on_so_far(state, {"machine": "A", "commit": "c2"}, 300, lines.append)
+    (_, new) = resume.trained_on_so_far(state, {"machine": "A", "commit": "c2"}, 300, lines.append)
     assert new == {"machine": "A", "commit": "c2", "from_step": 300, "from_seconds": 5.0}
     assert "with td3core at c2" in lines[0] and "written at c1" in lines[0] and "WARNING" not in lines[0]
     # A checkpoint from before the record: the earlier steps' machine is unknown, and the log says so.
-    (old, new) = train_module.trained_on_so_far({"elapsed_s": 5.0}, a, 300, lines.append)
+    (old, new) = resume.trained_on_so_far({"elapsed_s": 5.0}, a, 300, lines.append)
     assert old["machine"] is None and new == {**a, "from_step": 300, "from_seconds": 5.0}
     assert "does not record" in lines[1] and lines[1].startswith("WARNING")
 
@@ -196,7 +203,7 @@ def test_this_checkout_records_its_td3core_commit():
 
 
 def test_trained_commit_is_the_one_the_runs_record_or_all_of_them(tmp_path):
-    import ship_results
+    ship_results = tool("ship_results")
 
     def runs(*trained_on):
         rows = [{"run_dir": f"r{i}", "trained_on": json.dumps(t) if t else None} for i, t in enumerate(trained_on)]

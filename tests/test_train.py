@@ -60,8 +60,11 @@ def test_killed_run_resumes_to_the_same_evaluations(tmp_path):
     assert "resumed from" in p.stdout
     info = json.loads((out / "run.json").read_text())
     assert info["resumed_from"] in (500, 1000, 1500, 2000)
-    # resumed where it started, by the same code: one entry
-    assert [(m["machine"], m["commit"]) for m in info["trained_on"]] == [(info["cpu"], code_commit())]
+    # resumed where it started, by the same code: an entry per process, the second from the checkpoint's step
+    assert [(m["machine"], m["commit"], m["from_step"]) for m in info["trained_on"]] == [
+        (info["cpu"], code_commit(), 0),
+        (info["cpu"], code_commit(), info["resumed_from"]),
+    ]
     for name in ("evaluations.csv", "values.csv"):
         assert (out / name).read_bytes() == (tmp_path / "whole" / name).read_bytes(), name
     for name in ("actor.pt", "critic.pt"):
@@ -99,6 +102,21 @@ def _partial_checkpoint(tmp_path, *extra):
     proc.kill()
     proc.wait()
     return out
+
+
+def test_a_resume_on_its_own_machine_and_commit_records_when_it_started_and_from_which_step(tmp_path):
+    """run.json's trained_on has an entry for every process that trained the run, a resume by the same
+    code on the same machine included: its start time and the step it took over from."""
+    out = _partial_checkpoint(tmp_path)  # stopped right after its checkpoint at step 300
+    p = run(out, "--total-steps", "600", "--checkpoint-every", "300")
+    assert "resumed from" in p.stdout and "WARNING" not in p.stdout
+    info = json.loads((out / "run.json").read_text())
+    first, second = info["trained_on"]
+    assert list(first) == list(second) == ["machine", "commit", "started_at", "from_step", "from_seconds"]
+    assert first["machine"] == second["machine"] and first["commit"] == second["commit"] == code_commit()
+    assert (first["from_step"], second["from_step"]) == (0, info["resumed_from"]) == (0, 300)
+    assert first["from_seconds"] == 0.0 < second["from_seconds"] <= info["total_seconds"]
+    assert info["started_at"] == first["started_at"] <= second["started_at"] <= info["finished_at"]
 
 
 def test_checkpoint_with_other_hyperparameters_is_refused_by_name(tmp_path):

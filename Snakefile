@@ -5,8 +5,8 @@
 #   snakemake -n                                        # the plan;  --report report.html
 #
 # config.yaml -> common.smk (experiments -> de-duplicated runs) -> train -> final evaluation -> aggregate
-# -> exhibits
-# (one rule per entry of workflow/scripts/exhibits.py).
+# -> exhibits (one rule per entry of workflow/lib/exhibits.py). The rules import the workflow's library,
+# td3workflow (workflow/lib), installed in .venv beside td3core by workflow/setup.sh.
 
 
 configfile: os.path.join(workflow.basedir, "config.yaml")
@@ -23,6 +23,7 @@ include: "workflow/rules/report.smk"
 # Before the first job, never for dry runs, --lint or "Nothing to be done": what this invocation
 # costs, so that a bare `snakemake --cores 2` (the paper scale: days) can be stopped at once.
 onstart:
+    check_gpu_here()
     announce_cost()
 
 

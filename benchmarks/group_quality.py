@@ -25,7 +25,6 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "workflow" / "lib"))
 sys.path.insert(0, str(ROOT))
 from td3core.config import parse_seeds  # noqa: E402
 
@@ -83,7 +82,7 @@ def tail_mean(d: Path, k: int = 5) -> float:
 
 
 def mean_ci(x: np.ndarray) -> tuple[float, float]:
-    import studystats
+    from td3workflow import studystats
 
     lo, hi = studystats._bootstrap(
         (x,), lambda v, axis=-1: np.mean(v, axis=axis), confidence=0.95, n_resamples=10000, seed=0
@@ -92,7 +91,7 @@ def mean_ci(x: np.ndarray) -> tuple[float, float]:
 
 
 def summarize(out: Path, seeds: list[int], single_seeds: list[int]) -> None:
-    import studystats
+    from td3workflow import studystats
 
     def scores(arm, ss):
         return np.array([tail_mean(run_dir(out, arm, s)) for s in ss])
@@ -123,8 +122,8 @@ def summarize(out: Path, seeds: list[int], single_seeds: list[int]) -> None:
         if len(x) < 2:
             continue
         m, (ml, mh) = x.mean(), mean_ci(x)
-        q, ql, qh = studystats.iqm_ci(x)
-        print(f"| {name} | {len(ss)} | {m:.2f} [{ml:.2f}, {mh:.2f}] | {q:.2f} [{ql:.2f}, {qh:.2f}] |")
+        q = studystats.iqm_ci(x)
+        print(f"| {name} | {len(ss)} | {m:.2f} [{ml:.2f}, {mh:.2f}] | {q.point:.2f} [{q.low:.2f}, {q.high:.2f}] |")
     print("\nPaired differences (same seed), mean [95% bootstrap CI]:")
     for name, a, b in (("group bf16 - group fp32", group16, group32),):
         d = a - b

@@ -3,8 +3,7 @@
 import numpy as np
 import pytest
 
-import references
-import studystats
+from td3workflow import references, studystats
 
 SHIPPED = references.DEFAULT_DIR
 

@@ -6,9 +6,9 @@ import numpy as np
 import pandas as pd
 import pytest
 from scipy import stats
+from workflow_support import tool
 
-import comparison_tables
-import studystats
+from td3workflow import comparison_tables, final_scores, studystats, table_text
 
 
 def curves_from(matrix, steps=None):
@@ -52,13 +52,21 @@ def test_max_average_return_rejects_duplicates():
         studystats.max_average_return(pd.concat([c, c]))
 
 
-def test_last_k_mean_uses_each_seeds_last_k():
+def test_final_score_of_each_kind():
+    """Last k evaluations: each seed's own last k; final evaluation: each seed's mean return over its
+    episodes; last fraction of steps: each run's evaluations from (1 - fraction) x its own last step."""
     m = [[0, 0, 1, 3], [0, 0, 5, 7]]
-    r = studystats.last_k_mean(curves_from(m), k=2)
-    np.testing.assert_allclose(r["per_seed"], [2.0, 6.0])
-    assert r["value"] == pytest.approx(4.0)
-    assert r["std"] == pytest.approx(2.0)
-    assert r["n_seeds"] == 2
+    last = final_scores.final_score(curves_from(m), final_scores.LAST_K, k=2)
+    assert last.to_dict() == {0: 2.0, 1: 6.0}
+    episodes = pd.DataFrame({"seed": [3, 3, 1], "episode": [0, 1, 0], "return": [-2.0, -4.0, -1.0]})
+    assert final_scores.final_score(episodes, final_scores.FINAL_EVALUATION).to_dict() == {1: -1.0, 3: -3.0}
+    # Seed 1 stopped at step 10000: its last half starts at 5000, seed 0's at 10000.
+    ev = curves_from([[0, 1, 2, 3, 4], [5, 6, 7, 8, 9]], steps=[0, 5000, 10000, 15000, 20000])
+    ev = ev[~((ev.seed == 1) & (ev.step > 10000))]
+    frac = final_scores.final_score(ev, final_scores.LAST_FRACTION, fraction=0.5)
+    assert frac.to_dict() == {0: 3.0, 1: 6.5}
+    with pytest.raises(ValueError, match="no final score of kind"):
+        final_scores.final_score(ev, "best evaluation")
 
 
 # --------------------------------------------------------------------- IQM
@@ -75,20 +83,21 @@ def test_iqm_equals_hand_trimmed_mean():
 
 def test_iqm_ci_brackets_estimate_and_handles_tiny_samples():
     x = np.random.default_rng(3).normal(size=20)
-    q, lo, hi = studystats.iqm_ci(x)
-    assert lo < q < hi
-    assert studystats.iqm_ci(x) == (q, lo, hi)  # deterministic with the default seed
-    q1, lo1, hi1 = studystats.iqm_ci([2.5])
-    assert q1 == 2.5 and np.isnan(lo1) and np.isnan(hi1)
-    assert np.isnan(studystats.iqm_ci([])[0])
+    ci = studystats.iqm_ci(x)
+    assert isinstance(ci, studystats.Interval) and ci.low < ci.point < ci.high
+    assert ci.what == "IQM over seeds, 95% CI: bootstrap over seeds (BCa; percentile where BCa is undefined)"
+    assert studystats.iqm_ci(x) == ci  # deterministic with the default seed
+    assert tuple(ci) == (ci.point, ci.low, ci.high)  # unpacks as the tuple it replaced
+    one = studystats.iqm_ci([2.5])
+    assert one.point == 2.5 and np.isnan(one.low) and np.isnan(one.high)
+    assert np.isnan(studystats.iqm_ci([]).point)
 
 
 def test_ci_width_shrinks_with_more_seeds():
     rng = np.random.default_rng(7)
     small, large = rng.normal(size=5), rng.normal(size=50)
-    _, lo5, hi5 = studystats.iqm_ci(small, n_resamples=2000)
-    _, lo50, hi50 = studystats.iqm_ci(large, n_resamples=2000)
-    assert hi50 - lo50 < hi5 - lo5
+    ci5, ci50 = studystats.iqm_ci(small, n_resamples=2000), studystats.iqm_ci(large, n_resamples=2000)
+    assert ci50.high - ci50.low < ci5.high - ci5.low
     c5 = curves_from(rng.normal(size=(5, 3)))
     c50 = curves_from(rng.normal(size=(50, 3)))
     w5 = studystats.mean_ci_band(c5).eval("hi - lo")
@@ -118,9 +127,11 @@ def test_poi_ci_degenerate_and_overlapping():
     p, lo, hi = studystats.poi_ci([5, 6, 7, 8], [1, 2, 3, 4])
     assert (p, lo, hi) == (1.0, 1.0, 1.0)  # percentile fallback, not NaN
     rng = np.random.default_rng(5)
-    p, lo, hi = studystats.poi_ci(rng.normal(0.5, 1, 10), rng.normal(0, 1, 10))
-    assert 0.0 <= lo < p < hi <= 1.0
-    assert np.isnan(studystats.poi_ci([1.0], [0.0, 2.0])[1])
+    ci = studystats.poi_ci(rng.normal(0.5, 1, 10), rng.normal(0, 1, 10))
+    assert 0.0 <= ci.low < ci.point < ci.high <= 1.0
+    assert np.isnan(studystats.poi_ci([1.0], [0.0, 2.0]).low)
+    none = studystats.poi_ci([], [1.0, 2.0])  # no runs: nothing to estimate
+    assert np.isnan(none.point) and np.isnan(none.low) and np.isnan(none.high)
 
 
 # --------------------------------------------------------------------- bands
@@ -132,7 +143,7 @@ def test_mean_ci_band_contains_mean_and_is_fast():
     t0 = time.perf_counter()
     band = studystats.mean_ci_band(c)
     elapsed = time.perf_counter() - t0
-    assert list(band.columns) == ["step", "mean", "lo", "hi", "n_seeds"]
+    assert list(band.columns) == list(studystats.BAND_COLUMNS) == ["step", "mean", "lo", "hi", "n_seeds"]
     assert len(band) == 100 and (band["n_seeds"] == 10).all()
     expected = c.groupby("step")["mean_return"].mean().to_numpy()
     np.testing.assert_allclose(band["mean"], expected)
@@ -174,7 +185,7 @@ def test_returns_table_and_pairwise_poi():
     td3 = table.set_index("method").loc["td3"]
     sub = curves[curves.method == "td3"]
     assert td3["max_avg"] == pytest.approx(studystats.max_average_return(sub)["value"])
-    assert td3["last10_mean"] == pytest.approx(studystats.last_k_mean(sub)["value"])
+    assert td3["last10_mean"] == pytest.approx(final_scores.final_score(sub, final_scores.LAST_K).mean())
     assert td3["iqm_lo"] <= td3["iqm_final"] <= td3["iqm_hi"]
     assert (table["n_seeds"] == 5).all()
     poi = comparison_tables.pairwise_poi(curves, n_resamples=1000)
@@ -247,7 +258,7 @@ def test_reference_comparison_only_at_reached_steps():
 def test_to_markdown_header_alignment_and_rows(tmp_path):
     df = pd.DataFrame({"method": ["td3", "a|b"], "value": [-3.6049, np.nan], "n": [10, 3]})
     path = tmp_path / "t.md"
-    text = comparison_tables.to_markdown(df, path=path)
+    text = table_text.to_markdown(df, path=path)
     lines = text.strip().split("\n")
     assert lines[0] == "| method | value | n |"
     assert lines[1] == "|---|---:|---:|"
@@ -274,21 +285,21 @@ def test_paired_difference_resolves_what_the_unpaired_poi_cannot():
     the unpaired PoI's CI, blind to the pairing, contains 0.5."""
     a, b = correlated_study(np.random.default_rng(3))
     d = studystats.paired_difference(a, b, n_resamples=4000)
-    assert d["n"] == 10 and d["won"] >= 9 and d["lo"] > 0 and d["diff"] == pytest.approx(np.mean(a - b))
-    assert d["wilcoxon_p"] == pytest.approx(stats.wilcoxon(a - b).pvalue) and d["wilcoxon_p"] < 0.01
-    assert d["poi"] == pytest.approx(np.mean(a > b)) and d["poi_lo"] > 0.5
-    _, lo, hi = studystats.poi_ci(a, b, n_resamples=4000)
-    assert lo < 0.5 < hi
+    assert d.n == 10 and d.won >= 9 and d.diff.low > 0 and d.diff.point == pytest.approx(np.mean(a - b))
+    assert d.wilcoxon_p == pytest.approx(stats.wilcoxon(a - b).pvalue) and d.wilcoxon_p < 0.01
+    assert d.poi.point == pytest.approx(np.mean(a > b)) and d.poi.low > 0.5
+    unpaired = studystats.poi_ci(a, b, n_resamples=4000)
+    assert unpaired.low < 0.5 < unpaired.high
     # Shuffling the pairing destroys what it gains: the same numbers, paired with other seeds.
     shuffled = studystats.paired_difference(a, np.random.default_rng(0).permutation(b), n_resamples=4000)
-    assert shuffled["lo"] < 0 < shuffled["hi"]
+    assert shuffled.diff.low < 0 < shuffled.diff.high
 
 
 def test_paired_difference_edge_cases():
     same = studystats.paired_difference([1.0, 2.0, 3.0], [1.0, 2.0, 3.0])
-    assert same["diff"] == 0.0 and same["wilcoxon_p"] == 1.0 and same["tied"] == 3 and same["poi"] == 0.5
+    assert same.diff.point == 0.0 and same.wilcoxon_p == 1.0 and same.tied == 3 and same.poi.point == 0.5
     one = studystats.paired_difference([2.0], [1.0])
-    assert one["diff"] == 1.0 and np.isnan(one["lo"]) and np.isnan(one["wilcoxon_p"])
+    assert one.diff.point == 1.0 and np.isnan(one.diff.low) and np.isnan(one.wilcoxon_p)
     with pytest.raises(ValueError, match="differ in length"):
         studystats.paired_difference([1.0, 2.0], [1.0])
 
@@ -313,7 +324,7 @@ def runs_table(methods, seeds, overrides=None):
 def test_pairs_are_checked_and_what_is_left_out_is_named():
     """A seed one method lacks and a run evaluated under another protocol are named and left out of the
     pairs; a pair trained in another precision still pairs, and is noted."""
-    import pairing
+    from td3workflow import pairing
 
     runs = runs_table(["td3", "td3-tps"], range(5), {("td3-tps", 2): {"config.eval_every": 1000}})
     runs = runs[~((runs["method"] == "td3-tps") & (runs["seed"] == 4))]
@@ -403,7 +414,7 @@ def test_the_replications_verdicts_follow_the_plans_rules(tmp_path):
     """PLAN.md's rules on synthetic primary rows: significance after Holm and the predicted sign confirm;
     the opposite sign reverses; no effect with a CI inside ±0.3 confirms H-CDQ, a wider one is
     inconclusive, a significant one refutes it. Rows of other scores are not the primary analysis."""
-    import replication_verdicts as rv
+    rv = tool("replication_verdicts")
 
     def rows(dp, tps, cdq):
         base = {"method_a": "td3", "score": "final", "seed_set": "final", "seeds": "10-19", "n": 10, "won": 5}
@@ -438,7 +449,7 @@ def test_the_replications_verdicts_follow_the_plans_rules(tmp_path):
 def test_the_replications_final_iqm_is_the_iqm_of_each_seeds_mean_return():
     """--final: per method, the IQM over seeds of each seed's mean final-evaluation return (the middle
     half of 8 seeds: the 3rd to 6th), in the table's method order, with a CI around it."""
-    import replication_verdicts as rv
+    rv = tool("replication_verdicts")
 
     rows = [
         {"method": m, "seed": s, "episode": e, "return": base + s + (0.5 if e else -0.5)}

@@ -9,7 +9,6 @@ numbers computed here by hand. One test trains a tiny run that diverges (--diver
 from __future__ import annotations
 
 import json
-import os
 import re
 import subprocess
 import sys
@@ -18,16 +17,17 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
+from workflow_support import script
 
-import aggregate_runs
-import delay_tau_grid
-import fig3_overestimation
-import fig4_target_fixed_policy
-import fig5_target_learned_policy
-import plotting
 import td3core.config
-import value_findings
-import valuestats
+from td3workflow import plotting, valuestats
+
+aggregate_runs = script("aggregate_runs")
+delay_tau_grid = script("delay_tau_grid")
+fig3_overestimation = script("fig3_overestimation")
+fig4_target_fixed_policy = script("fig4_target_fixed_policy")
+fig5_target_learned_policy = script("fig5_target_learned_policy")
+value_findings = script("value_findings")
 
 REPO = Path(__file__).resolve().parents[1]
 KINDS = ["estimate_q1", "estimate_min", "estimate_q1_paired", "estimate_min_paired", "true_value", "true_value_episode"]
@@ -350,8 +350,7 @@ def test_a_diverged_run_is_recorded_and_goes_through_figure_and_table(tmp_path, 
             "--threads",
             "1",
         ]
-        env = {**os.environ, "PYTHONPATH": os.pathsep.join(filter(None, [str(REPO), os.environ.get("PYTHONPATH")]))}
-        subprocess.run(cmd, check=True, capture_output=True, env=env)
+        subprocess.run(cmd, check=True, capture_output=True)
         members.append(
             {
                 "experiment": "target_learned_policy",
@@ -396,8 +395,7 @@ VALUE_TARGETS += [f"results/tables/{n}.{e}" for n in ("delay_tau_grid", "value_f
 @pytest.mark.parametrize("scale", ["smoke", "quick", "paper"])
 def test_rule_all_builds_the_value_exhibits_and_fixed_policy_runs(tmp_path, scale):
     """At every scale, `rule all` asks for every value exhibit and trains each critic-only run once."""
-    import study_config
-    import study_grid
+    from td3workflow import study_config, study_grid
 
     cmd = [
         sys.executable,
@@ -471,6 +469,19 @@ def test_a_fixed_policy_far_from_its_true_value_has_not_converged():
     text = "\n".join(value_findings.verdicts(pd.DataFrame(rows), settled=settled))
     assert "does not hold at this scale (still moving at τ = 0.01)" in text
     assert "trend from step 30,000 to 40,000, per seed: τ=0.005: +0.4, +0.4" in text
+
+
+def test_the_claims_are_read_on_the_experiments_their_exhibit_reads():
+    """Each claim of the registry names an experiment the value_findings exhibit reads, and one name."""
+    from td3workflow import claims, exhibits
+
+    assert {c.experiment for c in claims.CLAIMS} <= set(exhibits.BY_NAME["value_findings"].experiments)
+    assert [c.name for c in claims.CLAIMS] == list(claims.BY_NAME)
+    empty = pd.DataFrame(columns=value_findings.COLUMNS)
+    # Nothing measured: each claim but the paired one (silent without pairs) says so, by its name.
+    assert value_findings.verdicts(empty) == [
+        f"{c.name}: not measured." for c in claims.CLAIMS if c.say is not claims.paired_at_every_step
+    ]
 
 
 def test_a_claim_that_holds_at_the_last_measurement_only_says_so():

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Set up a fresh Debian/Ubuntu machine for td3-reacher: the offscreen OpenGL libraries MuJoCo's
 # renderer needs (Figure 1) and the project's own virtual environment .venv/ with the exact
-# Python environment of environment.lock plus td3core (editable). Nothing is installed into the
+# Python environment of environment.lock plus this project's packages, editable (pyproject.toml):
+# td3core and the workflow's library td3workflow (workflow/lib). Nothing is installed into the
 # system Python (Debian 12 / Ubuntu 23.04+ refuse that: PEP 668), and nothing needs activating:
 #
 #   bash workflow/setup.sh && .venv/bin/snakemake --cores 2 --config scale=quick
@@ -74,8 +75,8 @@ if [ "$(cat "$STAMP" 2>/dev/null)" != "$HASH" ]; then
 else
   echo "setup: $VENV matches environment.lock (stamp $STAMP); nothing to install"
 fi
-"$VENV/bin/python" -c 'import td3core, snakemake' || {
-  echo "setup: $VENV is broken (td3core or snakemake not importable); rm -rf $VENV and run again" >&2
+"$VENV/bin/python" -c 'import td3core, td3workflow, snakemake' || {
+  echo "setup: $VENV is broken (td3core, td3workflow or snakemake not importable); rm -rf $VENV and run again" >&2
   exit 1
 }
 echo "setup: done; use $VENV/bin/snakemake and $VENV/bin/python (no activation needed)"

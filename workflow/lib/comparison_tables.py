@@ -1,18 +1,22 @@
 """Tables comparing methods with each other and with the published reference curves.
 
 Input curves are tidy: ``method, seed, step, mean_return`` (one row per method x seed x
-evaluation). All statistics come from studystats; this module only arranges them in rows.
+evaluation). All statistics come from studystats, final scores from final_scores; this module only
+arranges them in rows. Writing them as Markdown is table_text.py's.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 import pandas as pd
 
-import pairing
-import studystats
-from study_grid import METHOD_ORDER  # display order: the registry, td3core.config.METHODS
-from study_paths import seed_spec
+from . import pairing, studystats
+from .final_scores import FINAL_EVALUATION, LAST_K, final_score
+from .study_grid import METHOD_ORDER  # display order: the registry, td3core.config.METHODS
+from .study_paths import seed_spec
+from .table_text import to_markdown  # noqa: F401 (docs/workflow.md's example calls it here)
 
 # Which published algorithm each of our methods is compared with.
 REFERENCE_ALGORITHM = {"td3": "td3", "ddpg": "ddpg", "ourddpg": "ddpg"}
@@ -25,9 +29,9 @@ def _methods(curves: pd.DataFrame) -> list:
     return [m for m in METHOD_ORDER if m in present] + [m for m in present if m not in METHOD_ORDER]
 
 
-def _final_scores(curves: pd.DataFrame, method, k: int) -> np.ndarray:
-    """Each seed's final score: mean of its last k evaluations (studystats.last_k_mean)."""
-    return studystats.last_k_mean(curves[curves["method"] == method], k=k)["per_seed"]
+def _last_k_scores(curves: pd.DataFrame, method, k: int) -> np.ndarray:
+    """Each seed's final score, ordered by seed: mean of its last k evaluations (final_scores.LAST_K)."""
+    return final_score(curves[curves["method"] == method], LAST_K, k=k).to_numpy(dtype=float)
 
 
 def returns_table(
@@ -43,20 +47,20 @@ def returns_table(
     for method in _methods(curves_by_method):
         c = curves_by_method[curves_by_method["method"] == method]
         mar = studystats.max_average_return(c)
-        last = studystats.last_k_mean(c, k=k)
-        q, lo, hi = studystats.iqm_ci(last["per_seed"], confidence=confidence, n_resamples=n_resamples, seed=seed)
+        last = _last_k_scores(curves_by_method, method, k)
+        iqm = studystats.iqm_ci(last, confidence=confidence, n_resamples=n_resamples, seed=seed)
         rows.append(
             {
                 "method": method,
                 "max_avg": mar["value"],
                 "max_avg_std": mar["std"],
                 "max_avg_step": mar["step"],
-                "last10_mean": last["value"],
-                "last10_std": last["std"],
-                "iqm_final": q,
-                "iqm_lo": lo,
-                "iqm_hi": hi,
-                "n_seeds": last["n_seeds"],
+                "last10_mean": float(last.mean()),
+                "last10_std": float(last.std(ddof=0)),  # population std, as the paper's
+                "iqm_final": iqm.point,
+                "iqm_lo": iqm.low,
+                "iqm_hi": iqm.high,
+                "n_seeds": int(len(last)),
             }
         )
     return pd.DataFrame(rows)
@@ -83,18 +87,18 @@ def pairwise_poi(
     Rows: method_a (the reference), method_b, poi = P(final_a > final_b), lo, hi, n_a, n_b.
     """
     others = _others(curves, reference_method)
-    a = _final_scores(curves, reference_method, k)
+    a = _last_k_scores(curves, reference_method, k)
     rows = []
     for method in others:
-        b = _final_scores(curves, method, k)
-        poi, lo, hi = studystats.poi_ci(a, b, confidence=confidence, n_resamples=n_resamples, seed=seed)
+        b = _last_k_scores(curves, method, k)
+        poi = studystats.poi_ci(a, b, confidence=confidence, n_resamples=n_resamples, seed=seed)
         rows.append(
             {
                 "method_a": reference_method,
                 "method_b": method,
-                "poi": poi,
-                "lo": lo,
-                "hi": hi,
+                "poi": poi.point,
+                "lo": poi.low,
+                "hi": poi.high,
                 "n_a": len(a),
                 "n_b": len(b),
             }
@@ -102,7 +106,8 @@ def pairwise_poi(
     return pd.DataFrame(rows, columns=["method_a", "method_b", "poi", "lo", "hi", "n_a", "n_b"])
 
 
-# The final scores a comparison can use, in the order tables list them.
+# The final scores a comparison can use, in the order tables list them (final_scores.FINAL_EVALUATION
+# and final_scores.LAST_K).
 SCORES = {
     "final": "final evaluation (the final actor on episodes every run shares)",
     "last10": "mean of the last 10 evaluations (the study's final score)",
@@ -112,13 +117,73 @@ SCORES = {
 def seed_scores(ev: pd.DataFrame, final: pd.DataFrame | None, method: str, k: int = 10) -> dict[str, pd.Series]:
     """A method's final scores per seed: {'last10': mean of each seed's last k evaluations, 'final': mean
     return of its final evaluation (seeds that have one)}, each a Series indexed by seed."""
-    last = studystats.last_k_mean(ev[ev["method"] == method][["seed", "step", "mean_return"]], k=k)
-    out = {"last10": pd.Series(last["per_seed"], index=last["seeds"].astype(int))}
+    last = final_score(ev[ev["method"] == method][["seed", "step", "mean_return"]], LAST_K, k=k)
+    out = {"last10": pd.Series(last.to_numpy(dtype=float), index=last.index.to_numpy().astype(int))}
     mine = final[final["method"] == method] if final is not None and len(final) else None
     out["final"] = (
-        mine.groupby("seed")["return"].mean().rename(index=int) if mine is not None and len(mine) else pd.Series()
+        final_score(mine, FINAL_EVALUATION).rename(index=int) if mine is not None and len(mine) else pd.Series()
     )
     return out
+
+
+@dataclass(frozen=True)
+class Family:
+    """One family of paired comparisons: a score (SCORES) read on one set of seeds. Holm's adjustment
+    runs within a family, over its comparisons."""
+
+    score: str
+    seed_set: str
+    """Which seeds, in words: 'final' (those with a shared final evaluation), 'final's seeds', 'other
+    seeds', 'all pairs'."""
+    seeds: list[int]
+
+
+def families(pairs: pairing.Pairs, with_final: list[int]) -> list[Family]:
+    """The families one comparison is read in: the final evaluation on the pairs that both have one (on
+    the same episodes); where those are not all the pairs, the last 10 evaluations on those same seeds
+    (the two scores read on one set of seeds) and on the other seeds (two halves side by side); the
+    last 10 evaluations on every pair."""
+    out = [Family("final", "final", with_final)] if with_final else []
+    if with_final and with_final != pairs.seeds:
+        rest = [s for s in pairs.seeds if s not in with_final]
+        out += [Family("last10", "final's seeds", with_final), Family("last10", "other seeds", rest)]
+    return out + [Family("last10", "all pairs", pairs.seeds)]
+
+
+def comparison_row(family: Family, ref: dict, mine: dict, pairs: pairing.Pairs, with_final: list[int], **ci) -> dict:
+    """One row of paired_comparisons: pairs.a against pairs.b in one family. ref, mine: seed_scores of
+    the two; with_final: the pairs that share a final evaluation."""
+    a = ref[family.score].reindex(family.seeds).to_numpy(float)
+    b = mine[family.score].reindex(family.seeds).to_numpy(float)
+    d = studystats.paired_difference(a, b, **ci)
+    unpaired = studystats.poi_ci(a, b, **ci)  # NaN on no seeds
+    left = pairs.left_out()
+    without_final = [s for s in pairs.seeds if s not in with_final] if family.score == "final" else []
+    if without_final:
+        left = "; ".join(x for x in (left, f"no shared final evaluation: seed {seed_spec(without_final)}") if x)
+    return {
+        "method_a": pairs.a,
+        "method_b": pairs.b,
+        "score": family.score,
+        "seed_set": family.seed_set,
+        "seeds": seed_spec(family.seeds),
+        "n": d.n,
+        "mean_a": d.mean_a,
+        "mean_b": d.mean_b,
+        "diff": d.diff.point,
+        "diff_lo": d.diff.low,
+        "diff_hi": d.diff.high,
+        "won": d.won,
+        "wilcoxon_p": d.wilcoxon_p,
+        "paired_poi": d.poi.point,
+        "paired_poi_lo": d.poi.low,
+        "paired_poi_hi": d.poi.high,
+        "unpaired_poi": unpaired.point,
+        "unpaired_poi_lo": unpaired.low,
+        "unpaired_poi_hi": unpaired.high,
+        "left_out": left,
+        "noted": pairs.notes(),
+    }
 
 
 def paired_comparisons(
@@ -130,17 +195,12 @@ def paired_comparisons(
     **ci,
 ) -> pd.DataFrame:
     """reference_method against each other method, paired by seed (studystats.paired_difference), beside
-    the unpaired PoI of the same seeds' scores (rliable's, studystats.poi_ci).
-
-    One family of rows per score: the final evaluation on the seeds whose pair both have one (on the
-    same episodes); where those are not all the pairs, the last 10 evaluations on those same seeds
-    (the two scores read on one set of seeds) and on the other seeds (two halves side by side); the
-    last 10 evaluations on every pair. Holm's
-    adjustment runs within a family (over its comparisons). Pairs are checked (pairing.pair): seeds
-    left out are named in `left_out`, pairs trained differently in `noted`. ``ci``: confidence,
-    n_resamples, seed of the bootstraps.
+    the unpaired PoI of the same seeds' scores (rliable's, studystats.poi_ci): one row per comparison
+    and family (families, comparison_row), Holm's adjustment within each family. Pairs are checked
+    (pairing.pair): seeds left out are named in `left_out`, pairs trained differently in `noted`.
+    ``ci``: confidence, n_resamples, seed of the bootstraps.
     """
-    others = _others(ev, reference_method)
+    others = _others(ev, reference_method)  # first: an unknown reference is named as such
     ref = seed_scores(ev, final, reference_method, k)
     ref_final = pairing.final_protocol(final, reference_method) if final is not None else {}
     rows = []
@@ -148,50 +208,9 @@ def paired_comparisons(
         pairs = pairing.pair(runs, reference_method, method)
         mine = seed_scores(ev, final, method, k)
         theirs_final = pairing.final_protocol(final, method) if final is not None else {}
+        # Final evaluations compare where both runs have one, on the same episodes.
         with_final = [s for s in pairs.seeds if s in ref_final and ref_final[s] == theirs_final.get(s)]
-        families = [("final", "final", with_final)] if with_final else []
-        if with_final and with_final != pairs.seeds:
-            others = [s for s in pairs.seeds if s not in with_final]
-            families += [("last10", "final's seeds", with_final), ("last10", "other seeds", others)]
-        families.append(("last10", "all pairs", pairs.seeds))
-        for score, seed_set, seeds in families:
-            a = ref[score].reindex(seeds).to_numpy(float)
-            b = mine[score].reindex(seeds).to_numpy(float)
-            d = studystats.paired_difference(a, b, **ci)
-            poi, lo, hi = studystats.poi_ci(a, b, **ci) if len(seeds) else (np.nan, np.nan, np.nan)
-            without_final = [s for s in pairs.seeds if s not in with_final] if score == "final" else []
-            left = (
-                "; ".join(
-                    x for x in (pairs.left_out(), f"no shared final evaluation: seed {seed_spec(without_final)}") if x
-                )
-                if without_final
-                else pairs.left_out()
-            )
-            rows.append(
-                {
-                    "method_a": reference_method,
-                    "method_b": method,
-                    "score": score,
-                    "seed_set": seed_set,
-                    "seeds": seed_spec(seeds),
-                    "n": d["n"],
-                    "mean_a": d["mean_a"],
-                    "mean_b": d["mean_b"],
-                    "diff": d["diff"],
-                    "diff_lo": d["lo"],
-                    "diff_hi": d["hi"],
-                    "won": d["won"],
-                    "wilcoxon_p": d["wilcoxon_p"],
-                    "paired_poi": d["poi"],
-                    "paired_poi_lo": d["poi_lo"],
-                    "paired_poi_hi": d["poi_hi"],
-                    "unpaired_poi": poi,
-                    "unpaired_poi_lo": lo,
-                    "unpaired_poi_hi": hi,
-                    "left_out": left,
-                    "noted": pairs.notes(),
-                }
-            )
+        rows += [comparison_row(f, ref, mine, pairs, with_final, **ci) for f in families(pairs, with_final)]
     out = pd.DataFrame(rows)
     if len(out):
         family = out["score"] + "/" + out["seed_set"]
@@ -203,8 +222,8 @@ def paired_comparisons(
 
 def running_final_scores(curves: pd.DataFrame, method, k: int = 10) -> pd.DataFrame:
     """Each seed's final score as training goes: at every evaluation step, the mean of its last k
-    evaluations up to that step (fewer at the start, where it has fewer). Seeds x steps, NaN where
-    a seed has not reached the step."""
+    evaluations up to that step (final_scores.LAST_K had training stopped there; fewer at the start,
+    where it has fewer). Seeds x steps, NaN where a seed has not reached the step."""
     c = curves[curves["method"] == method]
     wide = c.pivot_table(index="seed", columns="step", values="mean_return", aggfunc="mean").sort_index(axis=1)
     # A rolling mean along each seed's own evaluations (NaN after its last one stays NaN).
@@ -236,14 +255,14 @@ def poi_over_steps(
             sa, sb = a[step].dropna(), b[step].dropna()
             if len(sa) < len(a) or len(sb) < len(b):
                 continue  # a seed has not reached this step: compare where all have
-            poi, lo, hi = studystats.poi_ci(sa.to_numpy(float), sb.to_numpy(float), **ci)
+            poi = studystats.poi_ci(sa.to_numpy(float), sb.to_numpy(float), **ci)
             d = studystats.paired_difference(
                 sa.reindex(paired).to_numpy(float), sb.reindex(paired).to_numpy(float), **ci
             )
             window = int(min(k, (a.columns <= step).sum()))  # the reference's evaluations so far
             rows.append(
-                [reference_method, method, int(step), window, d["n"], d["diff"], d["lo"], d["hi"], d["won"]]
-                + [d["wilcoxon_p"], d["poi"], d["poi_lo"], d["poi_hi"], poi, lo, hi, len(sa), len(sb)]
+                [reference_method, method, int(step), window, d.n, *d.diff, d.won, d.wilcoxon_p, *d.poi]
+                + [*poi, len(sa), len(sb)]
             )
     columns = ["method_a", "method_b", "step", "window", "n", "diff", "diff_lo", "diff_hi", "won", "wilcoxon_p"]
     columns += ["paired_poi", "paired_poi_lo", "paired_poi_hi", "poi", "lo", "hi", "n_a", "n_b"]
@@ -350,30 +369,3 @@ def reference_comparison(
         "diff",
     ]
     return pd.DataFrame(rows, columns=cols)
-
-
-def _cell(value, float_format: str, na: str) -> str:
-    if value is None or (isinstance(value, float) and np.isnan(value)):
-        return na
-    if isinstance(value, (float, np.floating)):
-        return float_format.format(value)
-    # Pipes would split the cell; newlines would end the row.
-    return str(value).replace("|", "\\|").replace("\n", " ")
-
-
-def to_markdown(df: pd.DataFrame, path=None, float_format: str = "{:.2f}", na: str = "") -> str:
-    """GitHub-style markdown table, hand-written so the `tabulate` package is not needed.
-
-    Numeric columns are right-aligned. Returns the text; also writes it to ``path`` if given.
-    """
-    header = "| " + " | ".join(str(c) for c in df.columns) + " |"
-    align = "|" + "|".join("---:" if pd.api.types.is_numeric_dtype(df[c]) else "---" for c in df.columns) + "|"
-    body = [
-        "| " + " | ".join(_cell(v, float_format, na) for v in row) + " |"
-        for row in df.itertuples(index=False, name=None)
-    ]
-    text = "\n".join([header, align, *body]) + "\n"
-    if path is not None:
-        with open(path, "w", encoding="utf-8") as fh:
-            fh.write(text)
-    return text

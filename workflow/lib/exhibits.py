@@ -5,8 +5,8 @@ the tests their expected files.
 Adding an exhibit is one entry here and one script, workflow/scripts/<name>.py, that reads
 `snakemake.input.<kind>` (the tidy tables of `reads`) and writes `snakemake.output.<key>` (see
 `Exhibit.outputs`), plus one caption per report file in workflow/report/<stem>.rst. The shared modules a
-script imports (workflow/lib/) are found by reading it (`shared_code`), so that changing one reruns
-exactly the exhibits that use it.
+script imports (td3workflow, workflow/lib/) are found by reading it (`shared_code`), so that changing one
+reruns exactly the exhibits that use it.
 
 One naming rule (naming_problems checks it): an exhibit's name is its rule's, its script's and its
 files' stem: results/figures/<name>.png (and .pdf), results/tables/<name>.csv (and .md), and
@@ -24,7 +24,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 SCRIPTS = Path(__file__).resolve().parents[1] / "scripts"  # one per exhibit (and the aggregation)
-LIB = Path(__file__).resolve().parent  # the modules scripts share
+LIB = Path(__file__).resolve().parent  # the modules scripts share: this package, td3workflow
+PACKAGE = "td3workflow"  # this folder, installed (pyproject.toml)
 KINDS = ("evaluations", "values", "runs")  # an experiment's tidy tables (aggregate_runs.py), and "final"
 
 
@@ -85,18 +86,31 @@ class Exhibit:
         return SCRIPTS / f"{self.script or self.name}.py"
 
 
+def _imported_modules(node: ast.AST) -> list[str]:
+    """The td3workflow modules one import statement names: `from td3workflow import a, b`,
+    `from td3workflow.a import x`, `import td3workflow.a`, and within the package `from . import a`
+    and `from .a import x`."""
+    if isinstance(node, ast.Import):
+        return [a.name.split(".")[1] for a in node.names if a.name.startswith(f"{PACKAGE}.")]
+    if not isinstance(node, ast.ImportFrom) or node.level > 1:
+        return []
+    module = node.module or ""
+    if node.level == 1:  # relative: the package's own modules import each other so
+        return [module.split(".")[0]] if module else [a.name for a in node.names]
+    if module == PACKAGE:
+        return [a.name for a in node.names]
+    return [module.split(".")[1]] if module.startswith(f"{PACKAGE}.") else []
+
+
 def shared_code(script: Path) -> list[str]:
-    """The workflow/lib modules that a script imports, directly or through each other (sorted paths)."""
+    """The td3workflow modules that a script imports, directly or through each other (sorted paths)."""
     seen: set[Path] = set()
     todo = [script]
     while todo:
         tree = ast.parse(todo.pop().read_text())
         for node in ast.walk(tree):
-            names = [a.name for a in node.names] if isinstance(node, ast.Import) else []
-            if isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
-                names = [node.module]
-            for name in names:
-                path = LIB / f"{name.split('.')[0]}.py"
+            for name in _imported_modules(node):
+                path = LIB / f"{name}.py"
                 if path.exists() and path != script and path not in seen:
                     seen.add(path)
                     todo.append(path)

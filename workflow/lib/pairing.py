@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 
 import pandas as pd
 
-from study_paths import seed_spec
+from .study_paths import seed_spec
 
 # Columns of the runs table (aggregate_runs.py) two runs must agree on to pair, and their names.
 PROTOCOL = {

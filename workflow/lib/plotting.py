@@ -14,8 +14,7 @@ matplotlib.use("Agg")  # files only; no display on compute nodes
 import matplotlib.pyplot as plt  # noqa: E402
 import pandas as pd  # noqa: E402
 
-import study_paths  # noqa: E402
-import studystats  # noqa: E402
+from . import study_paths, studystats  # noqa: E402
 
 METHOD_COLORS = {
     "td3": "#d62728",  # red, as in the study's figures

@@ -1,20 +1,18 @@
 """Where a run's files live and how parameters read in folder names: the study's path conventions.
 
-A run's folder is named by its resolved parameters (study_grid.Run.dir); the study's task keeps
-the paths it had before tasks were a dimension (results/runs/td3/...), any other task's live one
-folder down (results/runs/Hopper-v5/td3/...). Also puts this checkout's td3core on sys.path, for
-every workflow module and script (they import td3core.config, which imports no torch).
+A run's folder is named by its resolved parameters (study_grid.Run.dir); the study's task's runs
+live in results/runs/ itself (results/runs/td3/...), any other task's one folder down
+(results/runs/Hopper-v5/td3/...). The workflow's modules read the study's settings from
+td3core.config, which imports no torch.
 """
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 
-REPO = Path(__file__).resolve().parents[2]
-if str(REPO) not in sys.path:  # td3core from this checkout, also when it is not installed
-    sys.path.insert(0, str(REPO))
-import td3core.config  # noqa: E402
+import td3core.config
+
+REPO = Path(__file__).resolve().parents[2]  # the checkout: workflow/lib/ is two folders down
 
 seed_spec = td3core.config.seed_spec  # [0, 1, 2, 5] -> '0-2,5', for the tables that name seeds
 # The study's task: its runs, tables and figures sit in results/{runs,tables,figures}/ themselves.

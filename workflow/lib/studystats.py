@@ -4,6 +4,12 @@ Curves are tidy DataFrames with columns ``seed, step, mean_return`` (one row per
 evaluation). Every bootstrap goes through ``scipy.stats.bootstrap`` with a fixed seed so that
 figures and tables are reproducible bit for bit.
 
+One result type, as in rliable: every interval estimate returns an ``Interval`` (point, low, high
+and what it is); a paired comparison returns a ``PairedDifference``, which holds two of them. A band
+over evaluation steps (``mean_ci_band``) stays a frame, one row per step (``BAND_COLUMNS``), as its
+plotters draw it. What a run's final score is lives in final_scores.py; names of experiments and
+methods come from the caller.
+
 Conventions used throughout:
 - "std across seeds" is the population std (ddof=0), as in the TD3 paper's tables and in the
   published reference READMEs, so our numbers are comparable with theirs.
@@ -16,32 +22,79 @@ Conventions used throughout:
 from __future__ import annotations
 
 import warnings
+from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
 from scipy import stats
 
 CURVE_COLUMNS = ("seed", "step", "mean_return")
+# How every interval here is computed, for its `what`.
+BOOTSTRAP = "bootstrap over seeds (BCa; percentile where BCa is undefined)"
+
+
+# ----------------------------------------------------------------------------- result types
+
+
+@dataclass(frozen=True)
+class Interval:
+    """An estimate with its confidence interval: the one result type of every interval estimate here.
+
+    low and high are NaN where there is nothing to resample (fewer than two values). Unpacks as
+    (point, low, high), as the tuples it replaces did (docs/workflow.md's example does so)."""
+
+    point: float
+    low: float
+    high: float
+    what: str
+    """What the point and the interval are, e.g. 'IQM over seeds, 95% CI: bootstrap over seeds (...)'."""
+
+    def __iter__(self):
+        return iter((self.point, self.low, self.high))
+
+
+@dataclass(frozen=True)
+class PairedDifference:
+    """A − B paired by seed (paired_difference): the mean difference and the paired PoI, each an
+    Interval, with the counts and the test beside them."""
+
+    n: int
+    """Pairs (seeds)."""
+    mean_a: float
+    mean_b: float
+    diff: Interval
+    """Mean of a − b over the pairs."""
+    won: int
+    """Seeds with a > b."""
+    tied: int
+    wilcoxon_p: float
+    """Two-sided signed-rank test of the differences (exact for small n without ties); NaN below two pairs."""
+    poi: Interval
+    """The paired probability of improvement: the share of seeds A wins, ties half."""
+
+
+def _what(statistic: str, confidence: float, how: str = BOOTSTRAP) -> str:
+    return f"{statistic}, {confidence:.0%} CI: {how}"
 
 
 # ----------------------------------------------------------------------------- helpers
 
 
-def _check_curves(curves: pd.DataFrame) -> pd.DataFrame:
-    """Validate a tidy curve frame; duplicates would silently bias every per-step mean."""
+def check_curves(curves: pd.DataFrame, keys=("seed",)) -> pd.DataFrame:
+    """Validate a tidy curve frame (one row per keys x step); duplicates would silently bias every mean."""
     missing = [c for c in CURVE_COLUMNS if c not in curves.columns]
     if missing:
         raise ValueError(f"curves lack column(s) {missing}; need {list(CURVE_COLUMNS)}")
     if curves.empty:
         raise ValueError("curves are empty")
-    if curves.duplicated(["seed", "step"]).any():
-        raise ValueError("curves have duplicate (seed, step) rows")
+    if curves.duplicated([*keys, "step"]).any():
+        raise ValueError(f"curves have duplicate ({', '.join([*keys, 'step'])}) rows")
     return curves
 
 
 def _wide(curves: pd.DataFrame) -> pd.DataFrame:
     """steps x seeds matrix of returns (NaN where a seed has no finite evaluation)."""
-    _check_curves(curves)
+    check_curves(curves)
     finite = curves[np.isfinite(curves["mean_return"].astype(float))]
     return finite.pivot(index="step", columns="seed", values="mean_return").sort_index()
 
@@ -104,32 +157,6 @@ def max_average_return(curves: pd.DataFrame) -> dict:
     }
 
 
-def last_k_mean(curves: pd.DataFrame, k: int = 10) -> dict:
-    """Final performance: per seed, the mean of its last ``k`` evaluations; then across seeds.
-
-    Averaging the last k evaluations smooths evaluation noise of a single step. Each seed uses
-    its own last k evaluations (by step), so seeds of unequal length are compared at their own
-    ends. Returns {"value" (mean), "std" (population, ddof=0), "per_seed" (ndarray, ordered by
-    seed), "seeds", "n_seeds", "k"}.
-    """
-    if k < 1:
-        raise ValueError(f"k must be >= 1, got {k}")
-    _check_curves(curves)
-    finite = curves[np.isfinite(curves["mean_return"].astype(float))]
-    per_seed = (
-        finite.sort_values("step").groupby("seed")["mean_return"].apply(lambda s: s.iloc[-k:].mean()).sort_index()
-    )
-    values = per_seed.to_numpy(dtype=float)
-    return {
-        "value": float(values.mean()),
-        "std": float(values.std(ddof=0)),
-        "per_seed": values,
-        "seeds": per_seed.index.to_numpy(),
-        "n_seeds": int(len(values)),
-        "k": int(k),
-    }
-
-
 # ----------------------------------------------------------------------------- IQM
 
 
@@ -148,34 +175,35 @@ def iqm(x) -> float:
     return float(_iqm_stat(x))
 
 
-def iqm_ci(x, confidence: float = 0.95, n_resamples: int = 10000, seed: int = 0):
+def iqm_ci(x, confidence: float = 0.95, n_resamples: int = 10000, seed: int = 0) -> Interval:
     """IQM with a bootstrap CI over seeds (scipy.stats.bootstrap, BCa with percentile fallback).
 
-    Returns (iqm, lo, hi). With fewer than two values there is nothing to resample, so the
-    bounds are NaN (and the IQM itself NaN for an empty input).
+    With fewer than two values there is nothing to resample, so the bounds are NaN (and the IQM
+    itself NaN for an empty input).
     """
     x = _as_1d(x)
-    point = iqm(x)
+    point, what = iqm(x), _what("IQM over seeds", confidence)
     if x.size < 2:
-        return point, float("nan"), float("nan")
+        return Interval(point, float("nan"), float("nan"), what)
     lo, hi = _bootstrap((x,), _iqm_stat, confidence=confidence, n_resamples=n_resamples, seed=seed)
-    return point, float(lo), float(hi)
+    return Interval(point, float(lo), float(hi), what)
 
 
-def mean_ci(x, confidence: float = 0.95, n_resamples: int = 10000, seed: int = 0):
+def mean_ci(x, confidence: float = 0.95, n_resamples: int = 10000, seed: int = 0) -> Interval:
     """Mean over seeds with a bootstrap CI (BCa with percentile fallback); NaN bounds below two values.
 
-    Returns (mean, lo, hi); non-finite values are dropped first.
+    Non-finite values are dropped first.
     """
     x = _as_1d(x)
     x = x[np.isfinite(x)]
+    what = _what("mean over seeds", confidence)
     if x.size == 0:
-        return float("nan"), float("nan"), float("nan")
+        return Interval(float("nan"), float("nan"), float("nan"), what)
     point = float(x.mean())
     if x.size < 2:
-        return point, float("nan"), float("nan")
+        return Interval(point, float("nan"), float("nan"), what)
     lo, hi = _bootstrap((x,), _mean_stat, confidence=confidence, n_resamples=n_resamples, seed=seed)
-    return point, float(lo), float(hi)
+    return Interval(point, float(lo), float(hi), what)
 
 
 # ----------------------------------------------------------------------------- PoI
@@ -201,20 +229,24 @@ def probability_of_improvement(a, b) -> float:
     return float(_poi_stat(a, b))
 
 
-def poi_ci(a, b, confidence: float = 0.95, n_resamples: int = 5000, seed: int = 0):
+def poi_ci(a, b, confidence: float = 0.95, n_resamples: int = 5000, seed: int = 0) -> Interval:
     """PoI with a bootstrap CI, resampling the two groups independently (paired=False).
 
     BCa is tried first; on degenerate data (e.g. fully separated samples, where every
     resample gives PoI = 1 and BCa's acceleration is undefined) the percentile method is used,
-    giving the zero-width interval. With fewer than two runs in either group the bounds are NaN.
-    Returns (poi, lo, hi).
+    giving the zero-width interval. With fewer than two runs in either group the bounds are NaN,
+    and with none (a comparison on seeds none of which pair) the PoI too.
     """
     a, b = _as_1d(a), _as_1d(b)
+    nan = float("nan")
+    what = _what("P(A > B) of random runs (rliable's PoI)", confidence, f"{BOOTSTRAP}, each group resampled alone")
+    if a.size == 0 or b.size == 0:
+        return Interval(nan, nan, nan, what)
     point = probability_of_improvement(a, b)
     if a.size < 2 or b.size < 2:
-        return point, float("nan"), float("nan")
+        return Interval(point, nan, nan, what)
     lo, hi = _bootstrap((a, b), _poi_stat, confidence=confidence, n_resamples=n_resamples, seed=seed, paired=False)
-    return point, float(lo), float(hi)
+    return Interval(point, float(lo), float(hi), what)
 
 
 # ----------------------------------------------------------------------------- paired by seed
@@ -226,40 +258,41 @@ def _paired_poi_stat(d, axis=-1):
     return (d > 0).mean(axis=axis) + 0.5 * (d == 0).mean(axis=axis)
 
 
-def paired_difference(a, b, confidence: float = 0.95, n_resamples: int = 10000, seed: int = 0) -> dict:
+def paired_difference(a, b, confidence: float = 0.95, n_resamples: int = 10000, seed: int = 0) -> PairedDifference:
     """A - B paired by seed (a[i] and b[i] are one seed's two runs): what the study's design allows.
 
     Seed s of every method shares its initial actor, environment seeds and evaluation targets, so the
     seed's own luck (most of the spread between seeds on Reacher: which targets it draws) cancels in
-    its difference. Returns {"n", "mean_a", "mean_b", "diff" (mean of a - b), "lo", "hi" (its bootstrap
-    CI, seeds resampled with their pairs kept together: BCa, percentile where BCa is undefined), "won"
-    (seeds with a > b), "tied", "wilcoxon_p" (two-sided signed-rank test of the differences: exact
-    for small n without ties), "poi", "poi_lo", "poi_hi" (the paired probability of improvement: the
-    share of seeds A wins, ties half, with its bootstrap CI)}. Bounds and p are NaN below two pairs.
+    its difference. Both intervals resample seeds with their pairs kept together (BCa, percentile
+    where BCa is undefined); bounds and p are NaN below two pairs.
     """
     a, b = _as_1d(a), _as_1d(b)
     if a.shape != b.shape:
         raise ValueError(f"paired samples differ in length: {a.size} and {b.size}")
     d = a - b
     n = int(d.size)
-    out = {
-        "n": n,
-        "mean_a": float(a.mean()) if n else float("nan"),
-        "mean_b": float(b.mean()) if n else float("nan"),
-        "diff": float(d.mean()) if n else float("nan"),
-        "won": int((d > 0).sum()),
-        "tied": int((d == 0).sum()),
-        "poi": float(_paired_poi_stat(d)) if n else float("nan"),
-    }
     nan = float("nan")
-    if n < 2:
-        return out | {"lo": nan, "hi": nan, "wilcoxon_p": nan, "poi_lo": nan, "poi_hi": nan}
-    kw = dict(confidence=confidence, n_resamples=n_resamples, seed=seed)
-    lo, hi = _bootstrap((d,), _mean_stat, **kw)
-    p_lo, p_hi = _bootstrap((d,), _paired_poi_stat, **kw)
-    # All differences zero: no evidence either way (scipy refuses an all-zero sample).
-    p = 1.0 if not np.any(d) else float(stats.wilcoxon(d, alternative="two-sided").pvalue)
-    return out | {"lo": float(lo), "hi": float(hi), "wilcoxon_p": p, "poi_lo": float(p_lo), "poi_hi": float(p_hi)}
+    how = f"{BOOTSTRAP}, pairs kept together"
+    diff_what = _what("mean of A − B paired by seed", confidence, how)
+    poi_what = _what("share of seeds A wins, ties half (paired PoI)", confidence, how)
+    diff, poi = float(d.mean()) if n else nan, float(_paired_poi_stat(d)) if n else nan
+    lo = hi = p_lo = p_hi = p = nan
+    if n >= 2:
+        kw = dict(confidence=confidence, n_resamples=n_resamples, seed=seed)
+        lo, hi = _bootstrap((d,), _mean_stat, **kw)
+        p_lo, p_hi = _bootstrap((d,), _paired_poi_stat, **kw)
+        # All differences zero: no evidence either way (scipy refuses an all-zero sample).
+        p = 1.0 if not np.any(d) else float(stats.wilcoxon(d, alternative="two-sided").pvalue)
+    return PairedDifference(
+        n=n,
+        mean_a=float(a.mean()) if n else nan,
+        mean_b=float(b.mean()) if n else nan,
+        diff=Interval(diff, float(lo), float(hi), diff_what),
+        won=int((d > 0).sum()),
+        tied=int((d == 0).sum()),
+        wilcoxon_p=p,
+        poi=Interval(poi, float(p_lo), float(p_hi), poi_what),
+    )
 
 
 def holm(pvalues) -> np.ndarray:
@@ -284,15 +317,21 @@ def _mean_stat(x, axis=-1):
     return np.mean(x, axis=axis)
 
 
+# A band: per evaluation step, the Interval of the mean over the seeds that reached it, as a frame's
+# columns (point: mean, low: lo, high: hi) with how many seeds it averages, one row per step.
+BAND_COLUMNS = ("step", "mean", "lo", "hi", "n_seeds")
+
+
 def mean_ci_band(
     curves: pd.DataFrame, confidence: float = 0.95, n_resamples: int = 2000, seed: int = 0
 ) -> pd.DataFrame:
-    """Bootstrap CI of the mean over seeds at each evaluation step, for shaded curve plots.
+    """Bootstrap CI of the mean over seeds at each evaluation step, for shaded curve plots: a band
+    (BAND_COLUMNS).
 
     Steps are grouped by how many seeds reached them and each group is bootstrapped in one
     vectorized scipy.stats.bootstrap call (fast: 100 steps x 10 seeds in a fraction of a
     second). Each step uses the seeds that reached it (n_seeds says how many). With one seed
-    there is no spread to estimate: lo = hi = mean. Columns: step, mean, lo, hi, n_seeds.
+    there is no spread to estimate: lo = hi = mean.
     """
     wide = _wide(curves)
     values = wide.to_numpy(dtype=float)  # steps x seeds

@@ -13,14 +13,13 @@ import numpy as np
 import pandas as pd
 
 # isort: off
-import plotting  # sets the Agg backend before pyplot is imported
+from . import plotting  # sets the Agg backend before pyplot is imported
 import matplotlib.pyplot as plt
 from matplotlib.lines import Line2D
 from matplotlib.ticker import FuncFormatter, SymmetricalLogLocator
 # isort: on
 
-import joblog
-import valuestats
+from . import joblog, valuestats
 
 # Target update rates, slow to fast (light to dark would hide tau = 1; use distinct hues).
 TAU_COLORS = {1.0: "#d62728", 0.1: "#ff7f0e", 0.01: "#2ca02c", 0.005: "#1f77b4", 0.001: "#9467bd"}
@@ -64,7 +63,7 @@ def bias_band(ax, values: pd.DataFrame, label: str, color, estimate=valuestats.E
     c = valuestats.bias_curves(values, estimate)
     if c.empty:
         return None
-    import studystats
+    from . import studystats
 
     b = studystats.mean_ci_band(c)
     draw_band(ax, b, label, color, **kw)

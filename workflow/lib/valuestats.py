@@ -12,7 +12,9 @@ A run that diverged stopped early: its last measurement is the one before the di
 (td3core measures only while |Q| is within --divergence-bound). Non-finite values are treated as
 missing everywhere (they cannot be averaged); the run still counts in n_seeds and n_diverged.
 
-Plain pandas, no matplotlib, so that the tables and the tests can use it.
+Plain pandas, no matplotlib, so that the tables and the tests can use it. It computes; the
+experiments and methods it reads are the caller's to name, and writing its tables as Markdown is
+table_text.py's.
 """
 
 from __future__ import annotations
@@ -20,7 +22,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-import studystats
+from . import final_scores, pairing, studystats
 
 # The estimate compared with the true value. Paired kinds are measured on exactly the state-action
 # pairs the true value was rolled out from, so estimate - true value compares identical pairs.
@@ -34,8 +36,6 @@ SMOOTHED, CTRL, SMOOTHED_CTRL = "true_value_smoothed", "true_value_ctrl", "true_
 CDQ_COLUMN, SMOOTHING_COLUMN = "config.clipped_double_q", "config.target_policy_smoothing"
 # Group keys of a run cell (experiment x method x tau x d).
 CELL = ["experiment", "method", "tau", "d"]
-# Final return of a run: mean of its evaluations in the last FINAL_FRACTION of its own steps.
-FINAL_FRACTION = 0.1
 
 
 def finite(df: pd.DataFrame, column: str = "value") -> pd.DataFrame:
@@ -163,46 +163,43 @@ def bias_by_step(values: pd.DataFrame) -> pd.DataFrame:
     return w.loc[np.isfinite(w["bias"]), CELL + ["step", "seed", "bias", "estimate"]].reset_index(drop=True)
 
 
-def overestimation_by_step(values: pd.DataFrame) -> pd.DataFrame:
-    """Per method of the overestimation experiment and measured step: mean bias over seeds with its 95%
-    bootstrap CI, and how many seeds sit above the true value. Columns: method, step, bias, lo, hi,
-    n_measured, n_overestimating."""
-    b = bias_by_step(values[values["experiment"] == "overestimation"]) if len(values) else bias_by_step(values)
+def mean_bias_by_step(values: pd.DataFrame, experiment: str) -> pd.DataFrame:
+    """Per method of `experiment` and measured step: mean bias over seeds with its 95% bootstrap CI
+    (studystats.mean_ci), and how many seeds sit above the true value. Columns: method, step, bias, lo,
+    hi, n_measured, n_overestimating."""
+    b = bias_by_step(values[values["experiment"] == experiment]) if len(values) else bias_by_step(values)
     rows = []
     for (method, step), g in b.groupby(["method", "step"], sort=False):
-        mean, lo, hi = studystats.mean_ci(g["bias"])
-        rows.append([method, int(step), mean, lo, hi, len(g), int((g["bias"] > 0).sum())])
+        bias = studystats.mean_ci(g["bias"])
+        rows.append([method, int(step), bias.point, bias.low, bias.high, len(g), int((g["bias"] > 0).sum())])
     return pd.DataFrame(rows, columns=["method", "step", "bias", "lo", "hi", "n_measured", "n_overestimating"])
 
 
-def paired_bias_by_step(values: pd.DataFrame, runs: pd.DataFrame, a: str = "td3", b: str = "ourddpg") -> pd.DataFrame:
-    """a's bias minus b's at every step both measured, paired by seed (pairing.pair on the overestimation
-    runs): studystats.paired_difference of the per-seed bias, the seeds where a's |bias| is the smaller,
-    and Holm over the steps. Columns: step, n, diff, lo, hi, won (seeds where a's bias is lower),
-    smaller_abs (seeds where |a's bias| < |b's|), wilcoxon_p, holm_p, left_out."""
-    import pairing  # the runs table says which seeds pair
-
-    over = runs[runs["experiment"] == "overestimation"] if "experiment" in runs else runs
-    if not {a, b} <= set(over.get("method", ())):
+def paired_bias_by_step(values: pd.DataFrame, runs: pd.DataFrame, experiment: str, a: str, b: str) -> pd.DataFrame:
+    """a's bias minus b's at every step both measured in `experiment`, paired by seed (pairing.pair on
+    its runs): studystats.paired_difference of the per-seed bias, the seeds where a's |bias| is the
+    smaller, and Holm over the steps. Columns: step, n, diff, lo, hi, won (seeds where a's bias is
+    lower), smaller_abs (seeds where |a's bias| < |b's|), wilcoxon_p, holm_p, left_out."""
+    mine = runs[runs["experiment"] == experiment] if "experiment" in runs else runs
+    if not {a, b} <= set(mine.get("method", ())):
         return pd.DataFrame(columns=["step", "n", "diff", "lo", "hi", "won", "smaller_abs", "wilcoxon_p", "holm_p"])
-    pairs = pairing.pair(over, a, b)
-    bias = bias_by_step(values[values["experiment"] == "overestimation"])
+    pairs = pairing.pair(mine, a, b)
+    bias = bias_by_step(values[values["experiment"] == experiment])
     wide_bias = bias.pivot_table(index=["step", "seed"], columns="method", values="bias").reset_index()
     rows = []
     for step, g in wide_bias.groupby("step"):
         g = g[g["seed"].isin(pairs.seeds)].dropna(subset=[a, b])
-        d = studystats.paired_difference(g[b].to_numpy(), g[a].to_numpy())  # won: a's bias the lower
-        d_ab = studystats.paired_difference(g[a].to_numpy(), g[b].to_numpy())
+        d = studystats.paired_difference(g[a].to_numpy(), g[b].to_numpy())
         rows.append(
             {
                 "step": int(step),
-                "n": d_ab["n"],
-                "diff": d_ab["diff"],
-                "lo": d_ab["lo"],
-                "hi": d_ab["hi"],
-                "won": d["won"],
+                "n": d.n,
+                "diff": d.diff.point,
+                "lo": d.diff.low,
+                "hi": d.diff.high,
+                "won": int((g[b].to_numpy(float) - g[a].to_numpy(float) > 0).sum()),  # a's bias the lower
                 "smaller_abs": int((g[a].abs() < g[b].abs()).sum()),
-                "wilcoxon_p": d_ab["wilcoxon_p"],
+                "wilcoxon_p": d.wilcoxon_p,
                 "left_out": pairs.left_out(),
             }
         )
@@ -273,84 +270,33 @@ def smoothing_decomposition(values: pd.DataFrame, runs: pd.DataFrame) -> pd.Data
             m[k].mean() for k in (ESTIMATE, TRUE, SMOOTHED)
         )
         for name, f in DECOMPOSITION.items():
-            row[name], row[f"{name}_lo"], row[f"{name}_hi"] = studystats.mean_ci(f(m) if len(m) else [])
+            ci = studystats.mean_ci(f(m) if len(m) else [])
+            row[name], row[f"{name}_lo"], row[f"{name}_hi"] = ci.point, ci.low, ci.high
         row["n_seeds"], row["n_measured"] = int(cell["seed"].nunique()), int(len(m))
         row["n_diverged"] = int(cell["diverged"].sum())
         rows.append(row)
     return pd.DataFrame(rows)
 
 
-def ci_text(row, name: str) -> str:
-    """'+1.02 [+0.57, +1.82]': a row's `name` with its _lo/_hi CI ('' if not finite, no CI if one seed)."""
-    v, lo, hi = row[name], row[f"{name}_lo"], row[f"{name}_hi"]
-    if not np.isfinite(v):
-        return ""
-    return f"{v:+.2f} [{lo:+.2f}, {hi:+.2f}]" if np.isfinite(lo) else f"{v:+.2f}"
-
-
-def write_decomposition(t: pd.DataFrame, lead: dict, csv: str, md: str, title: str, section: str, readings) -> None:
-    """A smoothing_decomposition table as CSV, and as Markdown: the `lead` columns (label: values), the
-    decomposition's CIs and seeds, then `section` with one bullet per reading."""
-    import comparison_tables
-
-    t.to_csv(csv, index=False)
-    rows = list(t.iterrows())
-    show = pd.DataFrame(
-        {
-            **lead,
-            "bias [95% CI]": [ci_text(r, "bias") for _, r in rows],
-            "smoothing gap [95% CI]": [ci_text(r, "smoothing_gap") for _, r in rows],
-            "of it control cost": [ci_text(r, "smoothing_gap_ctrl") for _, r in rows],
-            "residual = estimate − smoothed value": [ci_text(r, "residual") for _, r in rows],
-            "min(Q1,Q2) − Q1": [ci_text(r, "cdq_min") for _, r in rows],
-            "seeds": [f"{a}/{b}" for a, b in zip(t["n_measured"], t["n_seeds"])],
-        }
+def final_returns(evaluations: pd.DataFrame, fraction: float = final_scores.FRACTION) -> pd.DataFrame:
+    """Per run (CELL + seed): its final score of the last fraction of its steps (final_scores.LAST_FRACTION:
+    a diverged run, stopped early, is judged where it stopped), and which evaluations it averaged.
+    Columns: CELL, seed, final_return, n_evaluations, first_step, last_step."""
+    run = CELL + ["seed"]
+    window = final_scores.last_fraction_window(evaluations, fraction, by=run)
+    out = window.groupby(run, dropna=False).agg(
+        n_evaluations=("step", "size"), first_step=("step", "min"), last_step=("step", "max")
     )
-    lines = [
-        f"# {title}",
-        "",
-        "bias = estimate − true value on identical replay pairs (estimate: min(Q1, Q2), Q for one critic);"
-        " smoothing gap = value of the policy acting with target smoothing's clipped noise − true value"
-        " (the fixed point of the smoothed target lies there); residual = estimate − that smoothed value."
-        " Means over seeds, 95% bootstrap CI; seeds = measured/trained.",
-        "",
-        comparison_tables.to_markdown(show, float_format="{:.2f}").rstrip("\n"),
-        "",
-        f"## {section}",
-        "",
-    ]
-    lines += [f"- {r}" for r in readings]
-    with open(md, "w", encoding="utf-8") as fh:
-        fh.write("\n".join(lines) + "\n")
-
-
-def final_returns(evaluations: pd.DataFrame, fraction: float = FINAL_FRACTION) -> pd.DataFrame:
-    """Per run (CELL + seed): mean return of its evaluations at step >= (1 - fraction) x its last step.
-
-    Each run is judged at its own end, so a diverged run (stopped early) is judged where it
-    stopped; at least the last evaluation is always used.
-    """
-    ev = finite(evaluations, "mean_return")
-    last = ev.groupby(CELL + ["seed"], dropna=False)["step"].transform("max")
-    ev = ev[ev["step"] >= (1 - fraction) * last]
-    out = (
-        ev.groupby(CELL + ["seed"], dropna=False)
-        .agg(
-            final_return=("mean_return", "mean"),
-            n_evaluations=("step", "size"),
-            first_step=("step", "min"),
-            last_step=("step", "max"),
-        )
-        .reset_index()
-    )
-    return out
+    score = final_scores.final_score(evaluations, final_scores.LAST_FRACTION, fraction=fraction, by=run)
+    out.insert(0, "final_return", score)
+    return out.reset_index()
 
 
 def grid(evaluations: pd.DataFrame, values: pd.DataFrame, runs: pd.DataFrame) -> pd.DataFrame:
     """The d x tau grid: per cell, final return and final estimation error over seeds.
 
     final_return: mean over seeds of each seed's final return (final_returns: evaluations in the
-    last 10% of its steps). final_error: mean over seeds of estimate_min_paired - true_value at
+    last final_scores.FRACTION, 10%, of its steps). final_error: mean over seeds of estimate_min_paired - true_value at
     the seed's last measurement. *_std: population std over seeds.
     """
     fr = final_returns(evaluations)

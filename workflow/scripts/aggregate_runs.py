@@ -10,8 +10,6 @@ Outputs (one row per ...):
 served it (td3 with d = 1), so a figure labels curves by what it compares.
 
 Extended from shipped tables (config tables_from; shipped_runs.py): the runs they hold are read
-import lib_path  # noqa: F401  isort: skip (workflow/lib on the path, before the imports below)
-
 from them, as text, and the runs trained now from their folders; the union is sorted as a fresh
 aggregation is, and every shipped row keeps its bytes (a table new runs add columns to gains
 empty cells at the end of the old rows). A kind the shipped tables lack (the final evaluation of
@@ -26,7 +24,7 @@ from pathlib import Path
 
 import pandas as pd
 
-import joblog
+from td3workflow import joblog
 
 ID_COLUMNS = ["experiment", "env", "method", "run_method", "tau", "d", "steps", "seed"]
 KINDS = ("evaluations", "values", "runs", "final")

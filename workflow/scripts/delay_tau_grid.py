@@ -1,22 +1,19 @@
 """The policy delay d x target rate tau grid (TD3): two heat maps and the grid's table.
 
 Left: final return, per cell the mean over seeds of each seed's mean return over its evaluations
-in the last 10% of its steps (valuestats.final_returns). Right: final estimation error, per cell
-the mean over seeds of estimate_min_paired - true_value at the seed's last measurement. Each cell
-shows its value and n (seeds); a cell with diverged runs is hatched and says how many.
+in the last 10% of its steps (final_scores.LAST_FRACTION, valuestats.final_returns). Right: final
+estimation error, per cell the mean over seeds of estimate_min_paired - true_value at the seed's last
+measurement. Each cell shows its value and n (seeds); a cell with diverged runs is hatched and says how
+many.
 """
-
-import lib_path  # noqa: F401  isort: skip (workflow/lib on the path, before the imports below)
 
 import numpy as np
 import pandas as pd
 from matplotlib.colors import TwoSlopeNorm
 from matplotlib.patches import Rectangle
 
-import comparison_tables
-import joblog
-import valueplots as vp
-import valuestats
+from td3workflow import joblog, table_text, valuestats
+from td3workflow import valueplots as vp
 
 
 def heatmap(ax, table: pd.DataFrame, column: str, title: str, cmap: str, centred: bool, fmt="{:.2f}"):
@@ -83,7 +80,7 @@ def make_outputs(evaluations, values, runs, png, pdf, csv, md):
         ]
     ].copy()
     show["tau"] = show["tau"].map(lambda t: f"{t:g}")
-    comparison_tables.to_markdown(show, md)
+    table_text.to_markdown(show, md)
     return table
 
 

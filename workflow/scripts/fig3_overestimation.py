@@ -6,13 +6,10 @@ rollouts thin and dotted), then the bias estimate - true value on the identical 
 (estimate_*_paired vs true_value) of every method. Mean over seeds, 95% bootstrap band.
 """
 
-import lib_path  # noqa: F401  isort: skip (workflow/lib on the path, before the imports below)
-
 import pandas as pd
 
-import plotting
-import valueplots as vp
-import valuestats
+from td3workflow import plotting, valuestats
+from td3workflow import valueplots as vp
 
 # Which estimates a method shows: (kind, label, line style); single critics have Q1 only.
 TWIN = [("estimate_min", "estimate: min(Q1, Q2) (CDQ target)", "-"), ("estimate_q1", "estimate: Q1 alone", "--")]

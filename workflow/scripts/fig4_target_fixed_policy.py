@@ -9,13 +9,11 @@ true value, and at the last step the value of the policy acting with target smoo
 pairs. Mean over seeds, 95% band.
 """
 
-import lib_path  # noqa: F401  isort: skip (workflow/lib on the path, before the imports below)
-
 import numpy as np
 import pandas as pd
 
-import valueplots as vp
-import valuestats
+from td3workflow import valueplots as vp
+from td3workflow import valuestats
 
 
 def pooled(values: pd.DataFrame, kind: str) -> pd.DataFrame:

@@ -8,12 +8,10 @@ measurement, the band continues over the remaining seeds, and the y axis is syml
 stays readable. A label counts the runs of its τ that diverged and the seeds its line averages.
 """
 
-import lib_path  # noqa: F401  isort: skip (workflow/lib on the path, before the imports below)
-
 import pandas as pd
 
-import valueplots as vp
-import valuestats
+from td3workflow import valueplots as vp
+from td3workflow import valuestats
 
 
 def make_figure(values: pd.DataFrame, runs: pd.DataFrame, png: str, pdf: str | None = None):

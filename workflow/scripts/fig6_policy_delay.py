@@ -1,12 +1,8 @@
 """Figure 6: TD3 with policy delay d in {1, 2, 4} (tau = 0.005)."""
 
-import lib_path  # noqa: F401  isort: skip (workflow/lib on the path, before the imports below)
-
 import pandas as pd
 
-import joblog
-import plotting
-import references
+from td3workflow import joblog, plotting, references
 
 joblog.to_log(snakemake)  # noqa: F821 (snakemake script)
 ev = pd.read_csv(snakemake.input.evaluations)  # noqa: F821

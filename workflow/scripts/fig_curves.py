@@ -5,13 +5,9 @@ algorithms to overlay: Figure 7 TD3's learning curve, Figure 8 TD3 against its a
 DP, TPS), Figure 9 TD3 settings against the DDPG baselines.
 """
 
-import lib_path  # noqa: F401  isort: skip (workflow/lib on the path, before the imports below)
-
 import pandas as pd
 
-import joblog
-import plotting
-import references
+from td3workflow import joblog, plotting, references
 
 joblog.to_log(snakemake)  # noqa: F821 (snakemake script)
 ev = pd.read_csv(snakemake.input.evaluations)  # noqa: F821

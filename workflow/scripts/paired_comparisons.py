@@ -9,17 +9,13 @@ the unpaired PoI (rliable's, both groups resampled independently), labelled as s
 rows per final score: the final evaluation where the runs have one, the last 10 evaluations always.
 """
 
-import lib_path  # noqa: F401  isort: skip (workflow/lib on the path, before the imports below)
-
 import numpy as np
 import pandas as pd
 from matplotlib.transforms import ScaledTranslation
 
-import comparison_tables
-import joblog
-import plotting
+from td3workflow import comparison_tables, final_scores, joblog, plotting, table_text
 
-K = 10  # evaluations in a final score (Table 3's, studystats.last_k_mean)
+K = final_scores.K  # evaluations in a final score (final_scores.LAST_K: Table 3's)
 SCORE_LABELS = {
     ("final", "final"): "final evaluation",
     ("last10", "final's seeds"): "last 10 evaluations, same seeds",
@@ -105,7 +101,7 @@ def figure(t: pd.DataFrame, png: str, pdf: str) -> None:
 def make_outputs(ev, runs, final, png, pdf, csv, md) -> pd.DataFrame:
     t = comparison_tables.paired_comparisons(ev, runs, final, "td3", k=K)
     t.to_csv(csv, index=False)
-    comparison_tables.to_markdown(markdown_table(t), md)
+    table_text.to_markdown(markdown_table(t), md)
     figure(t, png, pdf)
     return t
 

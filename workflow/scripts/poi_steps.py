@@ -9,15 +9,11 @@ per ablation, the last step's numbers and the step from which each CI stays clea
 (0 for the difference, 0.5 for a PoI) to the end (comparison_tables.resolved_from).
 """
 
-import lib_path  # noqa: F401  isort: skip (workflow/lib on the path, before the imports below)
-
 import pandas as pd
 
-import comparison_tables
-import joblog
-import plotting
+from td3workflow import comparison_tables, final_scores, joblog, plotting, table_text
 
-K = 10  # evaluations in a final score (Table 3's, studystats.last_k_mean)
+K = final_scores.K  # evaluations in a final score (final_scores.LAST_K: Table 3's)
 
 
 def _from(summary: pd.DataFrame) -> list[str]:
@@ -49,7 +45,7 @@ def summary_table(poi: pd.DataFrame) -> pd.DataFrame:
 def make_outputs(ev: pd.DataFrame, runs: pd.DataFrame, png: str, pdf: str, csv: str, md: str) -> pd.DataFrame:
     poi = comparison_tables.poi_over_steps(ev[["method", "seed", "step", "mean_return"]], "td3", k=K, runs=runs)
     poi.to_csv(csv, index=False)
-    comparison_tables.to_markdown(summary_table(poi), md)
+    table_text.to_markdown(summary_table(poi), md)
 
     methods = list(dict.fromkeys(poi["method_b"]))
     fig, axes = plotting.plt.subplots(

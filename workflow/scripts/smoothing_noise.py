@@ -7,19 +7,15 @@ E|clip(eps)|^2 x sum of gamma^t. Per sigma (the experiment's grid axis policy_no
 seed's final measurement: valuestats.smoothing_decomposition, means over seeds with 95% bootstrap CIs.
 """
 
-import lib_path  # noqa: F401  isort: skip (workflow/lib on the path, before the imports below)
-
 import numpy as np
 import pandas as pd
 
 # isort: off
-import joblog
-import plotting
+from td3workflow import joblog, plotting
 import matplotlib.pyplot as plt
 # isort: on
 
-import valueplots
-import valuestats
+from td3workflow import table_text, valueplots, valuestats
 
 AXIS = "policy_noise"  # the experiment's grid field (config.yaml experiments.smoothing_noise.grid)
 XLABEL = "target smoothing noise σ (policy_noise)"
@@ -48,7 +44,7 @@ def table(values: pd.DataFrame, runs: pd.DataFrame) -> pd.DataFrame:
 def readings(t: pd.DataFrame) -> list[str]:
     """Per method, how bias and smoothing gap move between the smallest and the largest sigma."""
     out = []
-    ci = valuestats.ci_text
+    ci = table_text.ci_text
     for method, m in t.groupby("method", sort=False):
         m = m[np.isfinite(m["bias"])].sort_values(AXIS)
         if len(m) < 2:
@@ -72,7 +68,7 @@ def write_tables(t: pd.DataFrame, csv: str, md: str, scale: str = "") -> None:
     }
     title = "Value error against target smoothing's noise σ at each seed's final measurement"
     title += f" (scale {scale})" if scale else ""
-    valuestats.write_decomposition(t, lead, csv, md, title, "How the error follows σ", readings(t))
+    table_text.write_decomposition(t, lead, csv, md, title, "How the error follows σ", readings(t))
 
 
 def make_figure(values: pd.DataFrame, t: pd.DataFrame, png: str, pdf: str | None = None) -> None:

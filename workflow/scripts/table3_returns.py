@@ -8,15 +8,13 @@ evaluations with its CI, the seeds TD3 wins and the Holm-adjusted Wilcoxon p
 (comparison_tables.paired_comparisons, as the paired_comparisons exhibit reports it).
 """
 
-import lib_path  # noqa: F401  isort: skip (workflow/lib on the path, before the imports below)
-
 import pandas as pd
 
-import comparison_tables
-import joblog
-import study_paths
+from td3workflow import comparison_tables, final_scores, joblog, study_paths, table_text
 
-# The study's own Table 3 (Reacher-v2, 10 seeds x 0.5M steps), for comparison; OurDDPG absent.
+# The published numbers: Table 3 of the report "Reinforcement Learning Report for TD3 applied to the
+# Reacher-v2 environment" (no authors named; CITATION.cff), "average return over 10 trials of 0.5
+# million time steps" on Reacher-v2, for comparison. The report has no OurDDPG row.
 STUDY_TABLE3 = {"td3": -6.4, "td3-cdq": -9.1, "td3-dp": -9.0, "td3-tps": -9.1, "ddpg": -7.0}
 
 
@@ -25,14 +23,15 @@ def pm(mean, std):
 
 
 def _paired_columns(t: pd.DataFrame, ev, runs, final) -> pd.DataFrame:
-    """Per method: its final evaluation (mean, std over seeds, seeds) and TD3 − method paired by seed."""
+    """Per method: its final evaluation (final_scores.FINAL_EVALUATION: mean, std over seeds, seeds) and
+    TD3 − method paired by seed."""
     for m in t["method"]:
-        scores = comparison_tables.seed_scores(ev, final, m)["final"]
+        scores = comparison_tables.seed_scores(ev, final, m, k=final_scores.K)["final"]
         t.loc[t["method"] == m, ["final_eval_mean", "final_eval_std", "final_eval_n"]] = (
             [scores.mean(), scores.std(ddof=0), len(scores)] if len(scores) else [float("nan"), float("nan"), 0]
         )
     t["final_eval_n"] = t["final_eval_n"].astype(int)
-    pc = comparison_tables.paired_comparisons(ev, runs, final, "td3", k=10)
+    pc = comparison_tables.paired_comparisons(ev, runs, final, "td3", k=final_scores.K)
     pc = pc[(pc["score"] == "last10") & (pc["seed_set"] == "all pairs")].set_index("method_b")
     names = {"diff": "paired_diff", "diff_lo": "paired_lo", "diff_hi": "paired_hi", "won": "paired_won"}
     names |= {"n": "paired_n", "holm_p": "paired_holm_p"}
@@ -44,7 +43,7 @@ def table3(
 ) -> tuple[pd.DataFrame, pd.DataFrame]:
     """(numeric table for CSV, display table for Markdown); study: beside the study's Reacher numbers.
     extended needs the runs (to pair seeds) and the final evaluations."""
-    t = comparison_tables.returns_table(ev[["method", "seed", "step", "mean_return"]], k=10)
+    t = comparison_tables.returns_table(ev[["method", "seed", "step", "mean_return"]], k=final_scores.K)
     t["study_reacher_v2"] = t["method"].map(STUDY_TABLE3) if study else float("nan")
     cols = ["method", "max_avg", "max_avg_std", "max_avg_step", "last10_mean", "last10_std"]
     if extended:
@@ -89,4 +88,4 @@ if __name__ == "__main__":
     extra = {"runs": pd.read_csv(i.runs), "final": pd.read_csv(i.final)} if snakemake.params.extended else {}  # noqa: F821
     numeric, show = table3(ev, snakemake.params.extended, study=on_reacher, **extra)  # noqa: F821
     numeric.to_csv(snakemake.output.csv, index=False)  # noqa: F821
-    comparison_tables.to_markdown(show, snakemake.output.md)  # noqa: F821
+    table_text.to_markdown(show, snakemake.output.md)  # noqa: F821

@@ -4,12 +4,9 @@ Read from the runs' run.json (flattened into <experiment>_runs.csv by aggregate_
 typed by hand: a preset or CLI change shows up here.
 """
 
-import lib_path  # noqa: F401  isort: skip (workflow/lib on the path, before the imports below)
-
 import pandas as pd
 
-import comparison_tables
-import joblog
+from td3workflow import joblog, table_text
 
 # Display names for run.json config fields; fields not listed appear under their own name.
 LABELS = {
@@ -105,4 +102,4 @@ if __name__ == "__main__":
     first = snakemake.rule == "table1_hyperparameters"  # noqa: F821
     t = table1(runs) if first else table2(runs)
     t.to_csv(snakemake.output.csv, index=False)  # noqa: F821
-    comparison_tables.to_markdown(t, snakemake.output.md, **({"float_format": "{:g}"} if first else {}))  # noqa: F821
+    table_text.to_markdown(t, snakemake.output.md, **({"float_format": "{:g}"} if first else {}))  # noqa: F821

@@ -11,19 +11,15 @@ Means over seeds with 95% bootstrap CIs (valuestats.smoothing_decomposition). Po
 policy_delay experiment that no Table 3 method has (d = 4) join as td3-d<d>.
 """
 
-import lib_path  # noqa: F401  isort: skip (workflow/lib on the path, before the imports below)
-
 import numpy as np
 import pandas as pd
 
 # isort: off
-import joblog
-import plotting
+from td3workflow import joblog, plotting
 import matplotlib.pyplot as plt
 # isort: on
 
-import valueplots
-import valuestats
+from td3workflow import table_text, valueplots, valuestats
 
 OTHER_DELAY_COLOR = "#17becf"  # td3-d4: a colour no method has
 COLUMNS = ["method", "target_policy_smoothing", "clipped_double_q", "step", "estimate", "true_value"]
@@ -60,7 +56,7 @@ def short(method: str) -> str:
     return plotting.METHOD_SHORT.get(method, method)
 
 
-ci = valuestats.ci_text
+ci = table_text.ci_text
 
 
 def readings(t: pd.DataFrame) -> list[str]:
@@ -102,7 +98,7 @@ def write_tables(t: pd.DataFrame, csv: str, md: str, scale: str = "") -> None:
         "true value": t["true_value"],
     }
     title = f"Value error of every method at its final measurement{f' (scale {scale})' if scale else ''}"
-    valuestats.write_decomposition(t, lead, csv, md, title, "What target smoothing explains", readings(t))
+    table_text.write_decomposition(t, lead, csv, md, title, "What target smoothing explains", readings(t))
 
 
 def make_figure(values: pd.DataFrame, t: pd.DataFrame, png: str, pdf: str | None = None) -> None:

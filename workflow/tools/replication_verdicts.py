@@ -21,9 +21,8 @@ from pathlib import Path
 
 import pandas as pd
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "lib"))  # the workflow's library
-import studystats  # noqa: E402
-from study_paths import seed_spec  # noqa: E402
+from td3workflow import final_scores, studystats
+from td3workflow.study_paths import seed_spec
 
 ALPHA, MARGIN = 0.05, 0.3
 # Hypothesis -> (the ablation, the sign of TD3 − ablation it predicts; 0: no effect of MARGIN or more).
@@ -59,13 +58,15 @@ def verdicts(table: pd.DataFrame) -> list[dict]:
 
 
 def final_iqm(final: pd.DataFrame) -> list[dict]:
-    """Per method (in the table's order): the IQM over seeds of each seed's mean final-evaluation
-    return, with its 95% bootstrap CI (studystats.iqm_ci), and the seeds it covers."""
+    """Per method (in the table's order): the IQM over seeds of each seed's final score of its final
+    evaluation (final_scores.FINAL_EVALUATION: its mean return), with its 95% bootstrap CI
+    (studystats.iqm_ci), and the seeds it covers."""
     out = []
     for method, rows in final.groupby("method", sort=False):
-        per_seed = rows.groupby("seed")["return"].mean()
-        point, lo, hi = studystats.iqm_ci(per_seed.to_numpy())
-        out.append({"method": method, "iqm": point, "lo": lo, "hi": hi, "seeds": seed_spec(list(per_seed.index))})
+        per_seed = final_scores.final_score(rows, final_scores.FINAL_EVALUATION)
+        iqm = studystats.iqm_ci(per_seed.to_numpy())
+        seeds = seed_spec(list(per_seed.index))
+        out.append({"method": method, "iqm": iqm.point, "lo": iqm.low, "hi": iqm.high, "seeds": seeds})
     return out
 
 

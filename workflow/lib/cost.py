@@ -11,8 +11,9 @@ locomotion run, 1,000 of Reacher's) run some 20x faster and are counted as free.
 learning member-steps per core-second: measured from finished runs under results/runs/ (their
 run.json: a group's K members share its process, so each counts its learning steps over its wall
 time / K; evaluation and value measurement included), else the documented default of
-DEFAULT_STEPS_PER_SECOND (180 steps/s on one core, a single run's rate: groups are at
-least as fast per member). The wall time on N cores is the larger of core-hours / N and the
+DEFAULT_STEPS_PER_SECOND (100 steps/s on one core: fp32 runs and groups measured 45 to 160 on the
+CPU kinds met, docs/performance.md). study_cost.py measures this machine instead where no run has
+finished (machine_rate.py). The wall time on N cores is the larger of core-hours / N and the
 longest group. Critic-only runs of the fixed-policy experiment are counted at the full step
 cost (an upper bound).
 """
@@ -22,13 +23,13 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-import study_config
-import study_grid
-import study_paths
+from . import study_config, study_grid, study_paths
 
-# Planning throughput (environment steps per second per core, measurement included) used where
-# no finished run has measured it: the cost estimate and the scheduler's runtime hints.
-DEFAULT_STEPS_PER_SECOND = 180.0
+# Planning throughput (learning member-steps per second per core) where nothing on this machine has
+# measured it: the workflow's start-up estimate. fp32 runs and groups measured 45 (AMD EPYC Zen 1)
+# to 160 (Zen 3) on the CPU kinds met; the scheduler's runtime hints take the slowest.
+DEFAULT_STEPS_PER_SECOND = 100.0
+SLOWEST_STEPS_PER_SECOND = 45.0
 # Planning cost of a value measurement, in microseconds per simulator copy-step (one rollout's
 # environment step), {is Reacher: us}, where no finished run has measured it. Reacher's rollouts step
 # in C in lock-step: 26 us measured on an AMD EPYC, 62 on an Intel Xeon Skylake-SP

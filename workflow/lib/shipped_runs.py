@@ -18,11 +18,31 @@ from pathlib import Path
 
 import pandas as pd
 
-import study_paths
+from . import study_paths
 
 # The run.json config fields that make two runs' evaluations comparable: how often and how many
 # episodes they were evaluated on, when the policy started acting, how values were measured.
 PROTOCOL = ("eval_every", "eval_episodes", "start_steps", "value_states", "true_value_rollouts", "true_value_horizon")
+
+
+def tables_folder_problem(tables_from: str | Path) -> str | None:
+    """Why `tables_from` is not a folder of shipped tidy tables, or None. The tables are at the folder's
+    own level, another task's in its task subfolders (Hopper-v5/); a folder holding them only deeper
+    (a scale's folder, not its tables/) is refused with the folder that would work, since reading it
+    as "nothing shipped" would train the whole scale again."""
+    folder = Path(tables_from)
+    if not folder.is_dir():
+        return f"tables_from={tables_from}: no such folder"
+    if any(folder.glob("*_runs.csv")) or any(folder.glob("*-v[0-9]*/*_runs.csv")):
+        return None
+    below = sorted({p.parent for p in folder.glob("**/*_runs.csv")})
+    if below:
+        found = ", ".join(str(p) for p in below[:3]) + (f" and {len(below) - 3} more" if len(below) > 3 else "")
+        return (
+            f"tables_from={tables_from}: no tidy tables at its own level; found some below it in {found}:"
+            f" give tables_from={below[0]}"
+        )
+    return f"tables_from={tables_from}: no shipped tidy tables (<experiment>_runs.csv) there"
 
 
 def table_path(tables_from: str | Path, experiment: str, env: str, kind: str = "runs") -> Path:

@@ -14,8 +14,8 @@ from pathlib import Path
 
 import yaml
 
-from study_grid import METHOD_ORDER, OWN_AXES, axis_value, experiment_envs, seed_list
-from study_paths import REPO, td3core
+from .study_grid import METHOD_ORDER, OWN_AXES, axis_value, experiment_envs, seed_list
+from .study_paths import REPO, td3core
 
 SCHEMA = REPO / "workflow" / "schemas" / "config.schema.yaml"
 CONFIG = REPO / "config.yaml"
@@ -114,6 +114,7 @@ def _experiment_problems(name: str, exp: dict, exps: dict) -> list[str]:
     problems += _grid_problems(name, exp.get("grid"))
     problems += _task_problems(name, exp)
     problems += _budget_shape_problems(name, exp)
+    problems += _method_seeds_problems(name, exp)
     if exp.get("kind") == "fixed_policy":
         problems += _fixed_policy_problems(name, exp, exps)
     elif "actor_from" in exp:  # would be ignored
@@ -160,6 +161,49 @@ def _budget_shape_problems(name: str, exp: dict) -> list[str]:
                 "runs (to measure at the last step only, leave the scale out)"
             )
     return problems
+
+
+def _method_seeds_problems(name: str, exp: dict) -> list[str]:
+    """method_seeds: a method of the experiment at a scale it runs at, with readable seeds."""
+    problems = []
+    given, seeds, methods = exp.get("method_seeds"), exp.get("seeds"), exp.get("methods")
+    for scale, per_method in given.items() if isinstance(given, dict) else ():
+        if isinstance(seeds, dict) and scale not in seeds:
+            problems.append(f"experiments.{name}.method_seeds.{scale}: the experiment does not run at {scale!r}")
+        for method, value in per_method.items() if isinstance(per_method, dict) else ():
+            where = f"experiments.{name}.method_seeds.{scale}.{method}"
+            if isinstance(methods, list) and method not in methods:
+                problems.append(f"{where}: not one of the experiment's methods ({', '.join(map(str, methods))})")
+            elif isinstance(value, (int, str)) and not isinstance(value, bool):
+                try:
+                    seed_list(value)
+                except td3core.config.ConfigError as e:
+                    problems.append(f"{where}: {str(e).removeprefix('seeds: ')}")
+    return problems
+
+
+def typed_overrides(overrides: dict) -> dict:
+    """--config values as a config file would read them. Snakemake parses a nested value (a dict or a
+    list given with --config) with YAML's base loader, which keeps every scalar as text: {"quick": 5}
+    arrives as {"quick": "5"}. Each such scalar is read again as YAML reads it unquoted, so that 5 is
+    a number and "10-19" stays text; top-level values (scale=quick) are Snakemake's already."""
+
+    def again(value):
+        if isinstance(value, dict):
+            return {k: again(v) for k, v in value.items()}
+        if isinstance(value, list):
+            return [again(v) for v in value]
+        if isinstance(value, str):
+            import yaml
+
+            try:
+                read = yaml.safe_load(value)
+            except yaml.YAMLError:
+                return value
+            return read if isinstance(read, (int, float, bool)) else value
+        return value
+
+    return {k: again(v) if isinstance(v, (dict, list)) else v for k, v in overrides.items()}
 
 
 def _fixed_policy_problems(name: str, exp: dict, exps: dict) -> list[str]:

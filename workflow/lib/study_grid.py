@@ -20,7 +20,7 @@ import json
 from dataclasses import dataclass
 from pathlib import Path
 
-from study_paths import DEFAULT_ENV, RUN_FILES, RUNS_DIR, envdir, fmt_float, path_text, td3core
+from .study_paths import DEFAULT_ENV, RUN_FILES, RUNS_DIR, envdir, fmt_float, path_text, td3core
 
 # The study's methods, in display and naming order: td3core.config.METHODS is the one registry.
 METHOD_ORDER = tuple(td3core.config.METHODS)
@@ -33,8 +33,9 @@ OWN_AXES |= {"policy_delay": "d"}
 
 @functools.cache
 def load_presets(env: str = DEFAULT_ENV) -> dict:
-    """{method: resolved hyper-parameters on task `env`}, as `python -m td3core presets` prints them for
-    Reacher (cached). Tasks differ in their protocol defaults (td3core.config.task_defaults)."""
+    """{method: resolved hyper-parameters on task `env`} (cached): td3core.config.presets() on Reacher
+    (the table `python -m td3core presets` prints). Tasks differ in their protocol defaults
+    (td3core.config.task_defaults)."""
     if env == DEFAULT_ENV:
         return td3core.config.presets()
     return {m: td3core.config.resolve(m, {"env_id": env}).to_dict() for m in td3core.config.METHODS}
@@ -84,7 +85,7 @@ class Run:
     def config_dir(self) -> str:
         """The folder of every seed of this configuration: results/runs/[<task>/]<method>/tau<tau>_d<d>
         [_<field><value>...]/steps<steps>; a field appears only where it differs from the preset, so
-        runs without a grid keep the paths they always had."""
+        a run without a grid has no field in its folder's name."""
         cell = f"tau{fmt_float(self.tau)}_d{self.d}" + "".join(f"_{k}{path_text(v)}" for k, v in self.params)
         return f"{RUNS_DIR}/{envdir(self.env)}{self.method}/{cell}/steps{self.steps}"
 
@@ -171,11 +172,24 @@ def seed_list(value) -> list[int]:
     if isinstance(value, int):
         return list(range(value))
     if isinstance(value, str):
+        if value.strip().isdigit():  # "5": five seeds, or seed 5? --config passes nested values as text
+            n = int(value)
+            many = f"write {n} for seeds 0-{n - 1}, or " if n > 1 else ""
+            raise td3core.config.ConfigError(
+                f"seeds: {value!r} is text, a number or a seed: {many}[{n}] for seed {n} alone"
+            )
         return td3core.config.parse_seeds(value)
     seeds = [int(s) for s in value]
     if len(set(seeds)) != len(seeds):
         raise td3core.config.ConfigError(f"seeds: {value!r} names a seed twice")
     return sorted(seeds)
+
+
+def method_seeds(exp: dict, method: str, scale: str) -> list[int]:
+    """The seeds of one of an experiment's methods at `scale`: its `method_seeds` where it names the
+    method (a scale trained in parts holds some methods on fewer seeds so far), else its `seeds`."""
+    given = (exp.get("method_seeds") or {}).get(scale, {})
+    return seed_list(given[method] if method in given else exp["seeds"][scale])
 
 
 def at_scale(exp: dict, scale: str) -> bool:
@@ -202,7 +216,7 @@ def experiment_members(config: dict, name: str, presets: dict, scale: str | None
     exp = config["experiments"][name]
     if not at_scale(exp, scale):
         return []
-    steps, seeds = int(exp["steps"][scale]), seed_list(exp["seeds"][scale])
+    steps = int(exp["steps"][scale])
     members = []
     for env in experiment_envs(config, name, scale):
         task_presets = presets if env == DEFAULT_ENV else load_presets(env)
@@ -211,6 +225,7 @@ def experiment_members(config: dict, name: str, presets: dict, scale: str | None
         # source experiment's first method's run with the same seed.
         src = experiment_members(config, exp["actor_from"], presets, scale) if fixed else []
         for method in exp["methods"]:
+            seeds = method_seeds(exp, method, scale)
             for tau in exp.get("tau", ["default"]):
                 for d in exp.get("d", ["default"]):
                     for cell in grid_cells(exp):

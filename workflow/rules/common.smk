@@ -1,4 +1,5 @@
 # Shared helpers: config validation, the experiment grid and the list of final targets.
+import difflib
 import glob
 import os
 import re
@@ -6,23 +7,20 @@ import shlex
 import sys
 
 from snakemake.exceptions import WorkflowError
-from snakemake.utils import min_version
+from snakemake.utils import min_version, update_config
+
+# The workflow's library (workflow/lib/: the grid, the registry, statistics, plotting), installed in
+# .venv as the package td3workflow (workflow/setup.sh), as its script jobs import it too.
+from td3workflow import cost, exhibits, references, shipped_runs, study_config, study_grid, study_paths
 
 min_version("9.0")
 
 REPO = workflow.basedir
-# The workflow's library (workflow/lib/: the grid, the registry, statistics, plotting). Script jobs
-# put it on their path themselves (workflow/scripts/lib_path.py); shell jobs get it below.
-LIB = os.path.join(REPO, "workflow", "lib")
-sys.path.insert(0, LIB)
-import cost
-import exhibits
-import references
-import shipped_runs
-import study_config
-import study_grid
-import study_paths
 
+# Values given with --config mean what they mean in a config file (Snakemake hands nested ones over
+# as text: study_config.typed_overrides).
+_overrides = dict(getattr(getattr(workflow, "config_settings", None), "config", None) or {})  # --config's alone
+update_config(config, study_config.typed_overrides(_overrides))
 # A short message naming the bad key first; then budgets and defaults filled in (study_config.prepare).
 try:
     study_config.prepare(config)
@@ -30,20 +28,45 @@ except study_config.ConfigError as e:
     raise WorkflowError(f"config.yaml (or --config/--configfile): {e}") from None
 
 # Jobs run `python -m td3core` from wherever --directory points, with the interpreter that runs
-# snakemake (.venv/bin after workflow/setup.sh), never whichever python3 is first on PATH: its
-# directory goes first on PATH. A shell prefix, not a param, so that moving the repository or the
-# environment does not count as a parameter change that retrains every run.
+# snakemake (.venv/bin after workflow/setup.sh, where td3core and td3workflow are installed), never
+# whichever python3 is first on PATH: its directory goes first on PATH. A shell prefix, not a param,
+# so that moving the repository or the environment does not count as a parameter change that
+# retrains every run.
 PYTHON_BIN = os.path.dirname(sys.executable)
-shell.prefix(
-    f"export PATH={shlex.quote(PYTHON_BIN)}:$PATH"
-    f" PYTHONPATH={shlex.quote(REPO)}:{shlex.quote(LIB)}${{{{PYTHONPATH:+:$PYTHONPATH}}}}; "
-)
+shell.prefix(f"export PATH={shlex.quote(PYTHON_BIN)}:$PATH; ")
+
+
+def check_device():
+    """device=cuda needs a CUDA build of torch (workflow/setup.sh installs the CPU one): refused here, before
+    any job is submitted, not in every job. Whether a GPU is visible where jobs run is checked at start-up
+    (check_gpu_here: a cluster's login node may have none)."""
+    if config["device"] != "cuda" or workflow.remote_exec or workflow.subprocess_exec:
+        return
+    import torch
+
+    if torch.version.cuda is None:
+        raise WorkflowError(
+            f"device=cuda: this environment's torch {torch.__version__} is the CPU build; install a CUDA build"
+            " of the same version into .venv first (workflow/slurm/README.md, GPUs), or use device=cpu"
+        )
+
+
+def check_gpu_here():
+    """onstart, when the executor is known: device=cuda with jobs on this machine needs a GPU here."""
+    if config["device"] == "cuda" and workflow.local_exec and not workflow.remote_exec:
+        import torch
+
+        if not torch.cuda.is_available():
+            raise WorkflowError("device=cuda: torch sees no CUDA device on this machine, where the jobs run")
+
+
+check_device()
 
 SCALE = config["scale"]
 # Build the exhibits from shipped tidy tables instead of run folders (aggregate.smk), training nothing.
 TABLES_FROM = config["tables_from"]
 SETTINGS = config["scales"][SCALE]
-# One call to `python -m td3core presets` per parse; runs are de-duplicated against it.
+# The methods' presets (td3core.config, read in this process); runs are de-duplicated against them.
 PRESETS = study_grid.load_presets()
 MEMBERS = {
     name: study_grid.experiment_members(config, name, PRESETS)
@@ -52,11 +75,11 @@ MEMBERS = {
 # Runs that the shipped tables of tables_from hold count as finished (shipped_runs.py): {experiment:
 # its members' run folders found there}. A scale is extended by asking for more runs than they hold.
 SHIPPED = {}
-if TABLES_FROM and not glob.glob(os.path.join(TABLES_FROM, "**", "*_runs.csv"), recursive=True):
+_tables_problem = TABLES_FROM and shipped_runs.tables_folder_problem(TABLES_FROM)
+if _tables_problem:
     # Refused, not read as "nothing shipped": that would train the whole scale again.
     raise WorkflowError(
-        f"tables_from={TABLES_FROM}: no shipped tidy tables (<experiment>_runs.csv) there, seen from the"
-        f" working directory {os.getcwd()}; give the folder of a scale's tables (an absolute path with --directory)"
+        f"{_tables_problem} (seen from the working directory {os.getcwd()}; an absolute path with --directory)"
     )
 if TABLES_FROM:
     SHIPPED, _problems = shipped_runs.shipped(
@@ -74,8 +97,9 @@ GROUPS = study_grid.study_groups(config, PRESETS, finished=SHIPPED_RUNS)
 REFERENCE_DIR = os.path.join(REPO, "workflow", "resources", "reference")
 REFERENCE_CSVS = sorted(glob.glob(os.path.join(REFERENCE_DIR, "*.csv")))
 
-# Tasks: every table and exhibit rule has an {envdir} wildcard, '' for the study's task (today's
-# paths) and 'Hopper-v5/' for another (study_paths.envdir); TASKS are those of any experiment.
+# Tasks: every table and exhibit rule has an {envdir} wildcard, '' for the study's task (whose files
+# sit in results/{runs,tables,figures}/ themselves) and 'Hopper-v5/' for another (study_paths.envdir);
+# TASKS are those of any experiment.
 TASKS = sorted({m.env for members in MEMBERS.values() for m in members})
 
 
@@ -136,10 +160,10 @@ def references_for(env):
 
 
 def train_runtime_min(group):
-    """Scheduler hint for a group's job: its member-steps at 1/1.5 of the planning throughput per
-    member (a group is never slower per member than its runs alone), plus measurement slack."""
+    """Scheduler hint for a group's job: its member-steps at the slowest rate met on one core, 1.25x,
+    plus measurement slack (a job past it is killed, and its rerun resumes from the checkpoint)."""
     member_steps = len(group.runs) * group.runs[0].steps
-    return int(1.5 * member_steps / cost.DEFAULT_STEPS_PER_SECOND / 60) + 10
+    return int(1.25 * member_steps / cost.SLOWEST_STEPS_PER_SECOND / 60) + 10
 
 
 def train_mem_mb(group):
@@ -249,3 +273,29 @@ def exhibit_outputs(ex):
 def render_run(env):
     """The run whose final actor is filmed: the learning curve's first TD3 seed on the task."""
     return next(m.run for m in MEMBERS["learning_curve"] if m.method == "td3" and m.env == env)
+
+
+def check_targets():
+    """A target under results/figures or results/tables that no exhibit or tidy table writes is refused with
+    the names it could have meant (Snakemake's own error names no exhibit). The targets are read from the
+    command line: Snakemake attaches them to the workflow only after parsing the Snakefile."""
+    if workflow.remote_exec or workflow.subprocess_exec:
+        return
+    known = {
+        path.format(envdir=study_paths.envdir(env))
+        for ex in exhibits.EXHIBITS
+        for env in TASKS
+        for path, _ in ex.outputs().values()
+    }
+    known |= {f for e in MEMBERS for env in TASKS for f in tables(e, env).values()}
+    for target in sys.argv[1:]:
+        if target.startswith(("results/figures/", "results/tables/")) and target not in known:
+            close = difflib.get_close_matches(target, sorted(known), n=3, cutoff=0.6)
+            hint = f"did you mean {' or '.join(close)}? " if close else ""
+            raise WorkflowError(
+                f"target {target}: no exhibit or tidy table writes it; {hint}"
+                f"the exhibits: {', '.join(ex.name for ex in exhibits.EXHIBITS)} (workflow/lib/exhibits.py)"
+            )
+
+
+check_targets()

@@ -142,9 +142,9 @@ $defs:
         items: {$ref: "#/$defs/method"}
       envs:
         description: >
-          gymnasium MuJoCo tasks (python -m td3core train --env-id); the study's Reacher-v5 keeps
-          today's paths, any other task's runs, tables and figures live under a folder named after
-          it. A list (every scale) or a list per scale (a scale not named: [Reacher-v5])
+          gymnasium MuJoCo tasks (python -m td3core train --env-id); the study's Reacher-v5 has its
+          runs, tables and figures in results/{runs,tables,figures}/ themselves, any other task's
+          live under a folder named after it. A list (every scale) or a list per scale (a scale not named: [Reacher-v5])
         default: [Reacher-v5]
         oneOf:
           - {$ref: "#/$defs/task_list"}
@@ -193,6 +193,15 @@ $defs:
           the seeds per scale: a number n (seeds 0 .. n-1), "10-19", or a list; seed s of every
           method shares its initial actor, environment seeds and evaluation episodes
         $ref: "#/$defs/per_scale_seeds"
+      method_seeds:
+        description: >
+          per scale, the seeds of some of the experiment's methods where they differ from its
+          seeds, e.g. {paper: {ddpg: "0-3"}}: a scale trained in parts holds some methods on fewer
+          seeds so far (study_cost.py --next-part writes it for the tables of the runs that are in)
+        type: object
+        additionalProperties:
+          type: object
+          additionalProperties: {$ref: "#/$defs/seeds"}
       steps:
         description: environment steps per run, per scale
         $ref: "#/$defs/per_scale_int"

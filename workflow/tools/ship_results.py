@@ -43,8 +43,7 @@ from pathlib import Path
 
 import pandas as pd
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "lib"))  # the workflow's library
-import study_paths  # noqa: E402  (and this checkout's td3core)
+from td3workflow import study_paths
 
 
 def this_machine() -> dict:
@@ -63,9 +62,10 @@ def this_machine() -> dict:
 
 def trained_on(tables: Path | pd.DataFrame, experiments=None) -> list[dict] | None:
     """Per machine the runs record (run.json's trained_on: a CPU kind with its matrix engine, or a
-    GPU): the runs it trained (`resumed_here`: of them, those it took over from another machine or
-    commit), their precision, the td3core commits that trained them there and its share of their
-    core-hours. None when the runs record no machine. `tables`: a folder of runs tables, or a runs table."""
+    GPU): the runs it trained (`resumed_here`: of them, those that resumed there from a checkpoint,
+    on the same machine or taking over from another), their precision, the td3core commits that
+    trained them there and its share of their core-hours. None when the runs record no machine.
+    `tables`: a folder of runs tables, or a runs table."""
     runs = _runs(tables, experiments)
     if "trained_on" not in runs and "cpu" not in runs:
         return None
@@ -77,10 +77,12 @@ def trained_on(tables: Path | pd.DataFrame, experiments=None) -> list[dict] | No
         for i, (seg, end) in enumerate(zip(segments, ends)):
             entry = by_machine.setdefault(
                 str(seg["machine"]),
-                {"runs": 0, "resumed_here": 0, "core_hours": 0.0, "precision": set(), "commits": set()},
+                {"runs": set(), "resumed_here": set(), "core_hours": 0.0, "precision": set(), "commits": set()},
             )
-            entry["runs"] += 1
-            entry["resumed_here"] += i > 0
+            # A run counts once per machine, however often it resumed there (every resume is an entry).
+            entry["runs"].add(run["run_dir"])
+            if i > 0:
+                entry["resumed_here"].add(run["run_dir"])
             entry["precision"].add(str(run["precision"]))
             entry["commits"].add(str(seg.get("commit")))  # "None": steps from before commits were recorded
             entry["core_hours"] += (end - seg["from_seconds"]) / k / 3600  # a group's K members share a core
@@ -88,6 +90,8 @@ def trained_on(tables: Path | pd.DataFrame, experiments=None) -> list[dict] | No
         {
             "machine": m,
             **e,
+            "runs": len(e["runs"]),
+            "resumed_here": len(e["resumed_here"]),
             "core_hours": round(e["core_hours"], 2),
             "precision": sorted(e["precision"]),
             "commits": sorted(e["commits"]),
@@ -239,8 +243,7 @@ def ship_actors(results: Path, dest: Path, dirs: list[str]) -> list[Path]:
 
 def _keepable(dest: Path) -> list[Path]:
     """DEST's files that a rebuild from its tables cannot write: Figure 1's renders, and tidy tables."""
-    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "lib"))
-    import exhibits
+    from td3workflow import exhibits
 
     renders = {f for ex in exhibits.EXHIBITS if ex.from_actors for _, f, _ in ex.files()}
     figures = [f for f in (dest / "figures").glob("**/*") if f.is_file() and f.name in renders]

@@ -5,7 +5,9 @@ printshellcmds: true
 rerun-incomplete: true     # a killed run is re-started and resumes from its checkpoint
 keep-going: true           # one failed run does not stop the other runs
 # Code changes rerun only the rules whose script changed (figure scripts, not training: the
-# train rule is a shell command and td3core is not tracked; after changing the training core
-# use --forcerun train). Shared plotting/statistics modules are declared inputs of the figures.
+# training rules, one per group, train_<method>_tau..._seeds<a>_<b>, are shell commands and td3core
+# is not tracked). A group's job never overwrites a finished run, so forcing those rules retrains
+# nothing: after changing the training core, delete the run folders (rm -r results/runs, or one
+# run's folder; docs/workflow.md). Shared plotting/statistics modules are declared inputs of the figures.
 rerun-triggers: [mtime, params, input, software-env, code]
 show-failed-logs: true

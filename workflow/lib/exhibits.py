@@ -60,6 +60,9 @@ class Exhibit:
     from_actors: bool = False
     """Drawn from a trained actor, not from tidy tables: a rule of its own in exhibits.smk, and not built
     from shipped tables (tables_from), which hold no actors."""
+    compares: bool = False
+    """TD3 against the other methods of the experiment it reads: built only where that experiment has
+    another method (a scale trained in parts may hold TD3's runs alone so far)."""
 
     def files(self) -> list[tuple[str, str, str | None]]:
         """(folder, file, caption stem or None) of every output; the report shows those with a caption."""
@@ -170,6 +173,7 @@ EXHIBITS = [
         reads=COMPARISON_READS,
         params=(("extended", True),),
         script="table3_returns",
+        compares=True,
     ),
     # Tables 1 and 2, generated from the runs' run.json.
     *(
@@ -185,6 +189,7 @@ EXHIBITS = [
         figures=("paired_comparisons",),
         tables=("paired_comparisons",),
         reads=COMPARISON_READS,
+        compares=True,
     ),
     # Does TD3 pull away from its ablations as training goes, and from when?
     Exhibit(
@@ -194,6 +199,7 @@ EXHIBITS = [
         figures=("poi_steps",),
         tables=("poi_steps",),
         reads=("evaluations", "runs"),
+        compares=True,
     ),
     # Table 3's runs where the task has them (every scale of the study), else TD3's learning curve, else
     # TD3's among its ablations (the horizon scale).

@@ -228,6 +228,9 @@ def _fixed_policy_problems(name: str, exp: dict, exps: dict) -> list[str]:
         if have is None:
             problems.append(f"experiments.{name}.seeds.{scale}: actor_from {src!r} does not run at {scale!r}")
             continue
+        if exp.get("enabled", True):  # the actors are its source's first method's runs, on its seeds there
+            first = (src_exp.get("methods") or [None])[0]
+            have = ((src_exp.get("method_seeds") or {}).get(scale) or {}).get(first, have)
         try:
             lacking = sorted(set(seed_list(n)) - set(seed_list(have)))
         except (td3core.config.ConfigError, TypeError, ValueError):

@@ -234,8 +234,14 @@ def experiment_members(config: dict, name: str, presets: dict, scale: str | None
                         cell_run = canonical_run(task_presets, method, tau, d, steps, 0, env, axes, fixed)
                         for seed in seeds:
                             run = dataclasses.replace(cell_run, seed=seed)
-                            actor = next(m.run for m in src if m.seed == seed and m.env == env) if fixed else None
-                            members.append(Member(name, method, run.tau, run.d, steps, seed, run, actor, axes))
+                            actor = next((m.run for m in src if m.seed == seed and m.env == env), None)
+                            if fixed and actor is None:
+                                # Only where the source holds fewer seeds than an experiment that is off
+                                # (study_config refuses it for one that is on): no actor, no cell.
+                                continue
+                            members.append(
+                                Member(name, method, run.tau, run.d, steps, seed, run, actor if fixed else None, axes)
+                            )
     return members
 
 

@@ -173,6 +173,13 @@ def train_mem_mb(group):
     return 1500 + len(group.runs) * (100 + steps * 164 // 2**20)
 
 
+def has_comparison(ex, env):
+    """Whether the experiment a comparing exhibit reads on task env (its first enabled one) has a method
+    besides TD3 to compare: a scale in parts may hold TD3's runs alone so far."""
+    shown = [e for e in ex.experiments if enabled(e, env)]
+    return bool(shown) and len(config["experiments"][shown[0]]["methods"]) > 1
+
+
 def final_targets():
     """The final targets (of `all`), every enabled experiment's runs, tidy tables and exhibits.
 
@@ -184,7 +191,7 @@ def final_targets():
         for ex in exhibits.EXHIBITS
         if not (TABLES_FROM and ex.from_actors)  # no runs: no actors to film
         for env in TASKS
-        if any(enabled(e, env) for e in ex.experiments)
+        if any(enabled(e, env) for e in ex.experiments) and (not ex.compares or has_comparison(ex, env))
         for path, _ in ex.outputs().values()
     ]
     if TABLES_FROM and not GROUPS:  # the shipped tables hold every run: nothing trains, the exhibits alone

@@ -15,16 +15,19 @@ import numpy as np
 import pandas as pd
 import pytest
 from PIL import Image
+from workflow_support import script, tool
 
-import plotting
-import ship_results
-import value_error_methods
-import valuestats
+from td3workflow import plotting, valuestats
+
+ship_results = tool("ship_results")
+value_error_methods = script("value_error_methods")
 
 REPO = Path(__file__).resolve().parents[1]
 RESULTS = REPO / "docs" / "results"
-# The shipped scales, and their runs (what test_workflow's dry runs of each scale plan).
-SHIPPED_RUNS = {"verify": 113, "locomotion": 34, "horizon": 80}
+# The shipped scales, and their runs (what tests/test_dry_runs.py's dry runs of each scale plan).
+SHIPPED_RUNS = {"verify": 113, "locomotion": 34, "horizon": 80, "paper": 2}
+# A scale shipped in parts names the config files of its runs so far (docs/results/paper/README.md).
+CONFIGFILES = {"paper": ["table3.yaml", "runs_in.yaml"]}
 TIDY = ("_evaluations.csv", "_values.csv", "_runs.csv", "_final.csv")
 RENDERS = {"fig1_scene.png", "fig1_filmstrip.png"}  # drawn from a run's actor, not from tables
 
@@ -44,6 +47,8 @@ def test_shipped_tables_rebuild_the_shipped_exhibits(tmp_path, scale):
     tables = shipped / "tables"
     assert tables.is_dir(), f"{tables}: nothing shipped"
     cmd = [sys.executable, "-m", "snakemake", "-s", str(REPO / "Snakefile"), "--directory", str(tmp_path)]
+    if scale in CONFIGFILES:
+        cmd += ["--configfile", str(REPO / "config.yaml"), *(str(shipped / f) for f in CONFIGFILES[scale])]
     cmd += ["--cores", "2", "--config", f"scale={scale}", f"tables_from={tables}"]
     env = {**os.environ, "PATH": f"{Path(sys.executable).parent}:{os.environ['PATH']}"}
     p = subprocess.run(cmd, cwd=REPO, capture_output=True, text=True, timeout=1800, env=env)
@@ -137,8 +142,8 @@ def test_the_horizon_reading_states_the_plans_verdicts():
     """docs/results/horizon/README.md's table of the plan's verdicts: per hypothesis, the verdict that
     replication_verdicts.py gives on the shipped paired comparisons, the primary numbers (seeds 10-19,
     final evaluation) and the pooled estimate (seeds 0-19, last 10 evaluations) as the table has them."""
-    import paired_comparisons as pc
-    import replication_verdicts as rv
+    pc = script("paired_comparisons")
+    rv = tool("replication_verdicts")
 
     table = pd.read_csv(HORIZON / "tables" / "paired_comparisons.csv")
     pooled = table[(table["score"] == "last10") & (table["seed_set"] == "all pairs")].set_index("method_b")

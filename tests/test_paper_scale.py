@@ -1,0 +1,97 @@
+"""The paper scale as shipped so far (docs/results/paper/): its plan predates every run, every run is
+the paper scale's own (500,000 steps, fp32, the paper protocol, its final evaluation and actor), the
+tables config shipped beside it is the one the next-part planner writes for these runs, and the
+reading's table of runs in and to train is what the tables hold."""
+
+from __future__ import annotations
+
+import json
+import re
+import subprocess
+from datetime import datetime
+from pathlib import Path
+
+import pandas as pd
+import pytest
+import yaml
+
+from td3workflow import parts, study_config, study_grid
+
+REPO = Path(__file__).resolve().parents[1]
+PAPER = REPO / "docs" / "results" / "paper"
+PLAN = "docs/results/paper/PLAN.md"
+
+
+def runs() -> pd.DataFrame:
+    tables = [pd.read_csv(p) for p in sorted((PAPER / "tables").glob("*_runs.csv"))]
+    return pd.concat(tables, ignore_index=True).drop_duplicates("run_dir")
+
+
+def paper_config() -> dict:
+    raw = yaml.safe_load((REPO / "config.yaml").read_text())
+    for extra in (PAPER / "table3.yaml",):
+        for name, entry in yaml.safe_load(extra.read_text())["experiments"].items():
+            raw["experiments"][name].update(entry)
+    raw["scale"] = "paper"
+    study_config.prepare(raw)
+    return raw
+
+
+def _git(*args) -> str:
+    return subprocess.run(["git", "-C", str(REPO), *args], capture_output=True, text=True, check=True).stdout.strip()
+
+
+def test_the_plan_was_committed_once_before_every_run_started():
+    if _git("rev-parse", "--is-shallow-repository") == "true":
+        pytest.skip("a shallow clone has no history to date the plan by")
+    commits = _git("log", "--format=%H %cI", "--", PLAN).splitlines()
+    assert len(commits) == 1, f"{PLAN} was edited after it was committed: {commits}"
+    committed = datetime.fromisoformat(commits[0].split()[1])
+    for _, run in runs().iterrows():
+        starts = [run["started_at"]] + [seg["started_at"] for seg in json.loads(run["trained_on"])]
+        assert all(datetime.fromisoformat(t.replace("Z", "+00:00")) > committed for t in starts), run["run_dir"]
+
+
+def test_every_run_is_the_paper_scales_own_with_its_final_evaluation_and_actor():
+    table = runs()
+    assert len(table) >= 1
+    assert set(table["completed_steps"]) == {500_000} and set(table["config.total_steps"]) == {500_000}
+    assert set(table["precision"]) == {"fp32"} and set(table["config.precision"]) == {"fp32"}
+    assert set(table["config.eval_every"]) == {5000} and set(table["config.eval_episodes"]) == {10}
+    assert not table["diverged"].any()
+    finals = pd.concat([pd.read_csv(p) for p in (PAPER / "tables").glob("*_final.csv")]).drop_duplicates(
+        ["run_dir", "episode"]
+    )
+    for run_dir in table["run_dir"]:
+        episodes = finals[finals["run_dir"] == run_dir]
+        assert sorted(episodes["reset_seed"]) == [1_000_000 + i for i in range(100)], run_dir
+        actor = PAPER / "actors" / Path(run_dir).relative_to("results/runs")
+        assert (actor / "actor.pt").is_file() and (actor / "run.json").is_file(), actor
+
+
+def test_the_shipped_tables_config_is_the_planners_for_the_runs_in():
+    """runs_in.yaml restricts each experiment to the runs the tables hold: what `study_cost.py
+    --next-part` writes for them (parts.tables_config)."""
+    config = paper_config()
+    shipped = yaml.safe_load((PAPER / "runs_in.yaml").read_text())
+    assert shipped == parts.tables_config(config, study_grid.load_presets(), "paper", set(runs()["run_dir"]))
+
+
+def test_the_reading_lists_the_runs_in_and_to_train():
+    """README.md's table | method | seeds in | seeds to train | is what the tables hold and what the
+    plan's runs lack."""
+    text = (PAPER / "README.md").read_text()
+    rows = re.findall(r"^\| (td3|td3-cdq|td3-dp|td3-tps|ddpg|ourddpg) \| ([^|]*) \| ([^|]*) \|", text, flags=re.M)
+    assert {m for m, _, _ in rows} == {"td3", "td3-cdq", "td3-dp", "td3-tps", "ddpg", "ourddpg"}
+    table = pd.read_csv(PAPER / "tables" / "returns_table_runs.csv")
+    have = {m: set(g["seed"]) for m, g in table.groupby("method")}
+
+    def seeds(cell: str) -> set[int]:
+        cell = cell.strip()
+        if cell in ("", "none"):
+            return set()
+        return {int(cell)} if cell.isdigit() else set(study_grid.seed_list(cell))
+
+    for method, cell_in, cell_todo in rows:
+        assert seeds(cell_in) == have.get(method, set()), method
+        assert seeds(cell_todo) == set(range(10)) - have.get(method, set()), method

@@ -53,3 +53,11 @@ def test_device_cuda_without_a_cuda_build_is_refused_before_any_job(tmp_path):
         pytest.skip("torch sees a CUDA device here")
     code, out = dry_run(tmp_path, "--config", "scale=smoke", "device=cuda")
     assert code != 0 and "device=cuda" in out and "td3core train" not in out
+
+
+def test_one_scales_tables_at_another_scale_say_so_in_a_few_lines(tmp_path):
+    """Every shipped run differs from the config's (other steps): the first few are named, then a count."""
+    tables = REPO / "docs/results/verify/tables"
+    code, out = dry_run(tmp_path, "--config", "scale=horizon", f"tables_from={tables}")
+    assert code != 0 and "more like these (tables of another scale?)" in out
+    assert out.count("is not the config's") <= 8

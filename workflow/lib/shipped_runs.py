@@ -45,6 +45,14 @@ def tables_folder_problem(tables_from: str | Path) -> str | None:
     return f"tables_from={tables_from}: no shipped tidy tables (<experiment>_runs.csv) there"
 
 
+def summary(problems: list[str], limit: int = 8) -> list[str]:
+    """At most `limit` problems, then how many more: one scale's tables at another scale name every run
+    (over a hundred lines), while the first few already say what is wrong."""
+    if len(problems) <= limit:
+        return problems
+    return [*problems[:limit], f"... and {len(problems) - limit} more like these (tables of another scale?)"]
+
+
 def table_path(tables_from: str | Path, experiment: str, env: str, kind: str = "runs") -> Path:
     """Where a scale's shipped tidy table of one experiment on one task is."""
     return Path(tables_from) / f"{study_paths.envdir(env)}{experiment}_{kind}.csv"

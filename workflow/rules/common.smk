@@ -89,7 +89,7 @@ if TABLES_FROM:
         study_grid.load_presets,
     )
     if _problems:
-        raise WorkflowError(f"tables_from={TABLES_FROM}:\n  " + "\n  ".join(_problems))
+        raise WorkflowError(f"tables_from={TABLES_FROM}:\n  " + "\n  ".join(shipped_runs.summary(_problems)))
 SHIPPED_RUNS = set().union(*SHIPPED.values())
 # The training jobs: every enabled run (training and fixed-policy) not shipped, grouped by configuration.
 GROUPS = study_grid.study_groups(config, PRESETS, finished=SHIPPED_RUNS)

@@ -190,7 +190,7 @@ def next_part(args, config: dict, presets: dict, scale: str) -> int:
             args.tables_from, members, config["scales"][scale], study_grid.load_presets
         )
         if problems:
-            print("error: " + "\n  ".join(problems), file=sys.stderr)
+            print("error: " + "\n  ".join(shipped_runs.summary(problems)), file=sys.stderr)
             return 2
         shipped = set().union(*found.values())
     # Trained here and not shipped yet: run folders are relative to the working directory, as the workflow's.

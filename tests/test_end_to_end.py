@@ -120,6 +120,7 @@ def test_report_has_every_exhibit(smoke):
     assert len(shown) >= 20
     for name in shown:
         assert name in html, name
+    assert "System Message" not in html  # docutils' error box (tests/test_report_captions.py)
 
 
 @pytest.mark.slow

@@ -20,17 +20,25 @@ experiments:
   ddpg_baseline:
     methods:
     - td3
+    - ddpg
     method_seeds:
       paper:
         td3:
         - 0
         - 1
+        ddpg:
+        - 0
+        - 1
   returns_table:
     methods:
     - td3
+    - ddpg
     method_seeds:
       paper:
         td3:
+        - 0
+        - 1
+        ddpg:
         - 0
         - 1
   overestimation:

@@ -9,6 +9,8 @@ experiments:
         td3:
         - 0
         - 1
+        - 2
+        - 3
   ablations:
     methods:
     - td3
@@ -17,6 +19,8 @@ experiments:
         td3:
         - 0
         - 1
+        - 2
+        - 3
   ddpg_baseline:
     methods:
     - td3
@@ -26,6 +30,8 @@ experiments:
         td3:
         - 0
         - 1
+        - 2
+        - 3
         ddpg:
         - 0
         - 1
@@ -38,6 +44,8 @@ experiments:
         td3:
         - 0
         - 1
+        - 2
+        - 3
         ddpg:
         - 0
         - 1
@@ -49,3 +57,5 @@ experiments:
         td3:
         - 0
         - 1
+        - 2
+        - 3

@@ -14,6 +14,7 @@ from pathlib import Path
 import pandas as pd
 import pytest
 import yaml
+from workflow_support import snakemake_command
 
 from td3workflow import parts, shipped_runs, study_config, study_grid
 
@@ -235,17 +236,7 @@ def test_next_part_plans_the_missing_groups_that_fit_and_snakemake_plans_the_sam
     workdir = tmp_path / "work"
     workdir.mkdir()
     dry = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "snakemake",
-            "-n",
-            "-s",
-            str(REPO / "Snakefile"),
-            "--directory",
-            str(workdir),
-            *words[1:],
-        ],
+        snakemake_command(workdir, "-n", *words[1:]),
         cwd=REPO,
         capture_output=True,
         text=True,

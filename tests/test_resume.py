@@ -8,11 +8,10 @@ import json
 import os
 import signal
 import subprocess
-import sys
 import time
 
 import pytest
-from workflow_support import REPO, planned_rules, smoke_config, smoke_study, snakemake, train_jobs
+from workflow_support import REPO, planned_rules, smoke_config, smoke_study, snakemake, snakemake_command, train_jobs
 
 import td3core.config
 from td3workflow import study_config, study_grid, study_paths
@@ -106,20 +105,7 @@ def test_killed_run_resumes_from_its_checkpoint(tmp_path, presets):
     run = next(m.run for m in study_grid.experiment_members(cfg, "learning_curve", presets))
     group = next(g for g in study_grid.study_groups(cfg, presets) if run in g.runs)
     target = f"{run.dir}/run.json"
-    cmd = [
-        sys.executable,
-        "-m",
-        "snakemake",
-        "-s",
-        str(REPO / "Snakefile"),
-        "--directory",
-        str(tmp_path),
-        target,
-        "--cores",
-        "1",
-        "--config",
-        "scale=smoke",
-    ]  # targets before --config (nargs=*)
+    cmd = snakemake_command(tmp_path, target, "--cores", "1", "--config", "scale=smoke")  # targets before --config
     proc = subprocess.Popen(cmd, cwd=REPO, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
     checkpoint = tmp_path / group.dir / f"checkpoint-seeds{td3core.config.seed_spec(group.seeds)}.pt"
     deadline = time.time() + 600

@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
-from workflow_support import script
+from workflow_support import script, snakemake_command
 
 import td3core.config
 from td3workflow import plotting, valuestats
@@ -397,18 +397,7 @@ def test_rule_all_builds_the_value_exhibits_and_fixed_policy_runs(tmp_path, scal
     """At every scale, `rule all` asks for every value exhibit and trains each critic-only run once."""
     from td3workflow import study_config, study_grid
 
-    cmd = [
-        sys.executable,
-        "-m",
-        "snakemake",
-        "-s",
-        str(REPO / "Snakefile"),
-        "--directory",
-        str(tmp_path),
-        "-n",
-        "--config",
-        f"scale={scale}",
-    ]
+    cmd = snakemake_command(tmp_path, "-n", "--config", f"scale={scale}")
     out = subprocess.run(cmd, cwd=REPO, capture_output=True, text=True, check=True).stdout
     rule_all = out[out.rindex("rule all:") :]
     for target in VALUE_TARGETS:

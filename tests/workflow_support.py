@@ -60,8 +60,13 @@ def wrong_python_first(workdir: Path) -> dict:
     return {**os.environ, "PATH": f"{fake}{os.pathsep}{os.environ.get('PATH', '')}"}
 
 
+def snakemake_command(workdir: Path, *args) -> list[str]:
+    """This interpreter's snakemake on the repository's Snakefile, run in `workdir`, with `args`."""
+    return [sys.executable, "-m", "snakemake", "-s", str(REPO / "Snakefile"), "--directory", str(workdir), *args]
+
+
 def snakemake(*args, workdir: Path, check=True, timeout=3600):
-    cmd = [sys.executable, "-m", "snakemake", "-s", str(REPO / "Snakefile"), "--directory", str(workdir), *args]
+    cmd = snakemake_command(workdir, *args)
     proc = subprocess.run(
         cmd, cwd=REPO, capture_output=True, text=True, timeout=timeout, env=wrong_python_first(workdir)
     )

@@ -14,6 +14,7 @@ from pathlib import Path
 import pandas as pd
 import pytest
 import yaml
+from workflow_support import planned_train_dirs, snakemake
 
 from td3workflow import parts, study_config, study_grid
 
@@ -95,3 +96,20 @@ def test_the_reading_lists_the_runs_in_and_to_train():
     for method, cell_in, cell_todo in rows:
         assert seeds(cell_in) == have.get(method, set()), method
         assert seeds(cell_todo) == set(range(10)) - have.get(method, set()), method
+
+
+def test_the_whole_paper_scale_extends_from_the_shipped_runs(tmp_path):
+    """`snakemake --config scale=paper tables_from=docs/results/paper/tables` (every experiment, not
+    Table 3's alone) trains each paper-scale run the tables lack, and no run they hold: the policy
+    delay and target smoothing figures ask for the shipped TD3 runs too, and read them from the
+    tables that hold them."""
+    _, out = snakemake(
+        "-n", "--cores", "2", "--config", "scale=paper", f"tables_from={PAPER / 'tables'}", workdir=tmp_path
+    )
+    config = study_config.load_config(scale="paper")
+    presets = study_grid.load_presets()
+    members = [study_grid.experiment_members(config, e, presets) for e in study_grid.experiment_names(config)]
+    wanted = {m.run.dir for ms in members for m in ms}
+    shipped = set(runs()["run_dir"])
+    assert shipped < wanted
+    assert sorted(planned_train_dirs(out)) == sorted(wanted - shipped)

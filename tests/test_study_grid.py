@@ -104,6 +104,19 @@ def test_a_run_measures_at_the_union_of_what_its_experiments_read(presets):
     assert td3 in study_grid.study_runs(cfg, presets)  # the same run, at the same path
 
 
+def test_fixed_policy_groups_keep_shipped_source_actors_apart(presets):
+    """A fixed-policy group fixes its actors through one path pattern: where the shipped tables hold
+    some source runs (their actors beside the tables) and not others (their actors in results/runs),
+    the members split into one group per place; with none shipped, one group as before."""
+    cfg = study_config.load_config(scale="verify")
+    fixed = [g for g in study_grid.study_groups(cfg, presets) if g.actors and g.runs[0].tau == 1]
+    assert len(fixed) == 1 and fixed[0].seeds == [0, 1], fixed
+    source = fixed[0].actors[0]
+    split = [g for g in study_grid.study_groups(cfg, presets, finished={source.dir}) if g.actors and g.runs[0].tau == 1]
+    assert sorted(g.seeds for g in split) == [[0], [1]]
+    assert {g.actors[0].dir for g in split} == {a.dir for a in fixed[0].actors}
+
+
 def test_the_registry_owns_every_caption_and_exhibit_script():
     """Adding an exhibit is one registry entry: a caption or a script that no entry names is an exhibit
     the workflow would never build or show; every name follows the one naming rule."""

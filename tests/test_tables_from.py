@@ -72,6 +72,45 @@ def test_aggregate_labels_rows_by_the_experiments_method(tmp_path, monkeypatch):
     assert runs["config.hidden"].iloc[0] == "256,256"
 
 
+def test_a_run_another_experiments_tables_hold_aggregates_as_from_its_folder(tmp_path, monkeypatch):
+    """An experiment asking for a run that only another experiment's shipped tables hold (the policy
+    delay figure's TD3 at d = 2, shipped with Table 3) reads it from those tables: its tables come out
+    byte for byte as aggregated from the run's folder, relabelled with its own method and grid fields."""
+    aggregate_runs = script("aggregate_runs")
+    monkeypatch.chdir(tmp_path)
+    folders = {}
+    for run_method, d, seed, returns in [("td3", 2, 0, [-40.0, -9.5, -4.25]), ("td3", 2, 1, [-30.0, -7.0, -3.5])]:
+        folders[seed] = f"results/runs/{run_method}/tau0.005_d{d}/steps2000/seed{seed}"
+        _fake_run(tmp_path / folders[seed], run_method, seed, returns)
+        pd.DataFrame({"episode": [0, 1], "reset_seed": [7, 8], "return": [-3.25 - seed, -4.0], "length": 50}).to_csv(
+            tmp_path / folders[seed] / aggregate_runs.FINAL_FILE, index=False
+        )
+
+    def member(experiment, method, seed, **grid):
+        ids = {"experiment": experiment, "env": "Reacher-v5", "method": method, "run_method": "td3"}
+        return ids | {"tau": 0.005, "d": 2, **grid, "steps": 2000, "seed": seed, "run_dir": folders[seed]}
+
+    # The holder shows seed 0 under two names (as ddpg_baseline and returns_table could): read once.
+    holder = [member("returns_table", name, s) for name in ("td3", "td3-copy") for s in (0, 1)]
+    shipped = {}
+    for kind, df in aggregate_runs.aggregate(holder).items():
+        shipped[kind] = str(tmp_path / f"returns_table_{kind}.csv")
+        df.to_csv(shipped[kind], index=False)
+
+    asking = [member("smoothing_noise", "td3", s, policy_noise=0.2) for s in (0, 1)]
+    fresh = aggregate_runs.aggregate(asking)
+    borrowed = aggregate_runs.aggregate([m | {"shipped_from": shipped} for m in asking])
+    for kind in aggregate_runs.KINDS:
+        assert len(fresh[kind]) > 0, kind
+        assert borrowed[kind].to_csv(index=False) == fresh[kind].to_csv(index=False), kind
+    assert set(borrowed["evaluations"]["experiment"]) == {"smoothing_noise"}
+    assert list(borrowed["runs"]["policy_noise"]) == [0.2, 0.2]
+    # Each member gets its own run's rows, once: seed 1's returns are not seed 0's.
+    ev = borrowed["evaluations"]
+    assert list(ev.loc[ev["seed"] == 1, "mean_return"].astype(float)) == [-30.0, -7.0, -3.5]
+    assert list(borrowed["final"]["return"].astype(float)) == [-3.25, -4.0, -4.25, -4.0]
+
+
 def test_horizon_extended_from_its_first_ten_seeds_plans_seeds_10_to_19_alone(tmp_path):
     """The replication's plan: with the shipped tables of seeds 0-9 alone (the shipped ones, less the
     later seeds) and the config's 20 seeds, the dry run trains exactly the 40 runs of seeds 10-19."""
@@ -167,3 +206,47 @@ def test_tables_from_without_shipped_tables_is_refused(tmp_path):
     )
     assert code != 0 and f"tables_from={tmp_path / 'nope'}: no such folder" in out
     assert "rule train_" not in out
+
+
+# The ablations ship; the policy delay figure, asking for two of their runs, extends from them.
+EXPERIMENTS = ("ablations", "policy_delay")
+
+
+@pytest.mark.slow
+def test_an_experiment_extends_from_runs_another_experiments_tables_hold(tmp_path):
+    """Ship the ablations (seed 0), then ask for the policy delay figure too: its TD3 at d = 1 and 2
+    are the ablations' runs and are not trained again; only d = 4 trains, and its tables are byte for
+    byte those of a build that trained all three here (the runs table: the shared runs' rows)."""
+    others = [e for e in yaml.safe_load((REPO / "config.yaml").read_text())["experiments"] if e not in EXPERIMENTS]
+
+    def config(*enabled, tables_from=None):
+        experiments = {e: {"seeds": {"smoke": 1}} if e in enabled else {"enabled": False} for e in EXPERIMENTS}
+        overlay = tmp_path / f"{'-'.join(enabled)}.yaml"
+        overlay.write_text(yaml.safe_dump({"experiments": experiments | {e: {"enabled": False} for e in others}}))
+        extra = [f"tables_from={tables_from}"] if tables_from else []
+        return ["--configfile", str(REPO / "config.yaml"), str(overlay), "--config", "scale=smoke", *extra]
+
+    delay = [t.replace("ablations_", "policy_delay_") for t in ABLATION_TABLES]
+    first = tmp_path / "first"
+    snakemake("--cores", "2", *config("ablations"), "--", *ABLATION_TABLES, workdir=first)
+    shipped = tmp_path / "shipped"
+    shipped.mkdir()
+    for t in ABLATION_TABLES:
+        (shipped / Path(t).name).write_bytes((first / t).read_bytes())
+    snakemake("--cores", "2", *config(*EXPERIMENTS), "--", *delay, workdir=first)
+
+    second = tmp_path / "second"
+    both = config(*EXPERIMENTS, tables_from=shipped)
+    _, plan = snakemake("-n", "--cores", "2", *both, "--", *delay, workdir=second)
+    assert planned_train_dirs(plan) == ["results/runs/td3/tau0.005_d4/steps2000/seed0"], plan[-3000:]
+    snakemake("--cores", "2", *both, "--", *delay, workdir=second)
+    runs = second / "results" / "runs"
+    assert [str(p.relative_to(runs)) for p in runs.glob("*/*")] == ["td3/tau0.005_d4"]
+    for t in delay[:2] + delay[3:]:  # evaluations, values, final
+        assert (second / t).read_bytes() == (first / t).read_bytes(), t
+    fresh, extended = ((w / delay[2]).read_text().splitlines() for w in (first, second))
+    assert extended[0] == fresh[0]
+    shared = [r for r in fresh[1:] if "_d4/" not in r]
+    assert len(shared) == 2 and set(shared) <= set(extended[1:])
+    log = (second / "results" / "logs" / "aggregate" / "policy_delay.log").read_text()
+    assert "2 from other experiments' shipped tables" in log, log

@@ -62,8 +62,8 @@ def group_seconds(
 
 def trainable(groups, done: set[str]) -> tuple[list[study_grid.Group], list[study_grid.Group]]:
     """(groups a part can train, fixed-policy groups that wait): a group with runs left to train, whose
-    fixed actors, if it has any, are finished here (results/runs: a job reads them from there, and a
-    part does not order one group after another)."""
+    fixed actors, if it has any, are `done`: finished here (results/runs: a job reads them from there,
+    and a part does not order one group after another) or shipped (their actors beside the tables)."""
     ready, waiting = [], []
     for g in groups:
         if all(r.dir in done for r in g.runs):

@@ -4,11 +4,14 @@ A scale is extended from its shipped tables by asking for more runs than they ho
 where they hold 0-9): the workflow trains only the runs the tables lack and aggregates the union
 (aggregate_runs.py). A run is named by its resolved parameters (study_grid.Run.dir: method, tau, d,
 grid fields, steps, seed and task), so a shipped run is one of the config's runs exactly when its
-`run_dir` is. Refused by name, before any job runs:
+`run_dir` is. A run shipped in one experiment's tables and asked for by another that has no tables of
+it (a part that shipped Table 3's experiments; the policy-delay figure asks for TD3 at d = 2 too) is
+read by the other from the tables that hold it (its `holder`), relabelled as the other names it
+(aggregate_runs.py): a run is trained once, whichever experiments show it. Refused by name, before
+any job runs:
 - a shipped run of an experiment that the config asks for again under another identity (the same
   method and seed, another folder: other steps, tau, d or task);
-- a shipped run whose evaluation protocol or value measurement differs from the scale's (PROTOCOL);
-- a run shipped in one experiment's tables and not in another's that also asks for it.
+- a shipped run whose evaluation protocol or value measurement differs from the scale's (PROTOCOL).
 Plain Python (no Snakemake), like study_grid.
 """
 
@@ -58,6 +61,12 @@ def table_path(tables_from: str | Path, experiment: str, env: str, kind: str = "
     return Path(tables_from) / f"{study_paths.envdir(env)}{experiment}_{kind}.csv"
 
 
+def actor_dir(tables_from: str | Path, run_dir: str) -> Path:
+    """Where a shipped run's final actor (actor.pt, run.json) is: beside the tables, in
+    DEST/actors/<run folder below results/runs>/ (tables_from=DEST/tables; ship_results --actors)."""
+    return Path(tables_from).parent / "actors" / Path(run_dir).relative_to(study_paths.RUNS_DIR)
+
+
 def expected_protocol(settings: dict, presets: dict, method: str) -> dict:
     """The PROTOCOL values every run of a scale is trained with (start_steps: the task's own where the
     scale names none; presets: that task's)."""
@@ -71,16 +80,18 @@ def expected_protocol(settings: dict, presets: dict, method: str) -> dict:
     }
 
 
-def shipped(tables_from, members: dict, settings: dict, presets_of) -> tuple[dict[str, set[str]], list[str]]:
-    """The shipped runs of each experiment ({experiment: its members' run folders the tables hold}) and
-    the problems that refuse the extension. members: {experiment: [study_grid.Member]} (the enabled
-    ones); presets_of(env): the task's presets."""
-    by_experiment: dict[str, set[str]] = {}
+def shipped(tables_from, members: dict, settings: dict, presets_of) -> tuple[dict[str, dict[str, str]], list[str]]:
+    """The shipped runs of each experiment and the problems that refuse the extension:
+    {experiment: {run folder of one of its members: the experiment whose shipped tables hold it}},
+    the experiment itself where its own tables hold the run, else the first (by name) of the others
+    asking for it whose tables do. members: {experiment: [study_grid.Member]} (the enabled ones);
+    presets_of(env): the task's presets."""
+    by_experiment: dict[str, dict[str, str]] = {}
     problems: list[str] = []
     holders: dict[str, set[str]] = {}  # run folder -> the experiments whose shipped tables hold it
     askers: dict[str, set[str]] = {}  # run folder -> the experiments asking for it
     for experiment, cells in members.items():
-        found: set[str] = set()
+        found: dict[str, str] = {}
         for env in dict.fromkeys(m.env for m in cells):
             path = table_path(tables_from, experiment, env)
             mine = [m for m in cells if m.env == env]
@@ -95,7 +106,7 @@ def shipped(tables_from, members: dict, settings: dict, presets_of) -> tuple[dic
             for m in mine:
                 row = rows.get(m.run.dir)
                 if row is not None:
-                    found.add(m.run.dir)
+                    found[m.run.dir] = experiment
                     problems += _protocol_problems(path, row, settings, presets_of(env), m)
                     continue
                 # The same cell shipped under another identity: the config would mix two kinds of run.
@@ -106,13 +117,12 @@ def shipped(tables_from, members: dict, settings: dict, presets_of) -> tuple[dic
                         " build this one without tables_from"
                     )
         by_experiment[experiment] = found
+    # A run that an asking experiment's tables hold is shipped for every experiment asking for it (its
+    # protocol was checked above, in the holder's row).
     for run_dir, wanted in sorted(askers.items()):
-        held = holders.get(run_dir, set()) & wanted
-        if held and held != wanted:
-            problems.append(
-                f"{tables_from}: run {run_dir} is shipped in the tables of {', '.join(sorted(held))} but not of"
-                f" {', '.join(sorted(wanted - held))}, which also ask for it"
-            )
+        held = sorted(holders.get(run_dir, set()) & wanted)
+        for experiment in wanted - set(held) if held else ():
+            by_experiment[experiment][run_dir] = held[0]
     return by_experiment, problems
 
 

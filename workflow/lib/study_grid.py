@@ -288,10 +288,6 @@ class Group:
     def out(self) -> str:
         return f"{self.dir}/seed{{seed}}"
 
-    @property
-    def fixed_actor(self) -> str | None:
-        return f"{self.actors[0].config_dir}/seed{{seed}}/actor.pt" if self.actors else None
-
     def files(self) -> list[str]:
         return [f for r in self.runs for f in r.files()]
 
@@ -312,7 +308,8 @@ def study_groups(config: dict, presets: dict, scale: str | None = None, finished
     """Every enabled run (training and fixed-policy), grouped: runs that differ only in seed and that
     measure at the same steps, at most `scales.<scale>.group_seeds` per group, seeds in ascending order
     (group_seeds 1: one job per run). `finished`: run folders not to train (shipped_runs: the runs that
-    shipped tables hold), left out before the groups are cut."""
+    shipped tables hold), left out before the groups are cut; a fixed-policy group's source runs are
+    all finished or none."""
     scale = scale or config["scale"]
     size = int(config["scales"][scale]["group_seeds"])  # the schema's default where config.yaml names none
     periods = run_periods(config, presets, scale)
@@ -323,8 +320,10 @@ def study_groups(config: dict, presets: dict, scale: str | None = None, finished
                 r, a = m.run, m.actor_from
                 if r.dir in finished:
                     continue
-                # Members of a fixed-policy group fix actors of one source configuration.
-                key = (r.method, r.tau, r.d, r.params, r.steps, a.config_dir if a else None, r.env, periods[r])
+                # Members of a fixed-policy group fix actors of one source configuration, all trained
+                # here or all shipped (their actors shipped beside the tables: one --fixed-actor path).
+                source = (a.config_dir, a.dir in finished) if a else None
+                key = (r.method, r.tau, r.d, r.params, r.steps, source, r.env, periods[r])
                 by_config.setdefault(key, {})[r.seed] = (r, a)
     groups = []
     for key in sorted(by_config, key=lambda k: tuple(map(str, k))):

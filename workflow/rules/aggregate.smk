@@ -13,11 +13,12 @@ localrules:
 
 # With tables_from (e.g. the shipped docs/results/verify/tables), the runs those tables hold are read
 # from them and only the others from their run folders (shipped_runs.py): with every run shipped,
-# the tables are copied and every exhibit rebuilds from them, training nothing.
+# the tables are copied and every exhibit rebuilds from them, training nothing. A run that another
+# experiment's shipped tables hold is read from those.
 rule aggregate:
     input:
         runs=lambda wildcards: member_files(wildcards.experiment, env_of(wildcards)),
-        shipped=lambda wildcards: list(shipped_tables(wildcards.experiment, env_of(wildcards)).values()),
+        shipped=lambda wildcards: aggregation_tables(wildcards.experiment, env_of(wildcards)),
     output:
         evaluations="results/tables/{envdir}{experiment}_evaluations.csv",
         values="results/tables/{envdir}{experiment}_values.csv",

@@ -73,7 +73,8 @@ MEMBERS = {
     for name in study_grid.experiment_names(config, enabled_only=False)
 }
 # Runs that the shipped tables of tables_from hold count as finished (shipped_runs.py): {experiment:
-# its members' run folders found there}. A scale is extended by asking for more runs than they hold.
+# {its members' run folders found there: the experiment whose tables hold it}}. A scale is extended
+# by asking for more runs than they hold.
 SHIPPED = {}
 _tables_problem = TABLES_FROM and shipped_runs.tables_folder_problem(TABLES_FROM)
 if _tables_problem:
@@ -131,9 +132,19 @@ def member_files(experiment, env):
 
 
 def member_rows(experiment, env):
-    """The aggregation's members (study_grid.Member.row), each marked shipped or trained here."""
-    found = SHIPPED.get(experiment, ())
-    return [m.row() | {"shipped": m.run.dir in found} for m in MEMBERS[experiment] if m.env == env]
+    """The aggregation's members (study_grid.Member.row), each marked shipped (in the experiment's own
+    shipped tables) or trained here; a run that another experiment's shipped tables hold has
+    shipped_from, those tables ({kind: path})."""
+    found = SHIPPED.get(experiment, {})
+    rows = []
+    for m in MEMBERS[experiment]:
+        if m.env != env:
+            continue
+        holder = found.get(m.run.dir)
+        rows.append(m.row() | {"shipped": holder == experiment})
+        if holder not in (None, experiment):
+            rows[-1]["shipped_from"] = shipped_tables(holder, env)
+    return rows
 
 
 def shipped_tables(experiment, env):
@@ -142,6 +153,14 @@ def shipped_tables(experiment, env):
         return {}
     paths = {kind: shipped_runs.table_path(TABLES_FROM, experiment, env, kind) for kind in TIDY_KINDS}
     return {kind: str(p) for kind, p in paths.items() if p.is_file()}
+
+
+def aggregation_tables(experiment, env):
+    """The shipped tables an experiment's aggregation reads: its own, and those of the experiments
+    holding runs it shares with them."""
+    own = list(shipped_tables(experiment, env).values())
+    others = [p for row in member_rows(experiment, env) for p in row.get("shipped_from", {}).values()]
+    return list(dict.fromkeys(own + others))
 
 
 # An experiment's tidy tables (aggregate_runs.py): per evaluation, value measurement, run, final episode.
@@ -218,6 +237,23 @@ def announce_cost():
     print(cost.announcement(config, PRESETS, parallel, planned=planned), file=sys.stderr, flush=True)
 
 
+def source_actors(group):
+    """The folders of the final actors (actor.pt, run.json) that a fixed-policy group fixes: its source
+    runs' own, or, where the shipped tables hold the sources (study_groups keeps those apart), the
+    actors shipped beside those tables (shipped_runs.actor_dir), which no job here writes."""
+    if not group.actors or group.actors[0].dir not in SHIPPED_RUNS:
+        return [a.dir for a in group.actors or ()]
+    dirs = [shipped_runs.actor_dir(TABLES_FROM, a.dir) for a in group.actors]
+    missing = [str(d / "actor.pt") for d in dirs if not (d / "actor.pt").is_file()]
+    if missing:
+        raise WorkflowError(
+            f"tables_from={TABLES_FROM}: the fixed-policy runs {group.id} fix the final actors of runs the"
+            f" shipped tables hold, and {', '.join(missing)} is not there: ship those runs with"
+            " ship_results --actors, or build without tables_from"
+        )
+    return [str(d) for d in dirs]
+
+
 def train_params(group):
     """Every value of one group's command (train.smk's shell), in one place. Each is a param, so that
     Snakemake reruns a job whose command changed; simple values, so that it can track them."""
@@ -236,7 +272,8 @@ def train_params(group):
         "--true-value-rollouts": m["true_value_rollouts"],
         "--true-value-horizon": m["true_value_horizon"],
     }
-    fixed = f" --fixed-actor {group.fixed_actor}" if group.fixed_actor else ""
+    actors = source_actors(group)
+    fixed = f" --fixed-actor {os.path.dirname(actors[0])}/seed{{seed}}/actor.pt" if actors else ""
     return {
         "method": group.method,
         "seeds": study_grid.td3core.config.seed_spec(group.seeds),

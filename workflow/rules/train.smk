@@ -22,7 +22,7 @@ for _group in GROUPS:
         name:
             _group.rule_name
         input:
-            [f"{a.dir}/{f}" for a in _group.actors or () for f in ("actor.pt", "run.json")],
+            [f"{a}/{f}" for a in source_actors(_group) for f in ("actor.pt", "run.json")],
         output:
             [update(f) for f in _group.files()],
         log:

@@ -13,9 +13,12 @@ Extended from shipped tables (config tables_from; shipped_runs.py): the runs the
 from them, as text, and the runs trained now from their folders; the union is sorted as a fresh
 aggregation is, and every shipped row keeps its bytes (a table new runs add columns to gains
 empty cells at the end of the old rows). A kind the shipped tables lack (the final evaluation of
-runs from before it) has no rows for those runs.
+runs from before it) has no rows for those runs. A run that another experiment's shipped tables
+hold (member shipped_from) is read from those: its rows' own cells as they are, its ids this
+experiment's (the method as it names it, its grid fields), as if aggregated from its folder.
 """
 
+import functools
 import io
 import json
 import shutil
@@ -28,6 +31,8 @@ from td3workflow import joblog
 
 ID_COLUMNS = ["experiment", "env", "method", "run_method", "tau", "d", "steps", "seed"]
 KINDS = ("evaluations", "values", "runs", "final")
+# A member's fields that are not id columns: where its run is, and where its rows come from.
+MEMBER_ONLY = ("run_dir", "shipped", "shipped_from")
 FINAL_FILE, FINAL_COLUMNS = "final_evaluation.csv", ["episode", "reset_seed", "return", "length"]
 
 
@@ -48,7 +53,7 @@ def flatten_run_json(info: dict) -> dict:
 def id_columns(members: list[dict]) -> list[str]:
     """The id columns of an experiment's tables: an experiment's grid fields (study_grid.Member.row)
     are id columns too, after d."""
-    grid = [k for k in members[0] if k not in ID_COLUMNS and k not in ("run_dir", "shipped")] if members else []
+    grid = [k for k in members[0] if k not in ID_COLUMNS and k not in MEMBER_ONLY] if members else []
     return ID_COLUMNS[:6] + grid + ID_COLUMNS[6:]
 
 
@@ -75,11 +80,40 @@ def _sorted(df: pd.DataFrame, keys: list[str], members: list[dict]) -> pd.DataFr
     return df.sort_values(keys, key=key, kind="stable").reset_index(drop=True)
 
 
+@functools.cache
+def _table_text(path: str) -> pd.DataFrame:
+    return pd.read_csv(path, dtype=str, keep_default_na=False)
+
+
+def held_rows(tables: dict, run_dir: str) -> dict[str, pd.DataFrame]:
+    """One run's rows in another experiment's shipped tables ({kind: path}), less that experiment's id
+    columns (those up to seed: ID_COLUMNS with its grid fields), as text. The run is found by run_dir
+    in the runs table and its rows by the ids it has there (the values table has no run_dir), once
+    even where that experiment shows it under two names."""
+    runs = _table_text(tables["runs"])
+    ids = list(runs.columns[: list(runs.columns).index("seed") + 1])
+    key = runs.loc[runs["run_dir"] == run_dir, ids].iloc[0]
+    held = {}
+    for kind, path in tables.items():
+        table = _table_text(path)
+        rows = table[(table[ids] == key).all(axis=1)]
+        held[kind] = rows.drop(columns=ids).reset_index(drop=True)
+    return held
+
+
 def aggregate(members: list[dict]):
     evaluations, values, runs, finals = [], [], [], []
     ids_ = id_columns(members)
     for m in members:
         ids = {k: m[k] for k in ids_}
+        if m.get("shipped_from"):  # another experiment's shipped tables hold the run
+            held = held_rows(m["shipped_from"], m["run_dir"])
+            evaluations.append(held["evaluations"].assign(**ids))
+            values.append(held["values"].assign(**ids))
+            runs += [{**row, **ids} for row in held["runs"].to_dict("records")]
+            if "final" in held:
+                finals.append(held["final"].assign(**ids))
+            continue
         run_dir = Path(m["run_dir"])
         ev = pd.read_csv(run_dir / "evaluations.csv")
         evaluations.append(ev.assign(**ids, run_dir=m["run_dir"]))
@@ -153,8 +187,10 @@ if __name__ == "__main__":
             shutil.copyfile(source, out)  # a rebuild from shipped tables: byte for byte
             continue
         Path(out).write_text(union(kind, new[kind], source, members))
-    trained = sum(not m.get("shipped") for m in members)
+    borrowed = sum(bool(m.get("shipped_from")) for m in members)
+    trained = sum(not m.get("shipped") for m in members) - borrowed
     print(
-        f"{len(members)} runs: {trained} from run folders, {len(members) - trained} from shipped tables",
+        f"{len(members)} runs: {trained} from run folders, {len(members) - trained - borrowed} from shipped"
+        f" tables" + (f", {borrowed} from other experiments' shipped tables" if borrowed else ""),
         file=sys.stderr,
     )

@@ -197,7 +197,7 @@ def next_part(args, config: dict, presets: dict, scale: str) -> int:
     here = {run for run in wanted - shipped if Path(run, "run.json").is_file()}
     # Groups cut as the workflow cuts them (the shipped runs left out), so that their rules are its rules.
     groups = study_grid.study_groups(config, presets, scale, finished=shipped)
-    todo, waiting = parts.trainable(groups, here)
+    todo, waiting = parts.trainable(groups, here | shipped)
     print(
         f"scale {scale}: {len(wanted)} runs; {len(shipped)} in the shipped tables, {len(here)} finished here"
         f" (results/runs), {len(todo)} group(s) to train"

@@ -11,6 +11,8 @@ experiments:
         - 1
         - 2
         - 3
+        - 4
+        - 5
   ablations:
     methods:
     - td3
@@ -21,6 +23,8 @@ experiments:
         - 1
         - 2
         - 3
+        - 4
+        - 5
   ddpg_baseline:
     methods:
     - td3
@@ -32,6 +36,8 @@ experiments:
         - 1
         - 2
         - 3
+        - 4
+        - 5
         ddpg:
         - 0
         - 1
@@ -46,6 +52,8 @@ experiments:
         - 1
         - 2
         - 3
+        - 4
+        - 5
         ddpg:
         - 0
         - 1
@@ -59,3 +67,5 @@ experiments:
         - 1
         - 2
         - 3
+        - 4
+        - 5

@@ -13,6 +13,8 @@ experiments:
         - 3
         - 4
         - 5
+        - 6
+        - 7
   ablations:
     methods:
     - td3
@@ -25,6 +27,8 @@ experiments:
         - 3
         - 4
         - 5
+        - 6
+        - 7
   ddpg_baseline:
     methods:
     - td3
@@ -38,6 +42,8 @@ experiments:
         - 3
         - 4
         - 5
+        - 6
+        - 7
         ddpg:
         - 0
         - 1
@@ -54,6 +60,8 @@ experiments:
         - 3
         - 4
         - 5
+        - 6
+        - 7
         ddpg:
         - 0
         - 1
@@ -69,3 +77,5 @@ experiments:
         - 3
         - 4
         - 5
+        - 6
+        - 7

@@ -113,3 +113,35 @@ def test_the_whole_paper_scale_extends_from_the_shipped_runs(tmp_path):
     shipped = set(runs()["run_dir"])
     assert shipped < wanted
     assert sorted(planned_train_dirs(out)) == sorted(wanted - shipped)
+
+
+def test_the_start_up_message_counts_the_shipped_runs_in_and_names_those_measured_too_rarely(tmp_path, monkeypatch):
+    """With tables_from the message counts the shipped runs as in (not as runs to cost), and names a shipped
+    run that an experiment now reads more often than it was measured: it cannot retrain for it."""
+    from td3workflow import cost, shipped_runs
+
+    monkeypatch.chdir(tmp_path)  # no run folders here: every run is either shipped or to train
+    presets, tables = study_grid.load_presets(), str(PAPER / "tables")
+
+    def message(cfg):
+        members = {e: study_grid.experiment_members(cfg, e, presets) for e in study_grid.experiment_names(cfg)}
+        shipped, problems = shipped_runs.shipped(tables, members, cfg["scales"]["paper"], study_grid.load_presets)
+        assert problems == []
+        periods = study_grid.run_periods(cfg, presets)
+        text = cost.announcement(cfg, presets, 2, results=tmp_path, tables_from=tables, shipped=shipped)
+        return text, shipped_runs.missing_measurements(tables, shipped, periods), len(periods)
+
+    cfg = paper_config()
+    text, lacking, total = message(cfg)
+    held = len(runs())
+    assert f"{total} training runs, " in text
+    assert f"{held} in the shipped tables of {tables}, the other {total - held} in " in text
+    assert lacking == {} and "WARNING" not in text
+    # Figure 3 read every 5,000 steps: its shipped TD3 runs were measured every 10,000.
+    cfg["experiments"]["overestimation"]["measure_every"]["paper"] = 5000
+    text, lacking, _ = message(cfg)
+    td3 = runs()[runs()["method"] == "td3"]
+    assert sorted(r.dir for r in lacking) == sorted(td3["run_dir"])
+    assert all(steps == list(range(5000, 500_000, 10_000)) for steps in lacking.values())
+    assert f"WARNING: {len(td3)} shipped run(s) in {tables} lack value measurements" in text
+    assert any(f"{run} (steps 5000, 15000, 25000" in text for run in td3["run_dir"])

@@ -166,7 +166,13 @@ def run_seconds(config: dict, run: study_grid.Run, periods, scale: str, sps: flo
 
 
 def announcement(
-    config: dict, presets: dict, parallel: int, results: Path = Path("results"), planned: set | None = None
+    config: dict,
+    presets: dict,
+    parallel: int,
+    results: Path = Path("results"),
+    planned: set | None = None,
+    tables_from: str | None = None,
+    shipped: dict[str, dict[str, str]] | None = None,
 ) -> str:
     """What the workflow prints before its first job: scale, runs, estimated wall time, and the
     finished runs that lack measurements an experiment now reads.
@@ -174,11 +180,18 @@ def announcement(
     Runs whose run.json exists are finished; the others are costed at their full step count and
     measurements, in their groups, on `parallel` jobs of one core each (the wall time is at least the
     longest group). planned: the training rules this invocation runs (Group.rule_name), so that
-    naming one figure costs what it trains; None: every group of the scale.
+    naming one figure costs what it trains; None: every group of the scale. shipped: the runs the
+    tables of tables_from hold (shipped_runs.shipped), counted as in, never as work.
     """
+    from . import shipped_runs
+
     scale = config["scale"]
-    groups = study_grid.study_groups(config, presets, scale)
+    shipped = shipped or {}
+    held = set().union(*shipped.values())
+    groups = study_grid.study_groups(config, presets, scale, finished=held)
     runs = [r for g in groups for r in g.runs]
+    periods = study_grid.run_periods(config, presets, scale)
+    in_tables = [r for r in periods if r.dir in held]
     finished, n_groups = sum(Path(r.dir, "run.json").exists() for r in runs), len(groups)
     subset = planned is not None and {g.rule_name for g in groups} - set(planned)
     if subset:
@@ -204,9 +217,16 @@ def announcement(
     reacher_us = 1e6 * per_copy_step[True]
     # What this invocation trains: the scale's groups, or those its targets need.
     todo_text = f"{n_todo} to train" + (f" for this invocation's targets ({len(groups)} group(s))" if subset else "")
+    steps = f"{sum(r.steps for r in runs + in_tables):,} environment steps"
+    if tables_from:  # the shipped runs are in; the others are grouped as the workflow trains them
+        whole = (
+            f"{len(runs) + len(in_tables)} training runs, {steps}; {len(in_tables)} in the shipped tables of"
+            f" {tables_from}, the other {len(runs)} in {n_groups} groups:"
+        )
+    else:
+        whole = f"{len(runs)} training runs in {n_groups} groups, {steps};"
     text = (
-        f"td3-reacher: the study at scale {scale}: {len(runs)} training runs in {n_groups} groups, "
-        f"{sum(r.steps for r in runs):,} environment steps; {finished} finished, {todo_text}: "
+        f"td3-reacher: the study at scale {scale}: {whole} {finished} finished, {todo_text}: "
         f"about {wall} wall on {parallel} parallel job(s) ({(train_s + measure_s) / 3600:,.1f} core-hours: "
         f"{train_s / 3600:,.1f} training at {sps:.0f} learning member-steps/s per core, {source}; "
         f"{measure_s / 3600:,.1f} value measurements at {reacher_us:.0f} us per Reacher copy-step, {rates[True][1]}).\n"
@@ -215,11 +235,22 @@ def announcement(
     )
     missing = study_grid.missing_measurements(config, presets, scale)
     if missing:
-        named = "; ".join(f"{r.dir} (steps {', '.join(map(str, s))})" for r, s in list(missing.items())[:5])
-        more = f" and {len(missing) - 5} more" if len(missing) > 5 else ""
         text += (
             f"\ntd3-reacher: WARNING: {len(missing)} finished run(s) lack value measurements that an experiment now "
-            f"reads, and are not retrained for them: {named}{more}. Their exhibits draw without those points; "
+            f"reads, and are not retrained for them: {_lacking(missing)}. Their exhibits draw without those points; "
             "delete a run's folder to train it again with them."
         )
+    lacking = shipped_runs.missing_measurements(tables_from, shipped, periods) if tables_from else {}
+    if lacking:
+        text += (
+            f"\ntd3-reacher: WARNING: {len(lacking)} shipped run(s) in {tables_from} lack value measurements that an"
+            f" experiment now reads: {_lacking(lacking)}. Their exhibits draw without those points; build without"
+            " tables_from to train them again with them."
+        )
     return text
+
+
+def _lacking(missing: dict) -> str:
+    """The first five runs with the steps each lacks, then how many more."""
+    named = "; ".join(f"{r.dir} (steps {', '.join(map(str, s))})" for r, s in list(missing.items())[:5])
+    return named + (f" and {len(missing) - 5} more" if len(missing) > 5 else "")

@@ -12,7 +12,8 @@ any job runs:
 - a shipped run of an experiment that the config asks for again under another identity (the same
   method and seed, another folder: other steps, tau, d or task);
 - a shipped run whose evaluation protocol or value measurement differs from the scale's (PROTOCOL).
-Plain Python (no Snakemake), like study_grid.
+A shipped run measured at fewer steps than its experiments now read (measure_every) is named, not
+refused (missing_measurements), as a run trained here is. Plain Python (no Snakemake), like study_grid.
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ from pathlib import Path
 import pandas as pd
 
 from . import study_paths
+from .study_paths import td3core
 
 # The run.json config fields that make two runs' evaluations comparable: how often and how many
 # episodes they were evaluated on, when the policy started acting, how values were measured.
@@ -124,6 +126,34 @@ def shipped(tables_from, members: dict, settings: dict, presets_of) -> tuple[dic
         for experiment in wanted - set(held) if held else ():
             by_experiment[experiment][run_dir] = held[0]
     return by_experiment, problems
+
+
+def missing_measurements(tables_from, shipped: dict[str, dict[str, str]], periods: dict) -> dict:
+    """Shipped runs that lack value measurements an experiment now reads: {run: missing steps}, the
+    twin of study_grid.missing_measurements for the runs trained here. shipped: as shipped() returns it;
+    periods: study_grid.run_periods. What a run measured is its holder's runs row (config.measure_every,
+    config.measure_final, diverged_step): a config that reads it more often than it was measured when
+    it shipped would draw without those points, so the workflow names them."""
+    holder = {run_dir: h for found in shipped.values() for run_dir, h in found.items()}
+    rows: dict[Path, dict] = {}
+    missing = {}
+    for run, wanted in periods.items():
+        if run.dir not in holder:
+            continue
+        path = table_path(tables_from, holder[run.dir], run.env)
+        if path not in rows:
+            table = pd.read_csv(path, dtype=str, keep_default_na=False)
+            rows[path] = {r["run_dir"]: r for r in table.to_dict("records")}
+        row = rows[path][run.dir]
+        every = row["config.measure_every"]  # "10000", "5000,10000", or "none" (the final step alone)
+        measured = tuple(int(p) for p in every.split(",")) if every not in ("", "none") else ()
+        done = set(td3core.config.measurement_steps(measured, row["config.measure_final"] == "True", run.steps))
+        stop = float(row["diverged_step"]) if row["diverged_step"] else None  # nothing measured from then on
+        due = td3core.config.measurement_steps(wanted, True, run.steps)
+        lacking = [s for s in due if s not in done and (stop is None or s < stop)]
+        if lacking:
+            missing[run] = lacking
+    return missing
 
 
 def _protocol_problems(path: Path, row, settings: dict, presets: dict, m) -> list[str]:

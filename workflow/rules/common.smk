@@ -234,7 +234,8 @@ def announce_cost():
         planned = {job.rule.name for job in workflow.dag.needrun_jobs()}
     except AttributeError:  # another Snakemake's internals: cost the whole scale, and say so
         planned = None
-    print(cost.announcement(config, PRESETS, parallel, planned=planned), file=sys.stderr, flush=True)
+    text = cost.announcement(config, PRESETS, parallel, planned=planned, tables_from=TABLES_FROM, shipped=SHIPPED)
+    print(text, file=sys.stderr, flush=True)
 
 
 def source_actors(group):

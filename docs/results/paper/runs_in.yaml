@@ -47,6 +47,8 @@ experiments:
         ddpg:
         - 0
         - 1
+        - 2
+        - 3
   returns_table:
     methods:
     - td3
@@ -65,6 +67,8 @@ experiments:
         ddpg:
         - 0
         - 1
+        - 2
+        - 3
   overestimation:
     methods:
     - td3

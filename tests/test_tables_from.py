@@ -250,3 +250,32 @@ def test_an_experiment_extends_from_runs_another_experiments_tables_hold(tmp_pat
     assert len(shared) == 2 and set(shared) <= set(extended[1:])
     log = (second / "results" / "logs" / "aggregate" / "policy_delay.log").read_text()
     assert "2 from other experiments' shipped tables" in log, log
+
+
+@pytest.mark.parametrize(
+    "scale, experiment, every",
+    [("verify", "overestimation", 5000), ("horizon", "ablations", 15000), ("locomotion", "overestimation", 12500)],
+)
+def test_each_shipped_scale_holds_the_value_measurements_its_config_reads(scale, experiment, every):
+    """Every run a shipped scale's tables hold was measured at every step its experiments read, the runs
+    that diverged (verify's and locomotion's tau = 1 and 0.1 learners) up to their divergence; the verify
+    tables predate run.json's measure_final. One experiment read more often names the steps its runs lack."""
+    from td3workflow import shipped_runs
+
+    presets, tables = study_grid.load_presets(), str(REPO / "docs" / "results" / scale / "tables")
+
+    def lacking(cfg):
+        members = {e: study_grid.experiment_members(cfg, e, presets) for e in study_grid.experiment_names(cfg)}
+        shipped, problems = shipped_runs.shipped(tables, members, cfg["scales"][scale], study_grid.load_presets)
+        assert problems == [] and set().union(*shipped.values()) == {m.run.dir for ms in members.values() for m in ms}
+        return shipped_runs.missing_measurements(tables, shipped, study_grid.run_periods(cfg, presets))
+
+    cfg = study_config.load_config(scale=scale)
+    assert lacking(cfg) == {}
+    measured = cfg["experiments"][experiment].get("measure_every", {}).get(scale)  # None: the last step alone
+    cfg["experiments"][experiment].setdefault("measure_every", {})[scale] = every
+    runs = {m.run for m in study_grid.experiment_members(cfg, experiment, presets)}
+    missing = lacking(cfg)
+    assert set(missing) == runs
+    for r, steps in missing.items():
+        assert steps == [s for s in range(every, r.steps, every) if not measured or s % measured], r.dir

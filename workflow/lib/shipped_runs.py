@@ -131,29 +131,40 @@ def shipped(tables_from, members: dict, settings: dict, presets_of) -> tuple[dic
 def missing_measurements(tables_from, shipped: dict[str, dict[str, str]], periods: dict) -> dict:
     """Shipped runs that lack value measurements an experiment now reads: {run: missing steps}, the
     twin of study_grid.missing_measurements for the runs trained here. shipped: as shipped() returns it;
-    periods: study_grid.run_periods. What a run measured is its holder's runs row (config.measure_every,
-    config.measure_final, diverged_step): a config that reads it more often than it was measured when
-    it shipped would draw without those points, so the workflow names them."""
+    periods: study_grid.run_periods. What a run measured is what its holder's values table holds for it
+    (its rows share the runs row's id columns: method, tau, d, steps, seed, grid fields); a config that
+    reads it more often than it was measured would draw without those points, so the workflow names them."""
     holder = {run_dir: h for found in shipped.values() for run_dir, h in found.items()}
-    rows: dict[Path, dict] = {}
+    measured: dict[Path, dict[str, set[int]]] = {}  # runs table -> {run folder: measured steps}
     missing = {}
     for run, wanted in periods.items():
         if run.dir not in holder:
             continue
         path = table_path(tables_from, holder[run.dir], run.env)
-        if path not in rows:
-            table = pd.read_csv(path, dtype=str, keep_default_na=False)
-            rows[path] = {r["run_dir"]: r for r in table.to_dict("records")}
-        row = rows[path][run.dir]
-        every = row["config.measure_every"]  # "10000", "5000,10000", or "none" (the final step alone)
-        measured = tuple(int(p) for p in every.split(",")) if every not in ("", "none") else ()
-        done = set(td3core.config.measurement_steps(measured, row["config.measure_final"] == "True", run.steps))
-        stop = float(row["diverged_step"]) if row["diverged_step"] else None  # nothing measured from then on
+        if path not in measured:
+            measured[path] = _measured_steps(path, table_path(tables_from, holder[run.dir], run.env, "values"))
+        steps, stop = measured[path][run.dir]
         due = td3core.config.measurement_steps(wanted, True, run.steps)
-        lacking = [s for s in due if s not in done and (stop is None or s < stop)]
+        lacking = [s for s in due if s not in steps and (stop is None or s < stop)]  # a diverged run stops
         if lacking:
             missing[run] = lacking
     return missing
+
+
+def _measured_steps(runs_path: Path, values_path: Path) -> dict[str, tuple[set[int], float | None]]:
+    """{run folder: (the steps its values rows hold, its diverged_step or None)} of one shipped table."""
+    runs = pd.read_csv(runs_path, dtype=str, keep_default_na=False)
+    values = pd.read_csv(values_path, dtype=str, keep_default_na=False) if values_path.is_file() else runs.iloc[:0]
+    ids = [c for c in runs.columns if c in values.columns and c != "experiment"]
+
+    def key(table):
+        return table[ids].agg("|".join, axis=1) if len(table) else pd.Series(dtype=str)
+
+    steps = values["step"].astype(int).groupby(key(values)).agg(set).to_dict() if len(values) else {}
+    return {
+        row.run_dir: (steps.get(k, set()), float(row.diverged_step) if row.diverged_step else None)
+        for row, k in zip(runs.itertuples(), key(runs))
+    }
 
 
 def _protocol_problems(path: Path, row, settings: dict, presets: dict, m) -> list[str]:

@@ -49,6 +49,8 @@ experiments:
         - 1
         - 2
         - 3
+        - 4
+        - 5
   returns_table:
     methods:
     - td3
@@ -69,6 +71,8 @@ experiments:
         - 1
         - 2
         - 3
+        - 4
+        - 5
   overestimation:
     methods:
     - td3

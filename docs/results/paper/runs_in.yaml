@@ -51,6 +51,8 @@ experiments:
         - 3
         - 4
         - 5
+        - 6
+        - 7
   returns_table:
     methods:
     - td3
@@ -73,6 +75,8 @@ experiments:
         - 3
         - 4
         - 5
+        - 6
+        - 7
   overestimation:
     methods:
     - td3

@@ -22,8 +22,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from . import study_paths
-from .study_paths import td3core
+from . import study_grid, study_paths
 
 # The run.json config fields that make two runs' evaluations comparable: how often and how many
 # episodes they were evaluated on, when the policy started acting, how values were measured.
@@ -135,7 +134,7 @@ def missing_measurements(tables_from, shipped: dict[str, dict[str, str]], period
     (its rows share the runs row's id columns: method, tau, d, steps, seed, grid fields); a config that
     reads it more often than it was measured would draw without those points, so the workflow names them."""
     holder = {run_dir: h for found in shipped.values() for run_dir, h in found.items()}
-    measured: dict[Path, dict[str, set[int]]] = {}  # runs table -> {run folder: measured steps}
+    measured: dict[Path, dict] = {}  # runs table -> _measured_steps of it
     missing = {}
     for run, wanted in periods.items():
         if run.dir not in holder:
@@ -143,9 +142,7 @@ def missing_measurements(tables_from, shipped: dict[str, dict[str, str]], period
         path = table_path(tables_from, holder[run.dir], run.env)
         if path not in measured:
             measured[path] = _measured_steps(path, table_path(tables_from, holder[run.dir], run.env, "values"))
-        steps, stop = measured[path][run.dir]
-        due = td3core.config.measurement_steps(wanted, True, run.steps)
-        lacking = [s for s in due if s not in steps and (stop is None or s < stop)]  # a diverged run stops
+        lacking = study_grid.lacking_steps(wanted, run.steps, *measured[path][run.dir])
         if lacking:
             missing[run] = lacking
     return missing

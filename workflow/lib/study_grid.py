@@ -347,12 +347,17 @@ def missing_measurements(config: dict, presets: dict, scale: str | None = None) 
             measured = {int(line.split(",", 1)[0]) for line in (folder / "values.csv").read_text().splitlines()[1:]}
         except (OSError, ValueError):
             continue  # not finished (or unreadable: the train job reports that)
-        stop = info.get("diverged_step")  # a diverged run measures nothing from its divergence on
-        due = td3core.config.measurement_steps(periods, True, run.steps)
-        lacking = [s for s in due if s not in measured and (stop is None or s < stop)]
+        lacking = lacking_steps(periods, run.steps, measured, info.get("diverged_step"))
         if lacking:
             missing[run] = lacking
     return missing
+
+
+def lacking_steps(periods, total_steps: int, measured, diverged_step=None) -> list[int]:
+    """The steps a run's measurement periods (and its last step) call for that `measured` lacks; a
+    diverged run measures nothing from its divergence on."""
+    due = td3core.config.measurement_steps(periods, True, total_steps)
+    return [s for s in due if s not in measured and (diverged_step is None or s < diverged_step)]
 
 
 def experiment_names(

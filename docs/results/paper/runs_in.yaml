@@ -18,6 +18,7 @@ experiments:
   ablations:
     methods:
     - td3
+    - td3-cdq
     method_seeds:
       paper:
         td3:
@@ -29,6 +30,9 @@ experiments:
         - 5
         - 6
         - 7
+        td3-cdq:
+        - 0
+        - 1
   ddpg_baseline:
     methods:
     - td3
@@ -44,18 +48,10 @@ experiments:
         - 5
         - 6
         - 7
-        ddpg:
-        - 0
-        - 1
-        - 2
-        - 3
-        - 4
-        - 5
-        - 6
-        - 7
   returns_table:
     methods:
     - td3
+    - td3-cdq
     - ddpg
     method_seeds:
       paper:
@@ -68,15 +64,9 @@ experiments:
         - 5
         - 6
         - 7
-        ddpg:
+        td3-cdq:
         - 0
         - 1
-        - 2
-        - 3
-        - 4
-        - 5
-        - 6
-        - 7
   overestimation:
     methods:
     - td3

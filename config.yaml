@@ -41,6 +41,10 @@ scales:
     # One job per run: fp32 groups gain little from batching (docs/performance.md), and a part
     # sized to a machine's hours then holds any number of whole 0.5M runs.
     group_seeds: 1
+    # The pre-registered primary analysis (docs/results/paper/PLAN.md): TD3 paired by seed with
+    # each method here on the final evaluation of these seeds, Holm over these comparisons
+    # (workflow/tools/table3_verdicts.py); a comparison exhibit holding fewer says so.
+    plan: {file: docs/results/paper/PLAN.md, compare: [td3-cdq, td3-dp, td3-tps, ddpg], seeds: 0-9}
   verify:                     # 10 seeds of every Table 3 method
     eval_every: 1000          # the last 10 evaluations (final score) are the last third of a run
     eval_episodes: 10
@@ -92,6 +96,8 @@ scales:
     group_seeds: 5            # 16 groups of 5: TD3-DP's slower updates still pack 2 cores evenly
     precision: auto
     reference_steps: [30000, 45000]   # the verify scale's last step, and this scale's
+    # The pre-registered replication (docs/results/horizon/PLAN.md, replication_verdicts.py).
+    plan: {file: docs/results/horizon/PLAN.md, compare: [td3-cdq, td3-dp, td3-tps], seeds: 10-19}
     measurement:              # the final step only (ablations reads no measurements over time)
       value_states: 10000
       true_value_rollouts: 500

@@ -120,6 +120,16 @@ def test_seeds_may_be_a_number_a_range_or_a_list(presets):
             lambda c: c["experiments"]["ablations"].update(grid={"eval_every": [100]}),
             "experiments.ablations.grid.eval_every: eval_every is a setting of every run at a scale",
         ),
+        # a scale's pre-registered family: known methods, readable seeds, its file named
+        (
+            lambda c: c["scales"]["paper"]["plan"]["compare"].append("td3-xyz"),
+            "scales.paper.plan.compare[4]: unknown method 'td3-xyz' (methods: td3,",
+        ),
+        (
+            lambda c: c["scales"]["horizon"]["plan"].update(seeds="19-10"),
+            "scales.horizon.plan.seeds: cannot read '19-10'",
+        ),
+        (lambda c: c["scales"]["paper"]["plan"].pop("file"), "scales.paper.plan: 'file' is a required property"),
     ],
 )
 def test_check_config_names_the_key(mutate, needle):

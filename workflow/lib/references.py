@@ -16,6 +16,10 @@ REFERENCE_COLUMNS = ["source", "algorithm", "env", "seed", "step", "mean_return"
 TEXT_COLUMNS = ["source", "algorithm", "env"]
 INT_COLUMNS = ["seed", "step"]
 DEFAULT_DIR = Path(__file__).resolve().parents[1] / "resources" / "reference"
+# The published numbers: Table 3 of the report "Reinforcement Learning Report for TD3 applied to the
+# Reacher-v2 environment" (no authors named; CITATION.cff), "average return over 10 trials of 0.5
+# million time steps" on Reacher-v2, for comparison. The report has no OurDDPG row.
+STUDY_TABLE3 = {"td3": -6.4, "td3-cdq": -9.1, "td3-dp": -9.0, "td3-tps": -9.1, "ddpg": -7.0}
 
 
 def load_reference(path) -> pd.DataFrame:

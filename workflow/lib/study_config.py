@@ -49,6 +49,7 @@ def check_config(config: dict, schema_path: Path = SCHEMA) -> None:
     # What the schema cannot express: names from td3core's registries (not copies in the schema),
     # and cross-references between keys.
     problems += _precision_problems(config.get("scales", {}) if isinstance(config, dict) else {})
+    problems += _plan_problems(config.get("scales", {}) if isinstance(config, dict) else {})
     exps = config.get("experiments", {}) if isinstance(config, dict) else {}
     for name, exp in exps.items() if isinstance(exps, dict) else ():
         if isinstance(exp, dict):
@@ -99,6 +100,26 @@ def _precision_problems(scales) -> list[str]:
                 f"scales.{scale}.precision: unknown precision {precision!r}"
                 f" (precisions: {', '.join(td3core.config.PRECISIONS)})"
             )
+    return problems
+
+
+def _plan_problems(scales) -> list[str]:
+    """A scale's pre-registered family names known methods on seeds that parse (parse_seeds)."""
+    problems = []
+    for scale, settings in scales.items() if isinstance(scales, dict) else ():
+        plan = settings.get("plan") if isinstance(settings, dict) else None
+        if not isinstance(plan, dict):
+            continue
+        for i, method in enumerate(plan.get("compare") if isinstance(plan.get("compare"), list) else []):
+            if isinstance(method, str) and method not in METHOD_ORDER:
+                problems.append(
+                    f"scales.{scale}.plan.compare[{i}]: unknown method {method!r} (methods: {', '.join(METHOD_ORDER)})"
+                )
+        if isinstance(plan.get("seeds"), str):
+            try:
+                td3core.config.parse_seeds(plan["seeds"])
+            except td3core.config.ConfigError as e:
+                problems.append(f"scales.{scale}.plan.{e}")
     return problems
 
 

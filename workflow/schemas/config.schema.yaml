@@ -99,6 +99,19 @@ $defs:
           (the faster of the two on the CPU a run starts on, recorded in its run.json). No enum:
           the names are td3core.config.PRECISIONS, checked by study_grid.check_config
         type: string
+      plan:
+        description: >
+          the scale's pre-registered primary analysis: TD3 paired by seed with each method of
+          `compare` on the final evaluation of `seeds` (a range "0-9" or a list), Holm over those
+          comparisons, as `file` (its PLAN.md) fixes it; a comparison exhibit that holds fewer of
+          them says so in the exhibit
+        type: object
+        additionalProperties: false
+        required: [file, compare, seeds]
+        properties:
+          file: {type: string}
+          compare: {type: array, minItems: 1, items: {type: string}}
+          seeds: {type: string, description: "the seeds as text: a range \"0-9\" or \"0,3,5-7\""}
       reference_steps:
         description: steps at which the reference comparison table compares with published curves
         type: array

@@ -11,11 +11,7 @@ evaluations with its CI, the seeds TD3 wins and the Holm-adjusted Wilcoxon p
 import pandas as pd
 
 from td3workflow import comparison_tables, final_scores, joblog, study_paths, table_text
-
-# The published numbers: Table 3 of the report "Reinforcement Learning Report for TD3 applied to the
-# Reacher-v2 environment" (no authors named; CITATION.cff), "average return over 10 trials of 0.5
-# million time steps" on Reacher-v2, for comparison. The report has no OurDDPG row.
-STUDY_TABLE3 = {"td3": -6.4, "td3-cdq": -9.1, "td3-dp": -9.0, "td3-tps": -9.1, "ddpg": -7.0}
+from td3workflow.references import STUDY_TABLE3  # the report's Table 3
 
 
 def pm(mean, std):

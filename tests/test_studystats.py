@@ -186,7 +186,7 @@ def test_returns_table_and_pairwise_poi():
     sub = curves[curves.method == "td3"]
     assert td3["max_avg"] == pytest.approx(studystats.max_average_return(sub)["value"])
     assert td3["last10_mean"] == pytest.approx(final_scores.final_score(sub, final_scores.LAST_K).mean())
-    assert td3["iqm_lo"] <= td3["iqm_final"] <= td3["iqm_hi"]
+    assert td3["iqm_last10_lo"] <= td3["iqm_last10"] <= td3["iqm_last10_hi"]
     assert (table["n_seeds"] == 5).all()
     poi = comparison_tables.pairwise_poi(curves, n_resamples=1000)
     assert poi["method_b"].tolist() == ["td3-cdq", "ddpg"]

@@ -15,7 +15,7 @@ import pandas as pd
 from . import pairing, studystats
 from .final_scores import FINAL_EVALUATION, LAST_K, final_score
 from .study_grid import METHOD_ORDER  # display order: the registry, td3core.config.METHODS
-from .study_paths import seed_spec
+from .study_paths import seed_spec, td3core
 from .table_text import to_markdown  # noqa: F401 (docs/workflow.md's example calls it here)
 
 # Which published algorithm each of our methods is compared with.
@@ -41,7 +41,7 @@ def returns_table(
 
     max_avg / max_avg_std / max_avg_step: studystats.max_average_return (population std).
     last10_*: per seed the mean of its last k (default 10) evaluations, then mean and std.
-    iqm_final, iqm_lo, iqm_hi: IQM over seeds of those same per-seed final scores, bootstrap CI.
+    iqm_last10, iqm_last10_lo, iqm_last10_hi: IQM over seeds of those same per-seed last-k means, bootstrap CI.
     """
     rows = []
     for method in _methods(curves_by_method):
@@ -57,9 +57,9 @@ def returns_table(
                 "max_avg_step": mar["step"],
                 "last10_mean": float(last.mean()),
                 "last10_std": float(last.std(ddof=0)),  # population std, as the paper's
-                "iqm_final": iqm.point,
-                "iqm_lo": iqm.low,
-                "iqm_hi": iqm.high,
+                "iqm_last10": iqm.point,
+                "iqm_last10_lo": iqm.low,
+                "iqm_last10_hi": iqm.high,
                 "n_seeds": int(len(last)),
             }
         )
@@ -218,6 +218,34 @@ def paired_comparisons(
         for _, idx in out.groupby(family, sort=False).groups.items():
             out.loc[idx, "holm_p"] = studystats.holm(out.loc[idx, "wilcoxon_p"])
     return out
+
+
+def plan_note(comparisons: pd.DataFrame, plan: dict | None, short=lambda m: m) -> str:
+    """What a comparison exhibit must say when its Holm p are not its scale's pre-registered ones: ''
+    where the scale has no plan (config scales.<scale>.plan) or the exhibit's final-evaluation
+    comparisons are exactly the plan's, each on the plan's seeds; else one sentence naming which of the
+    plan's comparisons are in, on which seeds, and what Holm adjusts over here. comparisons: rows of
+    paired_comparisons (method_b, score, seed_set, seeds); short: a method's display name."""
+    if not plan:
+        return ""
+    family, seeds = list(plan["compare"]), seed_spec(td3core.config.parse_seeds(str(plan["seeds"])))
+    every = list(dict.fromkeys(comparisons["method_b"])) if len(comparisons) else []
+    final = comparisons[(comparisons["score"] == "final") & (comparisons["seed_set"] == "final")] if every else []
+    here = dict(zip(final["method_b"], final["seeds"])) if len(final) else {}  # method -> its seeds here
+    complete = [m for m in family if here.get(m) == seeds]
+    if complete == family and set(every) == set(family):
+        return ""
+    partial = [f"{short(m)} on seeds {here[m]}" for m in family if m in here and here[m] != seeds]
+    absent = [short(m) for m in family if m not in here]
+    said = [f"{len(complete)} of the plan's {len(family)} comparisons complete (seeds {seeds})"]
+    said += [f"{', '.join(partial)} so far"] if partial else []
+    said += [f"{', '.join(absent)} not in"] if absent else []
+    extra = [short(m) for m in every if m not in family]
+    said += [f"{', '.join(extra)} beside the plan"] if extra else []
+    return (
+        f"Holm over the {len(every)} comparisons here, not the plan's {len(family)}: {'; '.join(said)}."
+        f" The plan's analysis ({plan['file']}) runs once its family is in."
+    )
 
 
 def running_final_scores(curves: pd.DataFrame, method, k: int = 10) -> pd.DataFrame:

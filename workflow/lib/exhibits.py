@@ -54,7 +54,8 @@ class Exhibit:
     params: tuple[tuple[str, object], ...] = ()
     """Constant parameters of its script (name, value)."""
     settings: tuple[str, ...] = ()
-    """Scale settings (config scales.<scale>.<key>) its script reads, as params of the same name."""
+    """Scale settings (config scales.<scale>.<key>) its script reads, as params of the same name (None
+    where the scale does not set one without a default, e.g. a plan)."""
     script: str = ""
     """Its script, workflow/scripts/<script>.py (default: its name)."""
     from_actors: bool = False
@@ -126,15 +127,16 @@ VALUE_READS = ("values", "runs")
 COMPARISON_READS = ("evaluations", "runs", "final")
 
 
-def _curve_figure(name, experiment, title, algorithms):
-    """Figures 7-9: one script (fig_curves.py) with a title and the published algorithms overlaid."""
+def _curve_figure(name, experiment, title, algorithms, study_marks=()):
+    """Figures 7-9: one script (fig_curves.py) with a title, the published algorithms overlaid and the
+    methods whose number in the study's Table 3 is drawn as a labelled line (on Reacher)."""
     return Exhibit(
         name,
         (experiment,),
         CURVES,
         figures=(name,),
         references=True,
-        params=(("title", title), ("reference_algorithms", list(algorithms))),
+        params=(("title", title), ("reference_algorithms", list(algorithms)), ("study_marks", list(study_marks))),
         script="fig_curves",
     )
 
@@ -153,7 +155,7 @@ EXHIBITS = [
         renders=("fig1_scene.png", "fig1_filmstrip.png", "fig1_reach.gif"),
         from_actors=True,
     ),
-    _curve_figure("fig7_learning_curve", "learning_curve", "Learning curve of TD3", ["td3"]),
+    _curve_figure("fig7_learning_curve", "learning_curve", "Learning curve of TD3", ["td3"], study_marks=["td3"]),
     _curve_figure("fig8_ablations", "ablations", "TD3 and its ablations", ["td3"]),
     _curve_figure("fig9_ddpg", "ddpg_baseline", "TD3 against DDPG", ["td3", "ddpg"]),
     Exhibit("fig6_policy_delay", ("policy_delay",), CURVES, figures=("fig6_policy_delay",), references=True),
@@ -172,6 +174,7 @@ EXHIBITS = [
         tables=("table3_extended",),
         reads=COMPARISON_READS,
         params=(("extended", True),),
+        settings=("plan",),
         script="table3_returns",
         compares=True,
     ),
@@ -189,6 +192,7 @@ EXHIBITS = [
         figures=("paired_comparisons",),
         tables=("paired_comparisons",),
         reads=COMPARISON_READS,
+        settings=("plan",),
         compares=True,
     ),
     # Does TD3 pull away from its ablations as training goes, and from when?

@@ -16,10 +16,11 @@ def _cell(value, float_format: str, na: str) -> str:
     return str(value).replace("|", "\\|").replace("\n", " ")
 
 
-def to_markdown(df: pd.DataFrame, path=None, float_format: str = "{:.2f}", na: str = "") -> str:
+def to_markdown(df: pd.DataFrame, path=None, float_format: str = "{:.2f}", na: str = "", note: str = "") -> str:
     """GitHub-style markdown table, hand-written so the `tabulate` package is not needed.
 
-    Numeric columns are right-aligned. Returns the text; also writes it to ``path`` if given.
+    Numeric columns are right-aligned; a note, if any, is a paragraph above the table. Returns the
+    text; also writes it to ``path`` if given.
     """
     header = "| " + " | ".join(str(c) for c in df.columns) + " |"
     align = "|" + "|".join("---:" if pd.api.types.is_numeric_dtype(df[c]) else "---" for c in df.columns) + "|"
@@ -27,7 +28,7 @@ def to_markdown(df: pd.DataFrame, path=None, float_format: str = "{:.2f}", na: s
         "| " + " | ".join(_cell(v, float_format, na) for v in row) + " |"
         for row in df.itertuples(index=False, name=None)
     ]
-    text = "\n".join([header, align, *body]) + "\n"
+    text = (f"{note}\n\n" if note else "") + "\n".join([header, align, *body]) + "\n"
     if path is not None:
         with open(path, "w", encoding="utf-8") as fh:
             fh.write(text)

@@ -24,7 +24,7 @@ for _exhibit in exhibits.EXHIBITS:
             "../envs/td3.yaml"
         params:
             **dict(_exhibit.params),
-            **{key: SETTINGS[key] for key in _exhibit.settings},
+            **{key: SETTINGS.get(key) for key in _exhibit.settings},
             # The script path is read when the job runs (the loop has moved on): from params.
             script=_exhibit.script or _exhibit.name,
         script:

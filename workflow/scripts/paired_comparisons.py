@@ -9,6 +9,8 @@ the unpaired PoI (rliable's, both groups resampled independently), labelled as s
 rows per final score: the final evaluation where the runs have one, the last 10 evaluations always.
 """
 
+import textwrap
+
 import numpy as np
 import pandas as pd
 from matplotlib.transforms import ScaledTranslation
@@ -33,7 +35,6 @@ def p_text(p) -> str:
 
 
 def markdown_table(t: pd.DataFrame) -> pd.DataFrame:
-    short = lambda m: plotting.METHOD_SHORT.get(m, m)  # noqa: E731
     return pd.DataFrame(
         {
             "TD3 against": t["method_b"].map(short),
@@ -55,11 +56,17 @@ def markdown_table(t: pd.DataFrame) -> pd.DataFrame:
     )
 
 
-def figure(t: pd.DataFrame, png: str, pdf: str) -> None:
+def short(method: str) -> str:
+    return plotting.METHOD_SHORT.get(method, method)
+
+
+def figure(t: pd.DataFrame, png: str, pdf: str, note: str = "") -> None:
     """Left: the paired difference with its CI per comparison and score. Right: PoI, paired (filled)
-    and unpaired (open), with their CIs."""
+    and unpaired (open), with their CIs. A family whose comparisons are on different seeds gives each
+    row's seeds beside its name, not in the legend; a note (plan_note) goes under the figure."""
     families = list(dict.fromkeys(zip(t["score"], t["seed_set"])))
     methods = list(dict.fromkeys(t["method_b"]))
+    uniform = all(t[(t["score"] == f) & (t["seed_set"] == w)]["seeds"].nunique() == 1 for f, w in families)
     fig, (left, right) = plotting.plt.subplots(
         1, 2, figsize=(9.6, 1.5 + 0.55 * len(methods) * len(families)), constrained_layout=True, sharey=True
     )
@@ -67,7 +74,7 @@ def figure(t: pd.DataFrame, png: str, pdf: str) -> None:
     markers = ["o", "s", "D", "^"]
     for (score, seed_set), dy, marker in zip(families, offsets, markers):
         rows = t[(t["score"] == score) & (t["seed_set"] == seed_set)]
-        label = f"{SCORE_LABELS[(score, seed_set)]} (seeds {rows['seeds'].iloc[0]})"
+        label = SCORE_LABELS[(score, seed_set)] + (f" (seeds {rows['seeds'].iloc[0]})" if uniform else "")
         for _, r in rows.iterrows():
             y, color = methods.index(r["method_b"]) + dy, plotting.METHOD_COLORS.get(r["method_b"], "grey")
             err = [[r["diff"] - r["diff_lo"]], [r["diff_hi"] - r["diff"]]] if np.isfinite(r["diff_lo"]) else None
@@ -82,7 +89,12 @@ def figure(t: pd.DataFrame, png: str, pdf: str) -> None:
     right.plot([], [], "o", color="grey", mfc="white", label="unpaired (rliable): random seed pairs", ls="")
     left.axvline(0.0, color="grey", ls=":", lw=1)
     right.axvline(0.5, color="grey", ls=":", lw=1)
-    left.set_yticks(range(len(methods)), [f"TD3 − {plotting.METHOD_SHORT.get(m, m)}" for m in methods])
+
+    def row_label(m):
+        seeds = " / ".join(dict.fromkeys(t.loc[t["method_b"] == m, "seeds"]))
+        return f"TD3 − {short(m)}" + ("" if uniform else f"\n(seeds {seeds})")
+
+    left.set_yticks(range(len(methods)), [row_label(m) for m in methods])
     left.invert_yaxis()
     left.set_xlabel("paired difference in final score (95% bootstrap CI)")
     left.set_title("TD3 minus B, seed by seed")
@@ -95,18 +107,23 @@ def figure(t: pd.DataFrame, png: str, pdf: str) -> None:
     for ax in (left, right):
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, 0), bbox_transform=ax.transAxes + below)
+    if note:  # the Holm family is not the plan's: said on the figure itself, wrapped to its width
+        fig.suptitle(textwrap.fill(note, 120), fontsize=7, color="firebrick")
     plotting.save(fig, png, pdf)
 
 
-def make_outputs(ev, runs, final, png, pdf, csv, md) -> pd.DataFrame:
+def make_outputs(ev, runs, final, png, pdf, csv, md, plan=None) -> pd.DataFrame:
+    """plan: the scale's pre-registered family (config scales.<scale>.plan), or None."""
     t = comparison_tables.paired_comparisons(ev, runs, final, "td3", k=K)
     t.to_csv(csv, index=False)
-    table_text.to_markdown(markdown_table(t), md)
-    figure(t, png, pdf)
+    note = comparison_tables.plan_note(t, plan, short)
+    table_text.to_markdown(markdown_table(t), md, note=note)
+    figure(t, png, pdf, note)
     return t
 
 
 if __name__ == "__main__":
     joblog.to_log(snakemake)  # noqa: F821 (snakemake script)
     i, o = snakemake.input, snakemake.output  # noqa: F821
-    make_outputs(pd.read_csv(i.evaluations), pd.read_csv(i.runs), pd.read_csv(i.final), o.png, o.pdf, o.csv, o.md)
+    tables = (pd.read_csv(i.evaluations), pd.read_csv(i.runs), pd.read_csv(i.final))
+    make_outputs(*tables, o.png, o.pdf, o.csv, o.md, plan=snakemake.params.plan)  # noqa: F821

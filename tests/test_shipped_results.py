@@ -42,7 +42,7 @@ def png_content(path: Path):
 def test_shipped_tables_rebuild_the_shipped_exhibits(tmp_path, scale):
     """`snakemake --config scale=S tables_from=docs/results/S/tables` trains nothing and gives
     back every shipped table byte for byte and every shipped figure pixel for pixel (each task's
-    in its own folder)."""
+    in its own folder), none with text cut off at its edge or two legend entries of one label."""
     shipped = RESULTS / scale
     tables = shipped / "tables"
     assert tables.is_dir(), f"{tables}: nothing shipped"
@@ -73,6 +73,9 @@ def test_shipped_tables_rebuild_the_shipped_exhibits(tmp_path, scale):
         )
         assert got_drawn == want_drawn, name
         assert got_px.shape == want_px.shape and np.array_equal(got_px, want_px), name
+    # Nothing a reader could misread: no text past a figure's edge, no two legend entries alike.
+    layout = {name: plotting.read_drawn(built / "figures" / name, plotting.LAYOUT_KEY) for name in sorted(figures)}
+    assert {name: problems for name, problems in layout.items() if problems} == {}
 
 
 @pytest.mark.parametrize("scale", sorted(SHIPPED_RUNS))

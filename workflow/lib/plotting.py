@@ -7,6 +7,7 @@ that mean (studystats.mean_ci_band) and the published curves as labelled dashed 
 from __future__ import annotations
 
 import json
+import textwrap
 
 import matplotlib
 
@@ -80,36 +81,86 @@ def overlay_references(ax, references: pd.DataFrame, algorithms=("td3",), max_st
         refs = refs[refs["step"] <= max_step]
     for (source, algo, env), ref in refs.groupby(["source", "algorithm", "env"], sort=True):
         mean = ref.groupby("step")["mean_return"].mean()
-        name = f"{REFERENCE_NAMES.get(source, source)} {algo.upper()} {env} (published)"
+        name = f"{algo.upper()}, {REFERENCE_NAMES.get(source, source)}, {env} (published)"
+        # Dashed with hollow markers: told apart from our solid, banded curves by more than colour.
         ax.plot(
-            mean.index, mean.values, ls="--", lw=1.1, color=REFERENCE_STYLES.get((source, algo), "grey"), label=name
+            mean.index,
+            mean.values,
+            ls="--",
+            lw=1.1,
+            color=REFERENCE_STYLES.get((source, algo), "grey"),
+            marker="o",
+            mfc="white",
+            ms=3,
+            markevery=max(1, len(mean) // 12),
+            label=name,
         )
 
 
-def curve_figure(evaluations: pd.DataFrame, groups, title: str, references=None, reference_algorithms=("td3",)):
-    """One band per group; groups = [(label, colour, mask over evaluations)].
+# The y axis of a curve figure spans the bands after the first LATE share of training, each band's
+# lower bound at its DIP_QUANTILE: a method's few dips (DDPG's) do not decide the scale for all.
+LATE, DIP_QUANTILE = 0.1, 0.05
+
+
+def curve_figure(
+    evaluations: pd.DataFrame, groups, title: str, references=None, reference_algorithms=("td3",), marks=()
+):
+    """One band per group; groups = [(label, colour, mask over evaluations)]; marks: (label, value)
+    drawn as labelled horizontal reference lines (the study's reported numbers).
 
     The y axis focuses on the learned range (early, poor evaluations would squash differences of
-    one point between methods): it spans the bands after the first 10% of training.
+    one point between methods): it spans the bands after the first 10% of training (LATE), each
+    band's low end at its 5% quantile there (DIP_QUANTILE), and the marks. What that leaves below
+    the axis is said on the figure, per curve.
     """
     fig, ax = new_axes(title)
     max_step = evaluations["step"].max()
-    lows, highs = [], []
+    lows, highs, bands = [], [], []
     for label, color, mask in groups:
         c = evaluations[mask]
         if c.empty:
             continue
         b = band(ax, c, label, color)
-        late = b[b["step"] >= 0.1 * max_step]
-        lows.append(late["lo"].min())
+        late = b[b["step"] >= LATE * max_step]
+        lows.append(late["lo"].quantile(DIP_QUANTILE, interpolation="lower"))
         highs.append(late["hi"].max())
+        bands.append((label.split(" (")[0], b))
     overlay_references(ax, references, reference_algorithms, max_step=max_step)
+    for label, value in marks:
+        ax.axhline(value, color="black", ls="-.", lw=0.9, label=label)
+        lows.append(value)
+        highs.append(value)
     if lows:
         lo, hi = min(lows), max(highs)
         pad = 0.08 * ((hi - lo) or 1.0)
         ax.set_ylim(lo - pad, hi + pad)
+        notes = [textwrap.fill(n, 120) for n in (partial_note(bands), clipped_note(bands, lo - pad)) if n]
+        if notes:  # under the x label, clear of the curves and the legend; constrained layout makes room
+            ax.text(0.0, -0.13, "\n".join(notes), transform=ax.transAxes, fontsize=6, va="top", color="dimgrey")
     ax.legend(fontsize=7, loc="lower right", title=BAND, title_fontsize=7)
     return fig, ax
+
+
+def partial_note(bands) -> str:
+    """'' where every curve averages as many seeds; else which has how many: a comparison in progress."""
+    seeds = {label: int(b["n_seeds"].max()) for label, b in bands}
+    if len(set(seeds.values())) <= 1:
+        return ""
+    return "partial: " + ", ".join(f"{label} on {n} seeds" for label, n in seeds.items())
+
+
+def clipped_note(bands, bottom: float) -> str:
+    """Which curves (their mean) run below the axis's bottom, where, and how low: '' where none does."""
+    said = []
+    for label, b in bands:
+        below = b[b["mean"] < bottom]
+        if below.empty:
+            continue
+        steps, first = below["step"].to_numpy(), b["step"].to_numpy()[: len(below)]
+        # Its first steps only (learning from a poor start), or scattered dips.
+        where = f"to step {int(steps.max()):,}" if (steps == first).all() else f"at {len(steps)} of its steps"
+        said.append(f"{label} {where} (lowest {below['mean'].min():.1f})")
+    return "below the axis: " + "; ".join(said) if said else ""
 
 
 def method_groups(evaluations: pd.DataFrame, methods):
@@ -118,6 +169,49 @@ def method_groups(evaluations: pd.DataFrame, methods):
 
 # PNG text chunk with what a figure draws (drawn()), so tests check the series, not a file size.
 DRAWN_KEY = "td3:drawn"
+# PNG text chunk with what a reader could misread (layout_problems()): text past the canvas's edge,
+# two legend entries with one label. Kept apart from DRAWN_KEY: what a figure draws is not changed by it.
+LAYOUT_KEY = "td3:layout"
+
+
+def _drawn_texts(fig):
+    """The figure's texts that are drawn: titles, axis labels, the tick labels in view, legends,
+    annotations and figure texts (a Text object of a tick outside the view is not drawn)."""
+    for ax in fig.axes:
+        yield from (ax.title, ax._left_title, ax._right_title, ax.xaxis.label, ax.yaxis.label, *ax.texts)
+        for axis in (ax.xaxis, ax.yaxis):
+            lo, hi = sorted(axis.get_view_interval())
+            slack = 1e-9 * (hi - lo)
+            for tick in axis.get_major_ticks(len(axis.get_majorticklocs())):
+                if lo - slack <= tick.get_loc() <= hi + slack:
+                    yield from (tick.label1, tick.label2)
+    for legend in _legends(fig):
+        yield from (legend.get_title(), *legend.get_texts())
+    if fig._suptitle is not None:
+        yield fig._suptitle
+    yield from fig.texts
+
+
+def _legends(fig):
+    return [lg for lg in (*(ax.get_legend() for ax in fig.axes), *fig.legends) if lg is not None]
+
+
+def layout_problems(fig) -> list[str]:
+    """What would mislead a reader of the saved figure: each text whose drawn extent leaves the canvas
+    (cut off in the file), and each legend that gives two entries one label."""
+    fig.canvas.draw()  # lays the figure out (constrained layout) as savefig will
+    renderer, canvas = fig.canvas.get_renderer(), fig.bbox
+    problems = []
+    for text in _drawn_texts(fig):
+        if not text.get_visible() or not text.get_text().strip():
+            continue
+        box = text.get_window_extent(renderer)
+        if box.x0 < canvas.x0 - 1 or box.x1 > canvas.x1 + 1 or box.y0 < canvas.y0 - 1 or box.y1 > canvas.y1 + 1:
+            problems.append(f"text past the canvas's edge: {text.get_text()[:60]!r}")
+    for legend in _legends(fig):
+        labels = [t.get_text() for t in legend.get_texts()]
+        problems += [f"legend entries share a label: {x!r}" for x in dict.fromkeys(labels) if labels.count(x) > 1]
+    return problems
 
 
 def drawn(fig) -> list[dict]:
@@ -137,12 +231,12 @@ def drawn(fig) -> list[dict]:
     return out
 
 
-def read_drawn(png: str) -> list[dict]:
-    """drawn() of the figure saved as `png` by save()."""
+def read_drawn(png: str, key: str = DRAWN_KEY):
+    """drawn() of the figure saved as `png` by save() (key=LAYOUT_KEY: its layout_problems())."""
     from PIL import Image
 
     with Image.open(png) as im:
-        return json.loads(im.text[DRAWN_KEY])
+        return json.loads(im.text[key])
 
 
 task_of = study_paths.task_of_path
@@ -155,7 +249,8 @@ def save(fig, png: str, pdf: str | None = None):
     titles = [ax.get_title() for ax in fig.axes] + [fig._suptitle.get_text() if fig._suptitle else ""]
     if task != study_paths.DEFAULT_ENV and not any(task in t for t in titles):
         fig.suptitle(f"{task}: {fig._suptitle.get_text()}" if fig._suptitle else task, fontsize=10)
-    fig.savefig(png, dpi=150, metadata={DRAWN_KEY: json.dumps(drawn(fig))})  # ASCII: latin-1 safe
+    meta = {DRAWN_KEY: json.dumps(drawn(fig)), LAYOUT_KEY: json.dumps(layout_problems(fig))}  # ASCII: latin-1 safe
+    fig.savefig(png, dpi=150, metadata=meta)
     if pdf:
         fig.savefig(pdf)
     plt.close(fig)

@@ -25,6 +25,7 @@ from . import joblog, valuestats
 TAU_COLORS = {1.0: "#d62728", 0.1: "#ff7f0e", 0.01: "#2ca02c", 0.005: "#1f77b4", 0.001: "#9467bd"}
 TRUE_COLOR = "#1f77b4"  # blue true value, red estimate: as in the study's Figure 3
 ESTIMATE_COLOR = "#d62728"
+ESTIMATE_Q1_COLOR = "#7f0000"  # Q1 alone beside min(Q1, Q2): a darker red, drawn on top
 # A symlog axis is used when finite values exceed this many times the typical magnitude.
 SYMLOG_RATIO = 30.0
 # What every band of these figures is (plotting.BAND: the same for the learning curves).
@@ -39,13 +40,15 @@ def tau_label(tau: float) -> str:
     return f"τ = {float(tau):g}"
 
 
-def draw_band(ax, b: pd.DataFrame, label: str, color, ls="-", lw=1.6, alpha=0.18, fill=True):
-    """A mean_ci_band frame as line (+ band); label gets the largest number of seeds it averages."""
+def draw_band(ax, b: pd.DataFrame, label: str, color, ls="-", lw=1.6, alpha=0.18, fill=True, on_top=False):
+    """A mean_ci_band frame as line (+ band); label gets the largest number of seeds it averages.
+    on_top: drawn above the other lines, with hollow dots (a second estimate that may lie on the first)."""
     if b is None or b.empty:
         return
     n = int(b["n_seeds"].max())
     # Small dots: a curve of one measurement (e.g. a run that diverged early) stays visible.
-    ax.plot(b["step"], b["mean"], color=color, ls=ls, lw=lw, marker="o", ms=2.5, label=f"{label} (n={n} seeds)")
+    dots = {"marker": "o", "ms": 2.5} | ({"mfc": "white", "ms": 3.5, "zorder": 3} if on_top else {})
+    ax.plot(b["step"], b["mean"], color=color, ls=ls, lw=lw, label=f"{label} (n={n} seeds)", **dots)
     if fill:
         ax.fill_between(b["step"], b["lo"], b["hi"], color=color, alpha=alpha, lw=0)
 

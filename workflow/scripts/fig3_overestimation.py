@@ -14,6 +14,9 @@ from td3workflow import valueplots as vp
 # Which estimates a method shows: (kind, label, line style); single critics have Q1 only.
 TWIN = [("estimate_min", "estimate: min(Q1, Q2) (CDQ target)", "-"), ("estimate_q1", "estimate: Q1 alone", "--")]
 SINGLE = [("estimate_q1", "estimate: Q (single critic)", "-")]
+# The bias panel's true value: the discounted Monte Carlo return (valuestats.TRUE), not the one cut
+# at the episode's time limit.
+BIAS_TITLE = "bias on identical pairs:\nestimate − true value (discounted MC return)"
 
 
 def twin_critics(runs: pd.DataFrame) -> dict:
@@ -25,13 +28,16 @@ def make_figure(values: pd.DataFrame, runs: pd.DataFrame, png: str, pdf: str | N
     methods = list(dict.fromkeys(values["method"])) or list(dict.fromkeys(runs["method"]))
     twin = twin_critics(runs)
     names = [plotting.METHOD_SHORT.get(m, m) for m in methods]
-    fig, axes = vp.axes_row(len(methods) + 1, names + ["bias on identical pairs: estimate − true value"])
+    fig, axes = vp.axes_row(len(methods) + 1, names + [BIAS_TITLE])
     n_div, per_panel = 0, []
     for ax, method in zip(axes, methods):
         v, r = values[values["method"] == method], runs[runs["method"] == method]
         seen = []
         for kind, label, ls in TWIN if twin[method] else SINGLE:
-            b = vp.kind_band(ax, v, kind, label, vp.ESTIMATE_COLOR, ls=ls, fill=(ls == "-"))
+            # Q1 alone often lies on min(Q1, Q2): darker, dashed, hollow dots, drawn on top.
+            second = ls != "-"
+            color = vp.ESTIMATE_Q1_COLOR if second else vp.ESTIMATE_COLOR
+            b = vp.kind_band(ax, v, kind, label, color, ls=ls, fill=not second, on_top=second)
             seen.append(b["mean"] if b is not None else [])
         b = vp.kind_band(ax, v, "true_value", "true value (discounted MC return)", vp.TRUE_COLOR)
         seen.append(b["mean"] if b is not None else [])
@@ -55,7 +61,8 @@ def make_figure(values: pd.DataFrame, runs: pd.DataFrame, png: str, pdf: str | N
         short = plotting.METHOD_SHORT.get(method, method)
         if twin[method]:
             vp.bias_band(ax, v, f"{short}: min(Q1, Q2)", color)
-            vp.bias_band(ax, v, f"{short}: Q1 alone", color, estimate="estimate_q1_paired", ls="--", fill=False)
+            q1 = {"estimate": "estimate_q1_paired", "ls": "--", "fill": False, "on_top": True}
+            vp.bias_band(ax, v, f"{short}: Q1 alone", color, **q1)
         else:
             vp.bias_band(ax, v, f"{short}: Q", color)
     ax.axhline(0, color="black", lw=0.8)

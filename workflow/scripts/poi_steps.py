@@ -48,8 +48,10 @@ def make_outputs(ev: pd.DataFrame, runs: pd.DataFrame, png: str, pdf: str, csv: 
     table_text.to_markdown(summary_table(poi), md)
 
     methods = list(dict.fromkeys(poi["method_b"]))
+    # At least two panels' width: the title and the legend below need it with one ablation in.
+    width = 3.3 * max(2, len(methods))
     fig, axes = plotting.plt.subplots(
-        2, len(methods), figsize=(3.3 * len(methods), 5.6), constrained_layout=True, sharex=True, squeeze=False
+        2, len(methods), figsize=(width, 5.6), constrained_layout=True, sharex=True, squeeze=False
     )
     steps = sorted(poi["step"].unique())
     every = int(min(b - a for a, b in zip(steps, steps[1:]))) if len(steps) > 1 else 0

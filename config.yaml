@@ -42,9 +42,14 @@ scales:
     # sized to a machine's hours then holds any number of whole 0.5M runs.
     group_seeds: 1
     # The pre-registered primary analysis (docs/results/paper/PLAN.md): TD3 paired by seed with
-    # each method here on the final evaluation of these seeds, Holm over these comparisons
-    # (workflow/tools/table3_verdicts.py); a comparison exhibit holding fewer says so.
-    plan: {file: docs/results/paper/PLAN.md, compare: [td3-cdq, td3-dp, td3-tps, ddpg], seeds: 0-9}
+    # each method of `compare` on the final evaluation of these seeds, Holm over these comparisons
+    # (workflow/tools/table3_verdicts.py; a comparison exhibit holding others says so); `order`:
+    # the order its parts train the methods in (study_cost.py --next-part's default --order).
+    plan:
+      file: docs/results/paper/PLAN.md
+      compare: [td3-cdq, td3-dp, td3-tps, ddpg]
+      seeds: 0-9
+      order: [td3, ddpg, td3-tps, td3-dp, td3-cdq, ourddpg]
   verify:                     # 10 seeds of every Table 3 method
     eval_every: 1000          # the last 10 evaluations (final score) are the last third of a run
     eval_episodes: 10

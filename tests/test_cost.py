@@ -4,6 +4,7 @@ learning steps and value measurements, the rates finished runs measured, and the
 from __future__ import annotations
 
 import json
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -122,3 +123,75 @@ def test_cost_counts_each_runs_measurements_at_their_measured_cost(presets, tmp_
     assert cost.measurement_rate(tmp_path, True) == (5.0 / 250_000, "measured in 1 finished run(s)")
     # Training throughput counts a member's share of the process less its measurements.
     assert cost.measured_throughput(tmp_path) == (1000 / (15.0 - 5.0), 1)
+
+
+# The shipped scales' commands as their READMEs show them (docs/results/paper/README.md: its rebuild;
+# without runs_in.yaml, the same command trains the rest of Table 3's runs).
+PAPER_REBUILD = (
+    ".venv/bin/snakemake --cores 2 --configfile config.yaml docs/results/paper/table3.yaml"
+    " docs/results/paper/runs_in.yaml --config scale=paper tables_from=docs/results/paper/tables"
+)
+PAPER_EXTEND = (
+    ".venv/bin/snakemake --cores 2 --configfile config.yaml docs/results/paper/table3.yaml"
+    " --config scale=paper tables_from=docs/results/paper/tables"
+)
+
+
+def test_the_start_up_message_names_the_shipped_results_a_build_does_not_read(presets, tmp_path, monkeypatch):
+    """A bare build of the paper scale trains it all, and its message names the command that rebuilds
+    every exhibit from the shipped tables and the one that extends them; with tables_from it names
+    neither, nor on a scale with nothing shipped."""
+    from td3workflow import cost
+
+    monkeypatch.chdir(tmp_path)  # no run folders here
+    paper = study_config.load_config(scale="paper")
+    text = cost.announcement(paper, presets, 2, results=tmp_path)
+    assert "td3-reacher: docs/results/paper ships this scale's results, which this build trains again" in text
+    assert f"rebuild every exhibit from them, training nothing: {PAPER_REBUILD}\n" in text
+    assert re.search(
+        r"extend them, training only the runs they lack \(\d+ runs, about [\d.,]+ (h|min) wall on 2 ", text
+    )
+    assert text.count("\n") <= 4 and text.endswith(f": {PAPER_EXTEND}")  # a few lines: no warning here
+    assert text.index("Stop now (Ctrl-C)") < text.index(PAPER_REBUILD)
+
+    tables = str(REPO / "docs/results/paper/tables")
+    given = cost.announcement(paper, presets, 2, results=tmp_path, tables_from=tables, shipped={})
+    assert "ships this scale's results" not in given and PAPER_REBUILD not in given and PAPER_EXTEND not in given
+    for scale in ("quick", "smoke"):
+        assert cost.shipped_commands(scale) is None
+        assert "ships this scale's results" not in cost.announcement(study_config.load_config(scale=scale), presets, 2)
+
+
+def test_the_shipped_commands_are_those_the_readmes_head(tmp_path):
+    """Each shipped scale's README shows its rebuild (the one source of the commands); a scale shipped
+    in parts extends without its runs-in tables config, the others with the rebuild itself."""
+    from td3workflow import cost
+
+    assert cost.shipped_commands("paper") == (PAPER_REBUILD.split(), PAPER_EXTEND.split())
+    for scale in ("verify", "horizon", "locomotion"):
+        readme = (REPO / "docs/results" / scale / "README.md").read_text()
+        rebuild = cost.rebuild_command(readme, scale)
+        assert rebuild == cost.REBUILD_COMMAND.format(scale=scale).split()
+        assert cost.shipped_commands(scale) == (rebuild, rebuild)
+
+    readme = (
+        "Prose naming `snakemake --config scale=x tables_from=t` inline.\n\n"
+        "    snakemake --cores 2 --config scale=other tables_from=docs/results/other/tables\n\n"
+        "    snakemake --cores 2 --configfile docs/results/x/runs_in.yaml \\\n"
+        "        --config scale=x tables_from=docs/results/x/tables   # rebuild\n"
+    )
+    rebuild = cost.rebuild_command(readme, "x")
+    words = "--cores 2 --configfile docs/results/x/runs_in.yaml --config scale=x tables_from=docs/results/x/tables"
+    assert rebuild == [".venv/bin/snakemake", *words.split()]  # continuation joined, comment dropped
+    assert cost.extend_command(rebuild) == [
+        w for w in rebuild if w not in ("--configfile", "docs/results/x/runs_in.yaml")
+    ]
+    assert cost.rebuild_command(readme, "y") is None
+    (tmp_path / "x").mkdir()
+    assert cost.shipped_commands("x", tmp_path) is None  # no tables: nothing shipped
+    (tmp_path / "x" / "tables").mkdir()
+    fallback = cost.REBUILD_COMMAND.format(scale="x").split()
+    assert cost.shipped_commands("x", tmp_path) == (fallback, fallback)  # no README: the documented form
+    (tmp_path / "x" / "README.md").write_text(readme)
+    assert cost.shipped_commands("x", tmp_path) == (rebuild, cost.extend_command(rebuild))
+    assert cost.shipped_options("quick", {}, 2, tmp_path, docs=tmp_path) == ""

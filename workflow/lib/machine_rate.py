@@ -38,6 +38,8 @@ class Rate:
     parallel: int
     """Runs that trained side by side (one per core)."""
     precision: str
+    env_id: str = "Reacher-v5"
+    """The task the probes trained on (their value measurement's cost is that task kind's)."""
 
 
 def probe_command(method: str, seed: int, out: Path, precision: str, env_id: str) -> list[str]:
@@ -125,5 +127,6 @@ def measure(methods: dict[str, str], parallel: int, precision: str) -> dict[str,
                 sum(r[1] for r in measured) / parallel,
                 parallel,
                 precision,
+                env_id,
             )
     return rates

@@ -110,11 +110,11 @@ def _plan_problems(scales) -> list[str]:
         plan = settings.get("plan") if isinstance(settings, dict) else None
         if not isinstance(plan, dict):
             continue
-        for i, method in enumerate(plan.get("compare") if isinstance(plan.get("compare"), list) else []):
-            if isinstance(method, str) and method not in METHOD_ORDER:
-                problems.append(
-                    f"scales.{scale}.plan.compare[{i}]: unknown method {method!r} (methods: {', '.join(METHOD_ORDER)})"
-                )
+        for key in ("compare", "order"):
+            for i, method in enumerate(plan.get(key) if isinstance(plan.get(key), list) else []):
+                if isinstance(method, str) and method not in METHOD_ORDER:
+                    known = ", ".join(METHOD_ORDER)
+                    problems.append(f"scales.{scale}.plan.{key}[{i}]: unknown method {method!r} (methods: {known})")
         if isinstance(plan.get("seeds"), str):
             try:
                 td3core.config.parse_seeds(plan["seeds"])

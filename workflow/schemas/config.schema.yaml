@@ -112,6 +112,10 @@ $defs:
           file: {type: string}
           compare: {type: array, minItems: 1, items: {type: string}}
           seeds: {type: string, description: "the seeds as text: a range \"0-9\" or \"0,3,5-7\""}
+          order:
+            description: the order its runs train in, by method (study_cost.py --next-part's default --order)
+            type: array
+            items: {type: string}
       reference_steps:
         description: steps at which the reference comparison table compares with published curves
         type: array

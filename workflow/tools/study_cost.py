@@ -1,36 +1,76 @@
 """What a scale of the study costs, before running it, and which part of it to train next (the model:
 workflow/lib/cost.py; parts: workflow/lib/parts.py).
 
-    python workflow/tools/study_cost.py --scale paper [--cores 2] [--per-experiment]
-    python workflow/tools/study_cost.py --scale paper --configfile docs/results/paper/table3.yaml \
+    .venv/bin/python workflow/tools/study_cost.py --scale paper [--cores 2] [--per-experiment]
+    .venv/bin/python workflow/tools/study_cost.py --scale paper --tables-from docs/results/paper/tables
+    .venv/bin/python workflow/tools/study_cost.py --scale paper --configfile docs/results/paper/table3.yaml \
         --next-part --hours 2 --tables-from docs/results/paper/tables
 
 Prints the runs after de-duplication, the groups (jobs) they train in, the environment steps and
-the estimated core-hours of training and of value measurements, and the wall time on N cores. The
-rate is, in this order: --steps-per-second; the finished runs under results/runs; a probe of each
-method on this machine (machine_rate.py: under a minute, both cores busy as a part's jobs keep
-them); with --no-probe, the planning default. It says which.
+the estimated core-hours of training and of value measurements, and the wall time on N cores; with
+--tables-from, or runs finished here, also the rest: the runs neither the shipped tables hold nor
+results/runs, and their wall time here. The rate is, in this order: --steps-per-second; the finished
+runs under results/runs; each method's rate probed on this machine (machine_rate.py: under a minute,
+both cores busy as a part's jobs keep them), kept in --rates (default results/rates.json, where the
+workflow's start-up message reads it too; a method it lacks is probed and added); with --no-probe,
+the rates the file has and the planning default for the others. It says which.
 
---next-part plans the groups to train next so that they finish within --hours on --cores (whole
-runs only, in the --order of their methods), writes the config of the tables of the runs then in
-(--part-config), and prints the commands that train the part, build its tables and ship it.
+--next-part plans the groups to train next so that they finish within --hours (default 2) on --cores
+(whole runs only, in the --order of their methods: by default the scale's plan's, config
+scales.<scale>.plan.order, else the registry's), writes the config of the tables of the runs then
+in (--part-config), and prints the commands that train the part, build its tables and ship it.
+Nonsense (--hours 0, --hours without --next-part, an unknown method) is refused before anything is
+measured.
 """
 
 from __future__ import annotations
 
 import argparse
-import dataclasses
-import json
+import math
+import shlex
 import sys
 from pathlib import Path
 
 import yaml
 
+from td3workflow import cost as costs
 from td3workflow import machine_rate, parts, shipped_runs, study_config, study_grid
-from td3workflow.cost import cost, learning_steps, measured_throughput, measurement_rates, throughput
+from td3workflow.cost import cost, hours_text, measured_throughput
+
+REPO = Path(__file__).resolve().parents[2]
+DEFAULT_HOURS = 2.0
 
 
-def main(argv=None) -> int:
+def positive(kind, what: str):
+    """An argparse type: a number of `kind` above 0 (and finite), else the reason, naming `what`."""
+
+    def parse(text: str):
+        try:
+            value = kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not a number of {what}") from None
+        if not (value > 0 and math.isfinite(value)):
+            raise argparse.ArgumentTypeError(f"{text!r}: {what} must be more than 0")
+        return value
+
+    return parse
+
+
+def method_list(text: str) -> list[str]:
+    """--order: known methods, comma-separated, each once."""
+    order = [m.strip() for m in text.split(",") if m.strip()]
+    unknown = [m for m in order if m not in study_grid.METHOD_ORDER]
+    if unknown or not order:
+        raise argparse.ArgumentTypeError(
+            f"unknown method(s) {', '.join(unknown) or repr(text)} (methods: {', '.join(study_grid.METHOD_ORDER)})"
+        )
+    twice = sorted({m for m in order if order.count(m) > 1})
+    if twice:
+        raise argparse.ArgumentTypeError(f"{', '.join(twice)} named twice")
+    return order
+
+
+def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--scale", choices=study_config.SCALES, help="default: config.yaml's scale")
     p.add_argument("--config", type=Path, default=study_config.CONFIG, help="default: config.yaml")
@@ -40,9 +80,17 @@ def main(argv=None) -> int:
         default=Path("results"),
         help="folder with finished runs to measure throughput from (default results/)",
     )
-    p.add_argument("--steps-per-second", type=float, help="override the throughput per core")
-    p.add_argument("--measurement-us", type=float, help="override the cost of a Reacher copy-step (microseconds)")
-    p.add_argument("--cores", type=int, default=2, help="cores for the wall-time estimate (default 2)")
+    p.add_argument(
+        "--steps-per-second", type=positive(float, "steps per second"), help="override the throughput per core"
+    )
+    p.add_argument(
+        "--measurement-us",
+        type=positive(float, "microseconds"),
+        help="override the cost of a Reacher copy-step (microseconds)",
+    )
+    p.add_argument(
+        "--cores", type=positive(int, "cores"), default=2, help="cores for the wall-time estimate (default 2)"
+    )
     p.add_argument("--per-experiment", action="store_true", help="also list each experiment")
     p.add_argument(
         "--configfile",
@@ -51,26 +99,52 @@ def main(argv=None) -> int:
         metavar="FILE",
         help="config files on top of --config, as snakemake's --configfile (e.g. docs/results/paper/table3.yaml)",
     )
-    p.add_argument("--no-probe", action="store_true", help="without finished runs, use the planning default rate")
+    p.add_argument(
+        "--no-probe",
+        action="store_true",
+        help="measure nothing: without finished runs, the rates --rates has, the planning default for the others",
+    )
     p.add_argument(
         "--rates",
         type=Path,
-        help="a probe's rates: read from FILE if it exists, else measured and written there (one probe, many plans)",
+        help="this machine's probed rates: read from FILE, a method it lacks measured and added"
+        f" (default RESULTS/{costs.RATES_FILE}, where the workflow's start-up message reads them)",
+    )
+    p.add_argument(
+        "--tables-from",
+        help="the shipped tables the scale extends: the cost of the rest (with --next-part: the part extends them)",
     )
     p.add_argument("--next-part", action="store_true", help="plan the groups to train next (--hours, --tables-from)")
-    p.add_argument("--hours", type=float, default=2.0, help="--next-part: hours the part may take (default 2)")
-    p.add_argument("--tables-from", help="--next-part: the shipped tables the part extends (none: the first part)")
+    p.add_argument(
+        "--hours",
+        type=positive(float, "hours"),
+        help=f"--next-part: hours the part may take (default {DEFAULT_HOURS:g})",
+    )
     p.add_argument(
         "--order",
-        help="--next-part: methods in the order their runs are planned, comma-separated (default: the registry's)",
+        type=method_list,
+        help="--next-part: methods in the order their runs are planned, comma-separated"
+        " (default: the scale's plan's, config scales.<scale>.plan.order, else the registry's)",
     )
     p.add_argument(
         "--part-config",
         type=Path,
-        default=Path("results/part.yaml"),
         help="--next-part: where to write the config of the tables of the runs then in (default results/part.yaml)",
     )
+    return p
+
+
+def main(argv=None) -> int:
+    p = parser()
     args = p.parse_args(argv)
+    alone = [name for name in ("hours", "order", "part_config") if getattr(args, name) is not None]
+    if alone and not args.next_part:
+        p.error(
+            ", ".join(f"--{n.replace('_', '-')}" for n in alone) + " goes with --next-part (the part it plans);"
+            " without --next-part the whole scale is costed"
+        )
+    if args.rates is None:
+        args.rates = args.results / costs.RATES_FILE
 
     try:
         config = load(args.config, args.configfile, args.scale)
@@ -81,34 +155,27 @@ def main(argv=None) -> int:
     presets = study_grid.load_presets()
     if args.next_part:
         return next_part(args, config, presets, scale)
+    shipped = shipped_in(args.tables_from, config, presets, scale)
+    if shipped is None:
+        return 2
     c = cost(config, presets, scale)
-    rates = measurement_rates(args.results)
-    if args.steps_per_second or measured_throughput(args.results)[0] or args.no_probe:
-        sps, source = throughput(args.results, args.steps_per_second)
-        train_h = c["learning_steps"] / sps / 3600
-    else:  # each method's rate measured here, each run at its method's
-        probed = probe(config, presets, scale, study_grid.study_groups(config, presets, scale), args.cores, args.rates)
-        labels = parts.run_labels(config, presets, scale)
-        runs = study_grid.study_runs(config, presets, scale, "train") + study_grid.study_runs(
-            config, presets, scale, "fixed_policy"
-        )
-        per_run = [
-            (learning_steps(config, r, scale), probed[parts.label_of(study_grid.Group((r,)), labels, list(probed))])
-            for r in runs
-        ]
-        train_h = sum(n / rate.learning_steps_per_second for n, rate in per_run) / 3600
-        sps = sum(n for n, _ in per_run) / (train_h * 3600) if train_h else 0.0
-        source = (
-            "probed on this machine ("
-            + ", ".join(f"{m} {r.learning_steps_per_second:.0f}" for m, r in probed.items())
-            + ")"
-        )
-        reacher = [r.seconds_per_copy_step for r in probed.values()]
-        if "measured in" not in rates[True][1]:
-            rates[True] = (sum(reacher) / len(reacher), "probed on this machine")
-    if args.measurement_us:
-        rates[True] = (args.measurement_us * 1e-6, "given with --measurement-us")
-    measure_h = sum(c["measurement_copy_steps"][k] * rates[k][0] for k in (True, False)) / 3600
+    groups = study_grid.study_groups(config, presets, scale)
+    # Probed only where nothing else gives the training rate; a rates file is read whatever gives it.
+    measure = not (args.steps_per_second or measured_throughput(args.results)[0] or args.no_probe)
+    try:
+        probed = probe(config, presets, scale, groups, args.cores, args.rates, measure=measure)
+    except ValueError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    at = costs.rates(
+        args.results,
+        probed,
+        names=costs.rate_names(config, presets, scale, groups),
+        steps_per_second=args.steps_per_second,
+        measurement_us=args.measurement_us,
+        probed_from=f"probed on this machine ({args.rates})",
+    )
+    whole = costs.estimate(config, presets, scale, groups, at, args.cores)
     print(
         f"scale {scale}: {c['runs']} runs after de-duplication "
         f"({c['cells']} experiment cells; {c['train_runs']} training runs"
@@ -116,18 +183,33 @@ def main(argv=None) -> int:
         + f"), trained in {c['groups']} groups (jobs)"
     )
     print(f"  environment steps: {c['steps']:,} ({c['learning_steps']:,} learning steps, after the start steps)")
-    print(f"  training: {train_h:,.1f} core-hours at {sps:.0f} learning member-steps/s per core, {source}")
+    print(f"  training: {whole.training_s / 3600:,.1f} core-hours {at.training_text()}")
     kinds = [(True, "Reacher"), (False, "other tasks")]
     per_kind = ", ".join(
-        f"{name} {c['measurement_copy_steps'][k]:,} copy-steps at {1e6 * rates[k][0]:.0f} us ({rates[k][1]})"
+        f"{name} {c['measurement_copy_steps'][k]:,} copy-steps {at.measurement_text(k)}"
         for k, name in kinds
         if c["measurement_copy_steps"][k]
     )
-    print(f"  value measurements: {c['measurements']:,}, {measure_h:,.1f} core-hours ({per_kind or 'none'})")
-    total_h = train_h + measure_h
     print(
-        f"  estimated cost: {total_h:,.1f} core-hours; about {total_h / args.cores:,.1f} h wall on {args.cores} cores"
+        f"  value measurements: {c['measurements']:,}, {whole.measurement_s / 3600:,.1f} core-hours"
+        f" ({per_kind or 'none'})"
     )
+    print(
+        f"  estimated cost: {whole.core_hours:,.1f} core-hours; about {hours_text(whole.wall_h)} wall on"
+        f" {args.cores} cores"
+    )
+    left = lambda run: not Path(run.dir, "run.json").is_file()  # run folders: relative, as the workflow's
+    rest_groups = study_grid.study_groups(config, presets, scale, finished=shipped)
+    rest = costs.estimate(config, presets, scale, rest_groups, at, args.cores, left=left)
+    if rest.runs != c["runs"]:  # some are in: what is left, as the workflow's start-up message costs it
+        here = sum(1 for g in rest_groups for r in g.runs if not left(r))
+        where = [f"{len(shipped)} in the shipped tables of {args.tables_from}"] if args.tables_from else []
+        print(
+            f"  the rest: {rest.runs} runs in {rest.groups} groups, {rest.core_hours:,.1f} core-hours; about"
+            f" {hours_text(rest.wall_h)} wall on {args.cores} cores (in: "
+            + ", ".join([*where, f"{here} finished in results/runs"])
+            + ")"
+        )
     if args.per_experiment:
         print("  per experiment (runs shared between experiments are listed under each):")
         for name, e in c["per_experiment"].items():
@@ -155,44 +237,84 @@ def merge(into: dict, more: dict) -> None:
             into[key] = value
 
 
-def probe(config: dict, presets: dict, scale: str, groups, cores: int, saved: Path | None) -> dict:
-    """{method name: machine_rate.Rate} of the methods the groups train, measured here (each on the task
-    of its first group), or read from `saved` where an earlier probe wrote them (--rates)."""
-    if saved and saved.is_file():
-        rates = {n: machine_rate.Rate(**r) for n, r in json.loads(saved.read_text()).items()}
-        print(f"rates read from {saved} (--rates; delete it to measure again)", file=sys.stderr)
-        return rates
-    labels = parts.run_labels(config, presets, scale)
-    names = {}
-    for g in groups:
-        names.setdefault(parts.label_of(g, labels, []), g.env)
+def plan_order(config: dict, scale: str) -> tuple[list[str], str]:
+    """(the methods in the order the scale's parts train them, where that order comes from): its plan's
+    `order` (config scales.<scale>.plan.order, as its PLAN.md fixes it), then the other methods in the
+    registry's order; without one, the registry's."""
+    order = list((config["scales"][scale].get("plan") or {}).get("order") or [])
+    if not order:
+        return list(study_grid.METHOD_ORDER), "the registry's order"
+    rest = [m for m in study_grid.METHOD_ORDER if m not in order]
+    return order + rest, f"scales.{scale}.plan.order, as {config['scales'][scale]['plan']['file']} fixes it"
+
+
+def shipped_in(tables_from: str | None, config: dict, presets: dict, scale: str) -> set[str] | None:
+    """The run folders the shipped tables of tables_from hold (none without it); None, the problem
+    printed, where they cannot be read."""
+    if not tables_from:
+        return set()
+    problem = shipped_runs.tables_folder_problem(tables_from)
+    if problem:
+        print(f"error: {problem}", file=sys.stderr)
+        return None
+    members = {e: study_grid.experiment_members(config, e, presets, scale) for e in study_grid.experiment_names(config)}
+    found, problems = shipped_runs.shipped(tables_from, members, config["scales"][scale], study_grid.load_presets)
+    if problems:
+        print("error: " + "\n  ".join(shipped_runs.summary(problems)), file=sys.stderr)
+        return None
+    return set().union(*found.values())
+
+
+def probe(
+    config: dict, presets: dict, scale: str, groups, cores: int, saved: Path, measure: bool = True
+) -> dict[str, machine_rate.Rate]:
+    """{method name: machine_rate.Rate} of the methods the groups train (cost.rate_names), each on the task
+    of its first group: read from the rates file `saved` where an earlier probe, of any mode, wrote it;
+    the others measured here and added to it, unless not `measure`. A file that is not a rates file is
+    a ValueError."""
+    tasks = costs.rate_tasks(config, presets, scale, groups)
+    kept = costs.read_rates(saved)
+    rates = costs.usable_rates(kept, tasks)
     precision = config["scales"][scale]["precision"]
-    print(f"measuring this machine: {', '.join(names)}, {cores} run(s) side by side ...", file=sys.stderr, flush=True)
-    rates = machine_rate.measure(names, cores, precision)
-    if saved:
-        saved.parent.mkdir(parents=True, exist_ok=True)
-        saved.write_text(json.dumps({n: dataclasses.asdict(r) for n, r in rates.items()}, indent=1) + "\n")
+    if rates:
+        print(f"rates of {', '.join(rates)} read from {saved} (delete it to measure again)", file=sys.stderr)
+        other = [f"{n} ({r.precision}, {r.parallel} side by side)" for n, r in rates.items()]
+        other = [o for o, r in zip(other, rates.values()) if (r.precision, r.parallel) != (precision, cores)]
+        if other:
+            print(
+                f"note: {', '.join(other)} probed otherwise than this plan ({precision}, {cores} cores)",
+                file=sys.stderr,
+            )
+    lacking = {n: env for n, env in tasks.items() if n not in rates}  # or probed on another task
+    if lacking and measure:
+        print(
+            f"measuring this machine: {', '.join(lacking)}, {cores} run(s) side by side ...",
+            file=sys.stderr,
+            flush=True,
+        )
+        new = machine_rate.measure(lacking, cores, precision)
+        costs.write_rates(saved, {**kept, **new})
+        rates |= new
     return rates
 
 
 def next_part(args, config: dict, presets: dict, scale: str) -> int:
     """Plan the next part, write the tables config of the runs then in, print the commands (module
     docstring). Runs are in when the shipped tables hold them or they finished here (results/runs)."""
+    hours = args.hours if args.hours is not None else DEFAULT_HOURS
+    part_config = args.part_config or Path("results/part.yaml")
+    if args.order:
+        order, whence = args.order, "--order"
+    else:
+        order, whence = plan_order(config, scale)
+    given = " (--hours)" if args.hours is not None else " (the default --hours)"
+    print(f"planning {hours:.1f} h{given}" if hours >= 0.1 else f"planning {hours:g} h{given}")
+    print(f"order: {', '.join(order)} ({whence})")
     members = {e: study_grid.experiment_members(config, e, presets, scale) for e in study_grid.experiment_names(config)}
     wanted = {m.run.dir for ms in members.values() for m in ms}
-    shipped: set[str] = set()
-    if args.tables_from:
-        problem = shipped_runs.tables_folder_problem(args.tables_from)
-        if problem:
-            print(f"error: {problem}", file=sys.stderr)
-            return 2
-        found, problems = shipped_runs.shipped(
-            args.tables_from, members, config["scales"][scale], study_grid.load_presets
-        )
-        if problems:
-            print("error: " + "\n  ".join(shipped_runs.summary(problems)), file=sys.stderr)
-            return 2
-        shipped = set().union(*found.values())
+    shipped = shipped_in(args.tables_from, config, presets, scale)
+    if shipped is None:
+        return 2
     # Trained here and not shipped yet: run folders are relative to the working directory, as the workflow's.
     here = {run for run in wanted - shipped if Path(run, "run.json").is_file()}
     # Groups cut as the workflow cuts them (the shipped runs left out), so that their rules are its rules.
@@ -203,21 +325,25 @@ def next_part(args, config: dict, presets: dict, scale: str) -> int:
         f" (results/runs), {len(todo)} group(s) to train"
         + (f", {len(waiting)} fixed-policy group(s) waiting for their actors to finish here" if waiting else "")
     )
-    order = args.order.split(",") if args.order else list(study_grid.METHOD_ORDER)
-    unknown = [m for m in order if m not in study_grid.METHOD_ORDER]
-    if unknown:
-        print(
-            f"error: --order: unknown method(s) {', '.join(unknown)} (methods: {', '.join(study_grid.METHOD_ORDER)})",
-            file=sys.stderr,
-        )
-        return 2
     part = []
     if todo and args.steps_per_second:
         per_copy = (args.measurement_us or 30.0) * 1e-6
         rates = {n: (args.steps_per_second, per_copy) for n in order}
         print(f"rate: {args.steps_per_second:.0f} learning member-steps/s per core, given with --steps-per-second")
     elif todo:
-        probed = probe(config, presets, scale, todo, args.cores, args.rates)
+        try:
+            probed = probe(config, presets, scale, todo, args.cores, args.rates, measure=not args.no_probe)
+        except ValueError as e:
+            print(f"error: {e}", file=sys.stderr)
+            return 2
+        lacking = sorted(set(costs.rate_names(config, presets, scale, todo)) - set(probed))
+        if lacking:
+            print(
+                f"error: --no-probe: {args.rates} has no rate of {', '.join(lacking)}; measure them (without"
+                " --no-probe) or give --steps-per-second",
+                file=sys.stderr,
+            )
+            return 2
         rates = {n: (r.learning_steps_per_second, r.seconds_per_copy_step) for n, r in probed.items()}
         for n, r in probed.items():
             print(
@@ -226,46 +352,60 @@ def next_part(args, config: dict, presets: dict, scale: str) -> int:
             )
     if todo:
         estimated = parts.estimates(config, presets, scale, todo, rates, order, done=here)
-        part = parts.plan(estimated, args.hours, args.cores)
+        part = parts.plan(estimated, hours, args.cores)
         if not part:
             cheapest = min(seconds for _, _, seconds in estimated)
             print(
                 f"no part: the cheapest group left takes about {cheapest / 3600:.1f} h here, more than"
-                f" --hours {args.hours:g}; nothing is started"
+                f" --hours {hours:g}; nothing is started"
             )
     else:
         print("nothing to train: every run is in")
     runs_in = shipped | here | {r.dir for p in part for r in p.group.runs}
-    args.part_config.parent.mkdir(parents=True, exist_ok=True)
-    args.part_config.write_text(
+    part_config.parent.mkdir(parents=True, exist_ok=True)
+    part_config.write_text(
         "# The tables of the runs in (python workflow/tools/study_cost.py --next-part): shipped, finished in\n"
         "# results/runs, or planned in the next part.\n"
         + yaml.safe_dump(parts.tables_config(config, presets, scale, runs_in), sort_keys=False)
     )
     step = 1
+    train = ""
     if part:
-        hours = [sum(p.seconds for p in part if p.core == c) / 3600 for c in range(args.cores)]
-        per_core = ", ".join(f"{h:.1f} h" for h in hours)
-        print(f"the next part: {len(part)} group(s), about {max(hours):.1f} h on {args.cores} core(s) ({per_core})")
+        per_core = [sum(p.seconds for p in part if p.core == c) / 3600 for c in range(args.cores)]
+        on_cores = ", ".join(f"{h:.1f} h" for h in per_core)
+        print(f"the next part: {len(part)} group(s), about {max(per_core):.1f} h on {args.cores} core(s) ({on_cores})")
         for p in part:
             seeds = study_grid.td3core.config.seed_spec(p.group.seeds)
             print(f"  {p.label:8s} seeds {seeds:6s} {p.seconds / 3600:4.1f} h  core {p.core}  {p.group.rule_name}")
+        train = parts.train_command(part, args.cores, args.configfile, scale, args.tables_from)
         print("\n1. train it:")
-        print("   " + parts.train_command(part, args.cores, args.configfile, scale, args.tables_from))
+        print("   " + train)
         step = 2
     if part or here:
         print(
             f"{step}. the final evaluations of the runs trained here, and the tables and exhibits of the"
-            f" {len(runs_in)} runs then in ({args.part_config}):"
+            f" {len(runs_in)} runs then in ({part_config}):"
         )
-        print("   " + parts.tables_command(args.cores, args.configfile, str(args.part_config), scale, args.tables_from))
-        print(
-            f"{step + 1}. ship them: python workflow/tools/ship_results.py --results results --dest DEST"
-            f" --scale {scale}"
-            + (" --extended" if shipped else "")
-            + " --actors --wall-s SECONDS --command 'the training command'"
-        )
+        print("   " + parts.tables_command(args.cores, args.configfile, str(part_config), scale, args.tables_from))
+        for line in ship_commands(scale, args.tables_from, bool(shipped), train, part_config):
+            print(line.replace("STEP", str(step + 1)))
     return 0 if part or not todo else 1
+
+
+def ship_commands(scale: str, tables_from: str | None, extended: bool, train: str, part_config: Path) -> list[str]:
+    """The ship step's lines: ship_results.py into the folder above the shipped tables (DEST without
+    them), then the tables config of the runs in beside them as runs_in.yaml, which the rebuild reads."""
+    dest = shlex.quote(str(Path(tables_from).parent)) if tables_from else "DEST"
+    command = shlex.quote(train or "the training command")
+    return [
+        "STEP. ship them (SECONDS: the wall time of the training command"
+        + ("" if tables_from else "; DEST: the folder to ship to")
+        + "):",
+        f"   .venv/bin/python workflow/tools/ship_results.py --results results --dest {dest} --scale {scale}"
+        + (" --extended" if extended else "")
+        + f" --actors --wall-s SECONDS --command {command}",
+        f"   cp {shlex.quote(str(part_config))} {dest}/runs_in.yaml",
+    ]
 
 
 if __name__ == "__main__":

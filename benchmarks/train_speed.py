@@ -37,6 +37,9 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))  # the checkout's td3core, installed or not
+sys.path.insert(0, str(ROOT / "benchmarks"))
+from baseline_worktree import baseline_worktree  # noqa: E402
+
 START = 1000
 
 
@@ -219,18 +222,15 @@ def main() -> int:
         except ImportError:
             print("stable-baselines3 is not installed (pip install -r benchmarks/requirements.txt); skipping sb3")
             impls.remove("sb3")
-    worktree = None
-    if a.baseline:
-        if "ours" not in impls:
-            p.error("--baseline compares with 'ours': keep it in --impls")
-        worktree = Path(tempfile.mkdtemp(prefix="train_speed_baseline_"))
-        subprocess.run(["git", "worktree", "add", "--detach", str(worktree), a.baseline], cwd=ROOT, check=True)
-        impls.insert(impls.index("ours") + 1, f"ours@{a.baseline}")
-    try:
+    if not a.baseline:
+        return _compare(a, impls, None)
+    if "ours" not in impls:
+        p.error("--baseline compares with 'ours': keep it in --impls")
+    impls.insert(impls.index("ours") + 1, f"ours@{a.baseline}")
+    # Removed on the way out, killed too where a signal can be caught; a later run removes one a
+    # SIGKILL left (baseline_worktree.py).
+    with baseline_worktree(ROOT, a.baseline, "train_speed_baseline_") as worktree:
         return _compare(a, impls, worktree)
-    finally:
-        if worktree is not None:
-            subprocess.run(["git", "worktree", "remove", "--force", str(worktree)], cwd=ROOT, check=False)
 
 
 def _compare(a, impls: list[str], worktree: Path | None) -> int:

@@ -23,15 +23,17 @@ repetitions; the table shows medians.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import statistics
 import subprocess
 import sys
-import tempfile
 import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "benchmarks"))
+from baseline_worktree import baseline_worktree  # noqa: E402
 
 
 def worker(a) -> dict:
@@ -119,19 +121,17 @@ def main() -> int:
         return 0
 
     codes = {"ours": ROOT}
-    worktree = None
-    try:
+    # Removed on the way out, killed too where a signal can be caught; a later run removes one a
+    # SIGKILL left (baseline_worktree.py).
+    with contextlib.ExitStack() as stack:
         if a.baseline:
-            worktree = Path(tempfile.mkdtemp(prefix="value_measurement_baseline_"))
-            subprocess.run(["git", "worktree", "add", "--detach", str(worktree), a.baseline], cwd=ROOT, check=True)
-            codes[f"ours@{a.baseline}"] = worktree
+            codes[f"ours@{a.baseline}"] = stack.enter_context(
+                baseline_worktree(ROOT, a.baseline, "value_measurement_baseline_")
+            )
         runs = {code: [] for code in codes}
         for _ in range(a.reps):
             for code, root in codes.items():
                 runs[code].append(run_worker(a, root))
-    finally:
-        if worktree is not None:
-            subprocess.run(["git", "worktree", "remove", "--force", str(worktree)], cwd=ROOT, check=False)
     _table(a, runs)
     return 0
 

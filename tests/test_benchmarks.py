@@ -1,7 +1,12 @@
-"""The benchmarks run and print their tables (a reduced form; never a speed assertion)."""
+"""The benchmarks run and print their tables (a reduced form; never a speed assertion), and leave no
+baseline worktree behind, even when an earlier run was killed."""
 
+import importlib.util
 import json
+import os
 import re
+import shutil
+import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -124,3 +129,90 @@ def test_value_measurement_on_a_terminating_task_counts_its_copy_steps():
     row = next(line.split("|")[1:-1] for line in out.stdout.splitlines() if re.match(r"\| 1 \| ours \|", line))
     # Two rollout sets (plain and smoothed) of 5 rollouts, each ended by a fall or the horizon.
     assert 10 <= int(row[5].replace(",", "")) <= 2 * 5 * 50 and float(row[6]) > 0
+
+
+# --- --baseline's worktree: removed on the way out, and what a killed run left removed by the next ---------
+
+
+def baseline_worktree_module():
+    spec = importlib.util.spec_from_file_location("baseline_worktree", ROOT / "benchmarks/baseline_worktree.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def git(*args, cwd) -> str:
+    return subprocess.run(["git", *args], cwd=cwd, check=True, capture_output=True, text=True).stdout
+
+
+def a_repository(tmp_path: Path) -> Path:
+    """A repository of one commit, so that no worktree of this checkout is ever added or removed here."""
+    repo = tmp_path / "repo"
+    repo.mkdir()
+    git("init", "-q", cwd=repo)
+    (repo / "f.txt").write_text("one commit\n")
+    git("add", "f.txt", cwd=repo)
+    git("-c", "user.name=t", "-c", "user.email=t@example.org", "commit", "-qm", "one", cwd=repo)
+    return repo
+
+
+def worktrees(repo: Path) -> set[Path]:
+    out = git("worktree", "list", "--porcelain", cwd=repo)
+    return {Path(line.split(" ", 1)[1]).resolve() for line in out.splitlines() if line.startswith("worktree ")}
+
+
+def test_a_killed_runs_baseline_worktree_is_removed_by_the_next_run(tmp_path):
+    """What a SIGKILLed run leaves (its worktree, its owner gone; an older run's, at its folder itself; one
+    whose folder was deleted, still registered) is removed before the next run adds its own; a live
+    run's worktree and a checkout of another name are kept. No training: the worktree alone."""
+    bw = baseline_worktree_module()
+    repo = a_repository(tmp_path)
+    prefix = "train_speed_baseline_"
+    dead = subprocess.Popen(["true"])
+    dead.wait()
+    killed = tmp_path / f"{prefix}killed"
+    killed.mkdir()
+    (killed / "owner.pid").write_text(f"{dead.pid}\n")
+    git("worktree", "add", "--detach", str(killed / "tree"), "HEAD", cwd=repo)
+    older = tmp_path / f"{prefix}older"
+    git("worktree", "add", "--detach", str(older), "HEAD", cwd=repo)
+    gone = tmp_path / f"{prefix}gone"
+    git("worktree", "add", "--detach", str(gone / "tree"), "HEAD", cwd=repo)
+    shutil.rmtree(gone)
+    live = tmp_path / f"{prefix}live"
+    live.mkdir()
+    (live / "owner.pid").write_text(f"{os.getpid()}\n")
+    git("worktree", "add", "--detach", str(live / "tree"), "HEAD", cwd=repo)
+    beside = tmp_path / "part11"
+    git("worktree", "add", "--detach", str(beside), "HEAD", cwd=repo)
+    assert len(worktrees(repo)) == 6
+
+    kept = {repo.resolve(), (live / "tree").resolve(), beside.resolve()}
+    with bw.baseline_worktree(repo, "HEAD", prefix, parent=tmp_path) as tree:
+        assert (tree / "f.txt").read_text() == "one commit\n"
+        assert tree.parent.name.startswith(prefix)
+        assert worktrees(repo) == kept | {tree.resolve()}
+    assert worktrees(repo) == kept
+    assert not tree.parent.exists() and not killed.exists() and not older.exists()
+
+
+def test_a_terminated_run_removes_its_baseline_worktree(tmp_path):
+    repo = a_repository(tmp_path)
+    script = (
+        f"import sys, time; sys.path.insert(0, {str(ROOT / 'benchmarks')!r})\n"
+        "from baseline_worktree import baseline_worktree\n"
+        f"with baseline_worktree({str(repo)!r}, 'HEAD', 'train_speed_baseline_', parent={str(tmp_path)!r}) as t:\n"
+        "    print('TREE', t, flush=True)\n"
+        "    time.sleep(120)\n"
+    )
+    proc = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True)
+    try:
+        line = next(ln for ln in proc.stdout if ln.startswith("TREE "))
+        tree = Path(line.split(" ", 1)[1].strip())
+        assert (tree / "f.txt").is_file()
+        proc.send_signal(signal.SIGTERM)
+        assert proc.wait(timeout=120) == 128 + signal.SIGTERM
+    finally:
+        proc.kill()
+    assert worktrees(repo) == {repo.resolve()}
+    assert not tree.parent.exists()

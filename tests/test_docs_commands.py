@@ -423,3 +423,109 @@ def test_a_doc_command_runs(cmd):
         assert proc.returncode == 0 or "device=cuda" in out, f"{cmd}:\n{out[-3000:]}"
         return
     assert proc.returncode == 0, f"{cmd}\n{shlex.join(argv)} failed ({proc.returncode}):\n{out[-3000:]}"
+
+
+# ----------------------------------------------------------------------------- a fresh machine's programs
+
+# The programs a doc command pipes into, and the Debian package of each that workflow/setup.sh
+# installs; what coreutils and grep give every Debian machine needs none.
+PIPED_PACKAGES = {"dot": "graphviz"}
+ON_EVERY_MACHINE = {"head", "tail", "grep", "tee", "sort", "wc", "cat", "less"}
+
+
+def piped_programs(markdown: str) -> list[str]:
+    """The programs after a `|` in the snakemake, python and setup commands of a text's code blocks."""
+    found = []
+    for _, block in code_blocks(markdown):
+        for _, line in _logical_lines(block):
+            try:
+                words = shlex.split(line, comments=True)
+            except ValueError:
+                continue
+            if _starts_a_command(_split_env(words)[1]):
+                found += [words[k + 1] for k, w in enumerate(words[:-1]) if w == "|"]
+    return found
+
+
+def setup_packages(setup: Path = REPO / "workflow/setup.sh") -> set[str]:
+    """The Debian packages workflow/setup.sh installs: the words of its NAME_PACKAGES="..." lists."""
+    return {p for value in re.findall(r'^\w+_PACKAGES="([^"]*)"', setup.read_text(), flags=re.M) for p in value.split()}
+
+
+def test_the_extractor_finds_the_programs_a_command_pipes_into():
+    assert piped_programs(SYNTHETIC) == ["dot"]
+    assert piped_programs("\n    snakemake -n --config scale=quick | tee plan.txt | head -5\n") == ["tee", "head"]
+    assert {"graphviz", "libegl1"} <= setup_packages()
+
+
+def test_every_program_a_doc_command_pipes_into_is_installed_by_setup():
+    """`snakemake ... --dag | dot -Tsvg > dag.svg` needs Graphviz, which a fresh Debian lacks: setup.sh
+    installs it, as it installs everything else a doc command needs."""
+    packages = setup_packages()
+    missing = [
+        f"{f.relative_to(REPO)}: {program}"
+        for f in doc_files()
+        for program in piped_programs(f.read_text())
+        if program not in ON_EVERY_MACHINE and PIPED_PACKAGES.get(program) not in packages
+    ]
+    assert missing == [], "no package of workflow/setup.sh gives: " + "; ".join(missing)
+
+
+def _readme_command(flag: str) -> Command:
+    (cmd,) = [c for c in commands((REPO / "README.md").read_text(), "README.md") if flag in c.argv]
+    return cmd
+
+
+@pytest.mark.slow
+def test_the_readme_dag_command_draws_the_dag(tmp_path):
+    """As written: the DAG from snakemake, drawn by Graphviz's dot (workflow/setup.sh installs it)."""
+    import shutil
+
+    cmd = _readme_command("--dag")
+    assert shutil.which("dot"), "Graphviz's dot is not installed: bash workflow/setup.sh installs it"
+    dag = subprocess.run(runnable(cmd)[:3] + cmd.argv[1:], cwd=REPO, capture_output=True, text=True, timeout=900)
+    assert dag.returncode == 0, dag.stderr[-3000:]
+    svg = subprocess.run(["dot", "-Tsvg"], input=dag.stdout, capture_output=True, text=True, timeout=300)
+    assert svg.returncode == 0 and "<svg" in svg.stdout and "fig6_policy_delay" in svg.stdout, svg.stderr
+
+
+@pytest.mark.slow
+def test_the_readme_report_command_before_anything_is_built_says_what_to_run_first(tmp_path):
+    """As written, on a fresh checkout: one sentence naming the command that builds the exhibits, at once,
+    not a line per missing file and then the first file marked for the report that is not there."""
+    from workflow_support import snakemake_command
+
+    cmd = _readme_command("--report")
+    proc = subprocess.run(
+        snakemake_command(tmp_path, *cmd.argv[1:]), cwd=REPO, capture_output=True, text=True, timeout=900
+    )
+    out = proc.stdout + proc.stderr
+    assert proc.returncode != 0, out[-3000:]
+    assert "marked for report but does not exist" not in out and "Missing metadata" not in out, out[-3000:]
+    said = re.search(
+        r"--report: none of the \d+ exhibits of this build is there yet .*?build them first with `([^`]*)`", out
+    )
+    assert said, out[-3000:]
+    assert said.group(1).startswith(".venv/bin/snakemake ") and "--config scale=quick" in said.group(1)
+    assert "--report" not in said.group(1)
+
+
+@pytest.mark.slow
+def test_the_readme_report_command_reports_the_exhibits_that_are_built(tmp_path):
+    """With one exhibit built (Table 1's files, as its rule writes them), the report holds it and says
+    which are not built yet."""
+    from workflow_support import snakemake_command
+
+    tables = tmp_path / "results/tables"
+    tables.mkdir(parents=True)
+    (tables / "table1_hyperparameters.csv").write_text("hyper-parameter,TD3\nbatch size,256\n")
+    (tables / "table1_hyperparameters.md").write_text("| hyper-parameter | TD3 |\n|---|---|\n| batch size | 256 |\n")
+    cmd = _readme_command("--report")
+    proc = subprocess.run(
+        snakemake_command(tmp_path, *cmd.argv[1:]), cwd=REPO, capture_output=True, text=True, timeout=1800
+    )
+    out = proc.stdout + proc.stderr
+    assert proc.returncode == 0, out[-3000:]
+    assert re.search(r"the report shows the 1 of \d+ exhibits that are built; not yet built: ", out), out[-3000:]
+    report = tmp_path / cmd.argv[cmd.argv.index("--report") + 1]
+    assert report.is_file() and "table1_hyperparameters" in report.read_text(errors="replace")

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Set up a fresh Debian/Ubuntu machine for td3-reacher: the offscreen OpenGL libraries MuJoCo's
-# renderer needs (Figure 1) and the project's own virtual environment .venv/ with the exact
-# Python environment of environment.lock plus this project's packages, editable (pyproject.toml):
+# renderer needs (Figure 1), Graphviz's dot (the DAG's drawing) and the project's own virtual
+# environment .venv/ with the exact Python environment of environment.lock plus this project's
+# packages, editable (pyproject.toml):
 # td3core and the workflow's library td3workflow (workflow/lib). Nothing is installed into the
 # system Python (Debian 12 / Ubuntu 23.04+ refuse that: PEP 668), and nothing needs activating:
 #
@@ -21,15 +22,17 @@ apt_install() { # apt_install PACKAGE...: Debian packages, quietly
 }
 
 GL_PACKAGES="libegl1 libegl-mesa0 libgl1 libosmesa6"
+# Graphviz's `dot`: README.md draws the DAG with `snakemake ... --dag | dot -Tsvg > dag.svg`.
+TOOL_PACKAGES="graphviz"
 if command -v apt-get >/dev/null 2>&1; then
-  missing=$(for p in $GL_PACKAGES; do dpkg -s "$p" >/dev/null 2>&1 || echo "$p"; done)
+  missing=$(for p in $GL_PACKAGES $TOOL_PACKAGES; do dpkg -s "$p" >/dev/null 2>&1 || echo "$p"; done)
   if [ -n "$missing" ]; then
-    echo "setup: installing offscreen OpenGL for MuJoCo rendering: $missing"
+    echo "setup: installing offscreen OpenGL for MuJoCo rendering and Graphviz for the DAG:" $missing
     # shellcheck disable=SC2086 # one word per package
     apt_install $missing
   fi
 else
-  echo "setup: no apt-get here; install EGL or OSMesa yourself for the Figure 1 rendering" >&2
+  echo "setup: no apt-get here; install EGL or OSMesa yourself for the Figure 1 rendering, and Graphviz (dot) for the DAG" >&2
 fi
 
 PY=${TD3_PYTHON:-python3}

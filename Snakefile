@@ -25,6 +25,15 @@ include: "workflow/rules/report.smk"
 onstart:
     check_gpu_here()
     announce_cost()
+    watch_invocation()  # a progress line a minute while it trains; Ctrl-C stops it cleanly (common.smk)
+
+
+onsuccess:
+    end_invocation()
+
+
+onerror:
+    end_invocation()
 
 
 localrules:

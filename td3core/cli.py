@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import json
 import shlex
+import signal
 import sys
 from pathlib import Path
 
@@ -118,6 +119,28 @@ def _fail(message: str) -> int:
     return 2
 
 
+class Stopped(KeyboardInterrupt):
+    """SIGINT or SIGTERM (args[0]) reached `train`: it ends at once, as a kill does, keeping its checkpoint."""
+
+
+_STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+
+def _stop_on_signals() -> dict:
+    """SIGINT and SIGTERM raise Stopped, once (a second signal does not interrupt the way out); returns
+    the handlers they replace ({} off the main thread, where Python cannot set any)."""
+
+    def stop(signum, frame):
+        for s in _STOP_SIGNALS:
+            signal.signal(s, signal.SIG_IGN)
+        raise Stopped(signum)
+
+    try:
+        return {s: signal.signal(s, stop) for s in _STOP_SIGNALS}
+    except ValueError:
+        return {}
+
+
 def train_main(argv: list[str]) -> int:
     args = _train_parser().parse_args(argv)
     try:
@@ -148,6 +171,28 @@ def train_main(argv: list[str]) -> int:
     if args.log_every < 1:
         return _fail(f"log-every: must be >= 1, got {args.log_every}")
 
+    # Ctrl-C or a kill (the workflow's clean stop, workflow/lib/clean_stop.py) ends training with a line
+    # and exit status 128 + the signal, not a traceback; files are atomic, so it is a kill's outcome.
+    previous = _stop_on_signals()
+    try:
+        return _train(args, cfg, seeds, argv)
+    except Stopped as e:
+        from td3core.options import RunOptions
+
+        path = RunOptions(out=args.out, checkpoint=args.checkpoint).checkpoint_path(seeds)
+        kept = (
+            f"its checkpoint {path} is kept and the same command resumes from it"
+            if path.exists()
+            else "no checkpoint had been written: the same command starts over"
+        )
+        print(f"stopped by {signal.Signals(e.args[0]).name}: {kept}", flush=True)
+        return 128 + e.args[0]
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+
+
+def _train(args: argparse.Namespace, cfg, seeds: list[int], argv: list[str]) -> int:
     from td3core.checkpoint import CheckpointError
     from td3core.options import RunOptions
     from td3core.runtime import configure_process

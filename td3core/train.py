@@ -20,6 +20,7 @@ from td3core.config import TD3Config, measurement_due, seed_spec
 from td3core.group import Group
 from td3core.options import RunOptions
 from td3core.outputs import Provenance, Timer, progress_line, run_info, utc_now, write_outputs
+from td3core.progress import ProgressFiles
 from td3core.resume import finished_members, load_checkpoint, resolve_precision, save_checkpoint, trained_on_so_far
 from td3core.runtime import code_commit, cpu_kind, machine, resolve_device
 
@@ -92,6 +93,10 @@ class Trainer:
 
             self.live = LiveView([opts.member_out(s) for s in group.seeds], provenance.resumed_from)
         self.last_log = (time.perf_counter(), group.step)
+        # progress.json in each member's folder while it trains (td3core.progress): never read back.
+        folders = [opts.member_out(s) for s in group.seeds]
+        resumed = provenance.resumed_from
+        self.progress_files = ProgressFiles(folders, group.active(), self.cfg.total_steps, group.step, resumed)
 
     def run(self) -> list[dict]:
         g, cfg = self.group, self.cfg
@@ -113,6 +118,7 @@ class Trainer:
                 self.progress()
             if cfg.checkpoint_every and step % cfg.checkpoint_every == 0 and not last and g.active():
                 self.save_checkpoint()
+            self.progress_files.update(step)
         for k in g.active():
             self.finish(k)
         self.path.unlink(missing_ok=True)
@@ -123,6 +129,7 @@ class Trainer:
         if self.live:  # what the view shows up to the checkpoint survives a kill, as the checkpoint does
             self.live.flush()
         save_checkpoint(self.path, self.group, self.opts, self.timer.elapsed(), self.provenance.trained_on)
+        self.progress_files.checkpoint(self.group.step)
 
     def act_store_update(self) -> None:
         """One environment step of every member, and the update when it was a learning step."""
@@ -184,6 +191,7 @@ class Trainer:
         info = run_info(g, k, self.opts, self.timer, self.start_step, self.provenance)
         write_outputs(self.opts.member_out(g.seeds[k]), g.agent, k, g.histories[k], info)
         g.histories[k].finished = True
+        self.progress_files.close(k)
         self.infos[k] = info
         if self.live:
             self.live.close(k)

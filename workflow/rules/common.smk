@@ -199,21 +199,38 @@ def has_comparison(ex, env):
     return bool(shown) and len(config["experiments"][shown[0]]["methods"]) > 1
 
 
-def final_targets():
-    """The final targets (of `all`), every enabled experiment's runs, tidy tables and exhibits.
-
-    The run files are targets too: snakemake does not rebuild a deleted intermediate file while
-    everything downstream is up to date, so a deleted run would otherwise never be retrained.
-    """
-    exhibit_files = [
-        path.format(envdir=study_paths.envdir(env))
+def exhibit_targets():
+    """{(exhibit, task): its files [(path, caption stem or None)]} of every exhibit `rule all` builds."""
+    return {
+        (ex.name, env): [
+            (path.format(envdir=study_paths.envdir(env)), caption) for path, caption in ex.outputs().values()
+        ]
         for ex in exhibits.EXHIBITS
         if not (TABLES_FROM and ex.from_actors)  # no runs: no actors to film
         for env in TASKS
         if any(enabled(e, env) for e in ex.experiments) and (not ex.compares or has_comparison(ex, env))
-        for path, _ in ex.outputs().values()
-    ]
-    if TABLES_FROM and not GROUPS:  # the shipped tables hold every run: nothing trains, the exhibits alone
+    }
+
+
+def built_exhibits():
+    """The exhibits of exhibit_targets whose files the report shows (those with a caption) are all there."""
+    return {
+        key: files
+        for key, files in exhibit_targets().items()
+        if all(os.path.exists(path) for path, caption in files if caption)
+    }
+
+
+def final_targets():
+    """The final targets (of `all`), every enabled experiment's runs, tidy tables and exhibits; for
+    --report (REPORT), the exhibits that are built, which the report shows (check_report).
+
+    The run files are targets too: snakemake does not rebuild a deleted intermediate file while
+    everything downstream is up to date, so a deleted run would otherwise never be retrained.
+    """
+    shown = built_exhibits() if REPORT else exhibit_targets()
+    exhibit_files = [path for files in shown.values() for path, _ in files]
+    if REPORT or (TABLES_FROM and not GROUPS):  # nothing to train: the exhibits alone
         return exhibit_files
     targets = [f for group in GROUPS for f in group.files()]
     targets += [
@@ -223,6 +240,54 @@ def final_targets():
         for f in tables(e, env).values()
     ]
     return targets + exhibit_files
+
+
+def report_requested(argv):
+    """Whether the command line asks for `--report` of what is built: Snakemake tells the Snakefile nothing
+    of it, so the words are read (as check_targets reads the targets). Not with --report-after-run,
+    which builds everything first, nor with targets of its own (results/...): those are the user's."""
+    words = argv[1:]
+    if any(w.startswith("--report-after-run") for w in words) or any(w.startswith("results/") for w in words):
+        return False
+    return any(w == "--report" or w.startswith("--report=") for w in words)
+
+
+def build_command(argv):
+    """The command line without its --report [FILE]: what builds the exhibits the report shows."""
+    words, k = [], 1
+    while k < len(argv):
+        if argv[k] == "--report":
+            k += 1 if k + 1 < len(argv) and argv[k + 1].startswith("-") else 2
+            continue
+        if not argv[k].startswith("--report="):
+            words.append(argv[k])
+        k += 1
+    return shlex.join([".venv/bin/snakemake", *words])
+
+
+# `snakemake --report report.html` reports the exhibits that are built (final_targets), or, where none
+# is, stops at once naming the command that builds them (check_report), not after a line per missing
+# file at the first one marked for the report.
+REPORT = not (workflow.remote_exec or workflow.subprocess_exec) and report_requested(sys.argv)
+
+
+def check_report():
+    if not REPORT:
+        return
+    wanted, built = exhibit_targets(), built_exhibits()
+    if not built:
+        raise WorkflowError(
+            f"--report: none of the {len(wanted)} exhibits of this build is there yet (results/figures,"
+            f" results/tables); build them first with `{build_command(sys.argv)}`, then ask for the report again."
+        )
+    if len(built) < len(wanted):
+        missing = sorted({name for name, _ in wanted} - {name for name, _ in built})
+        print(
+            f"td3-reacher: --report: the report shows the {len(built)} of {len(wanted)} exhibits that are built;"
+            f" not yet built: {', '.join(missing)} (`{build_command(sys.argv)}` builds them).",
+            file=sys.stderr,
+            flush=True,
+        )
 
 
 def announce_cost():
@@ -344,3 +409,48 @@ def check_targets():
 
 
 check_targets()
+check_report()
+
+
+# The progress line and the clean stop of the invocation a user started here: at onstart,
+# a line a minute while it trains (td3workflow.progress_report) and, for local execution, Ctrl-C or
+# SIGTERM ending it with a short message (td3workflow.clean_stop); onsuccess and onerror end both.
+_WATCH = {}
+
+
+def watch_invocation():
+    """onstart (the DAG is built; never for dry runs): start the progress line and the clean stop."""
+    if workflow.remote_exec or workflow.subprocess_exec:
+        return  # a job of a cluster run, not the invocation the user started
+    from snakemake.logging import logger
+    from snakemake.settings.enums import Quietness
+    from td3core.options import RunOptions
+    from td3workflow import clean_stop, progress_report
+
+    try:  # the training jobs this invocation runs
+        planned = {job.rule.name for job in workflow.dag.needrun_jobs()}
+    except AttributeError:  # another Snakemake's internals: every group
+        planned = {g.rule_name for g in GROUPS}
+    groups = [g for g in GROUPS if g.rule_name in planned]
+    runs = {r.dir: r.steps for g in groups for r in g.runs if not os.path.exists(f"{r.dir}/run.json")}
+    on_stop = []
+    if runs:
+        emit = lambda text: logger.info(text, extra={"quietness": Quietness.PROGRESS})
+        _WATCH["progress"] = progress_report.Reporter(progress_report.Progress(runs), emit).start()
+        on_stop.append(_WATCH["progress"].stop)
+    if workflow.local_exec:
+        training = {
+            g.rule_name: clean_stop.TrainingJob(
+                [r.dir for r in g.runs], str(RunOptions(out=g.out).checkpoint_path(g.seeds)), g.runs[0].steps
+            )
+            for g in groups
+        }
+        _WATCH["stop"] = clean_stop.CleanStop(logger, training, on_stop).install()
+
+
+def end_invocation():
+    """onsuccess and onerror: the progress line ends; after a clean stop, its message."""
+    if "progress" in _WATCH:
+        _WATCH["progress"].stop()
+    if "stop" in _WATCH:
+        _WATCH["stop"].finish()

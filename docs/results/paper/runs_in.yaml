@@ -5,9 +5,15 @@ experiments:
     methods:
     - td3
     - td3-cdq
+    - td3-tps
     method_seeds:
       paper:
         td3-cdq:
+        - 0
+        - 1
+        - 2
+        - 3
+        td3-tps:
         - 0
         - 1
   ddpg_baseline:
@@ -18,10 +24,16 @@ experiments:
     methods:
     - td3
     - td3-cdq
+    - td3-tps
     - ddpg
     method_seeds:
       paper:
         td3-cdq:
+        - 0
+        - 1
+        - 2
+        - 3
+        td3-tps:
         - 0
         - 1
   overestimation:

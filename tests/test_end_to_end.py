@@ -50,7 +50,11 @@ def test_smoke_figures_draw_each_experiments_series(smoke):
         (ax,) = drawn(name)
         ours = [f"{plotting.METHOD_LABELS[m]} (n={seeds(exp)} seeds)" for m in methods(exp)]
         assert ax["legend"][: len(ours)] == ours, name
-        assert all("(published)" in label for label in ax["legend"][len(ours) :]), name
+        rest = ax["legend"][len(ours) :]
+        if name == "fig7_learning_curve":  # the study's reported number, a labelled line, last
+            assert rest[-1] == "the study's Table 3, TD3: -6.4 (Reacher-v2, 0.5M)", name
+            rest = rest[:-1]
+        assert rest and all(label.endswith("(published)") for label in rest), name
     (ax,) = drawn("fig6_policy_delay")
     n = seeds("policy_delay")
     assert ax["legend"][:3] == [
@@ -138,7 +142,7 @@ def test_a_hopper_experiment_runs_end_to_end_with_its_own_title_and_curves(tmp_p
     drawn = plotting.read_drawn(wd / targets[0])
     assert drawn[0]["title"] == "Learning curve of TD3 on Hopper-v5"
     published = [e for e in drawn[0]["legend"] if "published" in e]
-    assert published == ["TD3 authors TD3 Hopper-v1 (published)"]  # its own task's curve; Reacher's stay off
+    assert published == ["TD3, TD3 authors, Hopper-v1 (published)"]  # its own task's curve; Reacher's stay off
     ev = pd.read_csv(wd / "results/tables/Hopper-v5/learning_curve_evaluations.csv")
     assert set(ev["env"]) == {"Hopper-v5"} and ev["seed"].nunique() == 2
     assert not (wd / "results/runs/td3").exists()  # nothing of Reacher was asked for, nothing trained

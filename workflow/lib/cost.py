@@ -418,12 +418,7 @@ def command_config(words: list[str], repo: Path = study_paths.REPO) -> dict:
     Snakemake merges them, prepared as the Snakefile reads it."""
     import yaml
 
-    def merge(into: dict, more: dict) -> None:
-        for key, value in more.items():
-            if isinstance(value, dict) and isinstance(into.get(key), dict):
-                merge(into[key], value)
-            else:
-                into[key] = value
+    from .study_config import merge
 
     config = yaml.safe_load((repo / "config.yaml").read_text()) or {}
     option = None

@@ -103,6 +103,16 @@ def _precision_problems(scales) -> list[str]:
     return problems
 
 
+def merge(into: dict, more: dict) -> None:
+    """Nested dicts merged key by key, other values replaced, as Snakemake merges config files
+    (snakemake.utils.update_config)."""
+    for key, value in more.items():
+        if isinstance(value, dict) and isinstance(into.get(key), dict):
+            merge(into[key], value)
+        else:
+            into[key] = value
+
+
 def _plan_problems(scales) -> list[str]:
     """A scale's pre-registered family names known methods on seeds that parse (parse_seeds)."""
     problems = []

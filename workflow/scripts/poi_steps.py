@@ -9,6 +9,8 @@ per ablation, the last step's numbers and the step from which each CI stays clea
 (0 for the difference, 0.5 for a PoI) to the end (comparison_tables.resolved_from).
 """
 
+import textwrap
+
 import pandas as pd
 
 from td3workflow import comparison_tables, final_scores, joblog, plotting, table_text
@@ -85,7 +87,9 @@ def make_outputs(ev: pd.DataFrame, runs: pd.DataFrame, png: str, pdf: str, csv: 
     window = f"the mean of the last {K} evaluations up to the step"
     if every:
         window += f" ({K * every:,} steps: it lags the policy by about {K * every // 2:,})"
-    fig.suptitle(f"TD3 against each ablation as training goes\nrunning final score: {window}", fontsize=9)
+    # Wrapped to the figure's width (about 14 characters an inch at this size).
+    title = textwrap.fill(f"running final score: {window}", int(14 * width))
+    fig.suptitle(f"TD3 against each ablation as training goes\n{title}", fontsize=9)
     plotting.save(fig, png, pdf)
     return poi
 

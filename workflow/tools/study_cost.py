@@ -221,20 +221,11 @@ def load(path: Path, configfiles: list[str], scale: str | None) -> dict:
     """config.yaml with --configfile files merged on top (as snakemake merges them), checked and prepared."""
     raw = yaml.safe_load(Path(path).read_text()) or {}
     for extra in configfiles:
-        merge(raw, yaml.safe_load(Path(extra).read_text()) or {})
+        study_config.merge(raw, yaml.safe_load(Path(extra).read_text()) or {})
     if scale is not None:
         raw["scale"] = scale
     study_config.prepare(raw)
     return raw
-
-
-def merge(into: dict, more: dict) -> None:
-    """Nested dicts merged key by key, other values replaced (snakemake.utils.update_config)."""
-    for key, value in more.items():
-        if isinstance(value, dict) and isinstance(into.get(key), dict):
-            merge(into[key], value)
-        else:
-            into[key] = value
 
 
 def plan_order(config: dict, scale: str) -> tuple[list[str], str]:

@@ -71,7 +71,7 @@ def test_nonsense_is_refused_before_anything_is_read_or_measured(study_cost, cap
     def never(*_):
         raise AssertionError("the config was read: the refusal came too late")
 
-    monkeypatch.setattr(study_cost, "load", never)
+    monkeypatch.setattr(study_cost.study_config, "load_config", never)
     code, out, err = run(study_cost, capsys, "--scale", "smoke", *argv)
     assert code == 2 and said in err, err
     assert measured == [] and out == ""
@@ -185,7 +185,7 @@ def test_the_start_up_line_gives_the_tools_estimate_at_the_rates_the_tool_measur
     study_cost, capsys, measured, tmp_path, monkeypatch, presets
 ):
     monkeypatch.chdir(tmp_path)
-    cfg = study_cost.load(study_config.CONFIG, [], "smoke")
+    cfg = study_config.load_config(scale="smoke")
     before = cost.announcement(cfg, presets, 2)
     assert "at 100 learning member-steps/s per core, the planning default" in before
     assert ".venv/bin/python workflow/tools/study_cost.py --scale smoke measures this machine's rates" in before
@@ -200,7 +200,7 @@ def test_the_start_up_line_gives_the_tools_estimate_at_the_rates_the_tool_measur
     assert numbers(after, "2 parallel") != numbers(before, "2 parallel")  # 250 steps/s, not the default's 100
 
     # The rest of a scale in parts: the tool's line and the start-up line of the part's build.
-    paper = study_cost.load(study_config.CONFIG, [str(PAPER / "table3.yaml")], "paper")
+    paper = study_config.load_config(scale="paper", configfiles=[PAPER / "table3.yaml"])
     members = {e: study_grid.experiment_members(paper, e, presets) for e in study_grid.experiment_names(paper)}
     shipped, _ = shipped_runs.shipped(str(PAPER / "tables"), members, paper["scales"]["paper"], study_grid.load_presets)
     code, out, err = run(study_cost, capsys, *PAPER_PART)

@@ -418,20 +418,16 @@ def command_config(words: list[str], repo: Path = study_paths.REPO) -> dict:
     Snakemake merges them, prepared as the Snakefile reads it."""
     import yaml
 
-    from .study_config import merge
-
-    config = yaml.safe_load((repo / "config.yaml").read_text()) or {}
-    option = None
+    option, configfiles, overrides = None, [], {}
     for w in words[1:]:
         if w.startswith("-"):
             option = w
         elif option in ("--configfile", "--configfiles"):
-            merge(config, yaml.safe_load((repo / w).read_text()) or {})
+            configfiles.append(repo / w)
         elif option in ("--config", "-C") and "=" in w:
             key, _, value = w.partition("=")
-            merge(config, {key: yaml.safe_load(value) if value else value})
-    study_config.prepare(config)
-    return config
+            overrides[key] = yaml.safe_load(value) if value else value
+    return study_config.load_config(repo / "config.yaml", overrides=overrides, configfiles=configfiles)
 
 
 def extension_estimate(

@@ -373,13 +373,15 @@ def prepare(config: dict) -> None:
             settings["measurement"].setdefault(f, defaults[f])
 
 
-def load_config(path: Path = CONFIG, scale: str | None = None, overrides: dict | None = None) -> dict:
-    """config.yaml checked, with budgets and defaults filled in (prepare: as the Snakefile sees it)."""
+def load_config(path: Path = CONFIG, scale: str | None = None, overrides: dict | None = None, configfiles=()) -> dict:
+    """config.yaml with its --configfile files and --config overrides merged on top, as Snakemake
+    merges them (merge), checked, with budgets and defaults filled in (prepare: as the Snakefile sees it)."""
     import yaml
 
     config = yaml.safe_load(Path(path).read_text()) or {}
-    if overrides:
-        config.update(overrides)
+    for extra in configfiles:
+        merge(config, yaml.safe_load(Path(extra).read_text()) or {})
+    merge(config, overrides or {})
     if scale is not None:
         config["scale"] = scale
     prepare(config)

@@ -147,7 +147,7 @@ def main(argv=None) -> int:
         args.rates = args.results / costs.RATES_FILE
 
     try:
-        config = load(args.config, args.configfile, args.scale)
+        config = study_config.load_config(args.config, args.scale, configfiles=args.configfile)
     except (study_config.ConfigError, OSError, yaml.YAMLError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
@@ -215,17 +215,6 @@ def main(argv=None) -> int:
         for name, e in c["per_experiment"].items():
             print(f"    {name:24s} {e['cells']:4d} cells {e['runs']:4d} runs {e['steps']:>13,} steps")
     return 0
-
-
-def load(path: Path, configfiles: list[str], scale: str | None) -> dict:
-    """config.yaml with --configfile files merged on top (as snakemake merges them), checked and prepared."""
-    raw = yaml.safe_load(Path(path).read_text()) or {}
-    for extra in configfiles:
-        study_config.merge(raw, yaml.safe_load(Path(extra).read_text()) or {})
-    if scale is not None:
-        raw["scale"] = scale
-    study_config.prepare(raw)
-    return raw
 
 
 def plan_order(config: dict, scale: str) -> tuple[list[str], str]:

@@ -108,7 +108,7 @@ def test_cost_counts_each_runs_measurements_at_their_measured_cost(presets, tmp_
         cost.measurement_copy_steps(cfg, r, periods[r], "smoke") for r in runs
     )
     assert c["measurements"] < sum(r.steps // 500 for r in runs)  # the scale-wide period measured them all
-    assert cost.measurement_rate(tmp_path, True) == (
+    assert cost.measurement_rates(tmp_path)[True] == (
         cost.DEFAULT_MEASUREMENT_US[True] * 1e-6,
         "the planning default",
     )
@@ -120,7 +120,7 @@ def test_cost_counts_each_runs_measurements_at_their_measured_cost(presets, tmp_
         "measurements": {"seconds": 5.0, "copy_steps": 250_000},
     }
     (run / "run.json").write_text(json.dumps(info))
-    assert cost.measurement_rate(tmp_path, True) == (5.0 / 250_000, "measured in 1 finished run(s)")
+    assert cost.measurement_rates(tmp_path)[True] == (5.0 / 250_000, "measured in 1 finished run(s)")
     # Training throughput counts a member's share of the process less its measurements.
     assert cost.measured_throughput(tmp_path) == (1000 / (15.0 - 5.0), 1)
 

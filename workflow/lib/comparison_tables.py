@@ -1,8 +1,9 @@
 """Tables comparing methods with each other and with the published reference curves.
 
 Input curves are tidy: ``method, seed, step, mean_return`` (one row per method x seed x
-evaluation). All statistics come from studystats, final scores from final_scores; this module only
-arranges them in rows. Writing them as Markdown is table_text.py's.
+evaluation). The statistics are studystats', the final scores final_scores', the pairs by seed
+pairing's; this module chooses which comparisons a table holds, runs them and writes the rows (with a
+plan's partial-family note, plan_note). Writing them as Markdown is table_text.py's.
 """
 
 from __future__ import annotations

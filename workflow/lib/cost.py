@@ -134,11 +134,6 @@ def measurement_rates(results: Path) -> dict[bool, tuple[float, str]]:
     return rates
 
 
-def measurement_rate(results: Path, reacher: bool) -> tuple[float, str]:
-    """(seconds per copy-step on a task of this kind, where that number comes from)."""
-    return measurement_rates(results)[reacher]
-
-
 def cost(config: dict, presets: dict, scale: str) -> dict:
     train = study_grid.study_runs(config, presets, scale, kind="train")
     fixed = study_grid.study_runs(config, presets, scale, kind="fixed_policy")

@@ -41,7 +41,7 @@ class Interval:
     """An estimate with its confidence interval: the one result type of every interval estimate here.
 
     low and high are NaN where there is nothing to resample (fewer than two values). Unpacks as
-    (point, low, high), as the tuples it replaces did (docs/workflow.md's example does so)."""
+    (point, low, high) (docs/workflow.md's example does so)."""
 
     point: float
     low: float

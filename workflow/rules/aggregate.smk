@@ -1,5 +1,6 @@
-# Aggregation: the only reader of run folders. One set of tidy tables per experiment, so that a
-# figure depends only on the runs it shows (targeted rebuilds stay small).
+# Aggregation: run folders become tidy tables (a run's final evaluation is its own job, beside it).
+# One set of tables per experiment, so that a figure depends only on the runs it shows (targeted
+# rebuilds stay small).
 
 
 wildcard_constraints:

@@ -1,4 +1,4 @@
-"""Tidy tables of one experiment from its run folders (the only script that reads run folders).
+"""Tidy tables of one experiment from its run folders (each run's final evaluation is written beside it by its own job).
 
 One experiment on one task (its runs with that env; the tables live in results/tables/<envdir>).
 Outputs (one row per ...):

@@ -1,6 +1,8 @@
 """Learning quality of group training: 10 seeds as one group (bf16, and fp32) against single fp32 runs.
 
     python benchmarks/group_quality.py --out bench/quality [--seeds 0-9] [--steps 100000] [--single-seeds 0-9]
+    python benchmarks/group_quality.py --out bench/quality --mkl-isa   # also the fp32 group on mkl-isa
+    python benchmarks/group_quality.py --out bench/isa --mkl-isa --no-bf16 --single-seeds none   # only that
     python benchmarks/group_quality.py --out bench/quality --summarize     # only print the tables
 
 Trains TD3 on Reacher-v5 three ways with the same seeds: one group of all seeds in fp32, one in
@@ -9,6 +11,8 @@ processes at a time; a finished arm is kept and not trained again). Prints, per 
 the IQM over seeds of each seed's mean of its last five evaluations, with 95% bootstrap CIs, and
 the paired differences against the single fp32 runs; and whether every single run is its group
 member's twin bit for bit (then the fp32 group stands for the single runs of the seeds not run alone).
+With --mkl-isa, a fourth arm trains the fp32 group on the mkl-isa product path (td3core.products) and is
+compared, paired by seed, with the fp32 group on the default path: another kernel learns as well.
 """
 
 from __future__ import annotations
@@ -28,7 +32,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 from td3core.config import parse_seeds  # noqa: E402
 
-ARMS = ("single fp32", "group fp32", "group bf16")
+ARMS = ("single fp32", "group fp32", "group bf16", "group fp32 mkl-isa")
 
 
 def arm_dir(out: Path, arm: str) -> Path:
@@ -40,7 +44,7 @@ def run_dir(out: Path, arm: str, seed: int) -> Path:
 
 
 def train(out: Path, arm: str, seeds: list[int], steps: int) -> None:
-    kind, precision = arm.split()
+    kind, precision, *path = arm.split()
     todo = [s for s in seeds if not (run_dir(out, arm, s) / "run.json").exists()]
     if not todo:
         return
@@ -65,6 +69,8 @@ def train(out: Path, arm: str, seeds: list[int], steps: int) -> None:
         "1",
         "--log-every",
         "10000",
+        "--products",
+        path[0] if path else "default",
     ]
     log = arm_dir(out, arm) / (f"seed{todo[0]}.log" if kind == "single" else "group.log")
     log.parent.mkdir(parents=True, exist_ok=True)
@@ -96,7 +102,11 @@ def summarize(out: Path, seeds: list[int], single_seeds: list[int]) -> None:
     def scores(arm, ss):
         return np.array([tail_mean(run_dir(out, arm, s)) for s in ss])
 
-    group32, group16 = scores("group fp32", seeds), scores("group bf16", seeds)
+    # The group arms whose every seed has finished (an arm not asked for has none).
+    groups = {
+        arm: scores(arm, seeds) for arm in ARMS[1:] if all((run_dir(out, arm, s) / "run.json").exists() for s in seeds)
+    }
+    group32 = groups["group fp32"]
     singles = {
         s: tail_mean(run_dir(out, "single fp32", s))
         for s in single_seeds
@@ -113,11 +123,8 @@ def summarize(out: Path, seeds: list[int], single_seeds: list[int]) -> None:
         f"(10 episodes each); 95% bootstrap CIs over seeds\n"
     )
     print("| arm | seeds | mean [95% CI] | IQM [95% CI] |\n|---|---|---|---|")
-    arms = [
-        ("single fp32", np.array(list(singles.values())), sorted(singles)),
-        ("group fp32", group32, seeds),
-        ("group bf16", group16, seeds),
-    ]
+    arms = [("single fp32", np.array(list(singles.values())), sorted(singles))]
+    arms += [(arm, x, seeds) for arm, x in groups.items()]
     for name, x, ss in arms:
         if len(x) < 2:
             continue
@@ -125,7 +132,8 @@ def summarize(out: Path, seeds: list[int], single_seeds: list[int]) -> None:
         q = studystats.iqm_ci(x)
         print(f"| {name} | {len(ss)} | {m:.2f} [{ml:.2f}, {mh:.2f}] | {q.point:.2f} [{q.low:.2f}, {q.high:.2f}] |")
     print("\nPaired differences (same seed), mean [95% bootstrap CI]:")
-    for name, a, b in (("group bf16 - group fp32", group16, group32),):
+    pairs = [(f"{arm} - group fp32", x, group32) for arm, x in groups.items() if arm != "group fp32"]
+    for name, a, b in pairs:
         d = a - b
         lo, hi = mean_ci(d)
         print(f"  {name}: {d.mean():+.3f} [{lo:+.3f}, {hi:+.3f}]  per seed {', '.join(f'{v:+.2f}' for v in d)}")
@@ -138,7 +146,7 @@ def summarize(out: Path, seeds: list[int], single_seeds: list[int]) -> None:
         )
     per_seed = " | ".join(f"{s}" for s in seeds)
     print(f"\n| arm | {per_seed} |\n|---|{'---|' * len(seeds)}")
-    for name, x in (("group fp32", group32), ("group bf16", group16)):
+    for name, x in groups.items():
         print(f"| {name} | " + " | ".join(f"{v:.2f}" for v in x) + " |")
 
 
@@ -146,15 +154,20 @@ def main() -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--out", type=Path, required=True, help="folder for the runs (kept between invocations)")
     p.add_argument("--seeds", default="0-9")
-    p.add_argument("--single-seeds", default="0-9", help="seeds also trained as single fp32 runs")
+    p.add_argument("--single-seeds", default="0-9", help="seeds also trained as single fp32 runs (none: no single run)")
     p.add_argument("--steps", type=int, default=100_000)
     p.add_argument("--jobs", type=int, default=2, help="processes at a time (one thread each)")
     p.add_argument("--summarize", action="store_true", help="only print the tables of finished runs")
+    p.add_argument("--mkl-isa", action="store_true", help="also train the fp32 group on the mkl-isa product path")
+    p.add_argument("--no-bf16", action="store_true", help="leave out the bf16 group (slow where bf16 is emulated)")
     a = p.parse_args()
-    seeds, single = parse_seeds(a.seeds), parse_seeds(a.single_seeds)
+    seeds = parse_seeds(a.seeds)
+    single = [] if a.single_seeds == "none" else parse_seeds(a.single_seeds)
     a.out.mkdir(parents=True, exist_ok=True)
     if not a.summarize:
-        tasks = [("group fp32", seeds), ("group bf16", seeds)] + [("single fp32", [s]) for s in single]
+        tasks = [("group fp32", seeds)] + ([] if a.no_bf16 else [("group bf16", seeds)])
+        tasks += [("single fp32", [s]) for s in single]
+        tasks += [("group fp32 mkl-isa", seeds)] if a.mkl_isa else []
         with ThreadPoolExecutor(a.jobs) as pool:
             for f in [pool.submit(train, a.out, arm, ss, a.steps) for arm, ss in tasks]:
                 f.result()

@@ -3,7 +3,8 @@
 # 2,500 steps, value measurements every 1,000) trained by each, side by side, with this .venv; then
 # evaluations.csv and values.csv compared byte for byte, actor.pt and critic.pt tensor for tensor (their
 # zip bytes differ between any two runs: torch.save names the archive after a temporary file), and
-# run.json's keys and config. A refactor must leave every one the same.
+# run.json's config and keys (new keys are listed, a lost one is a difference). A refactor must
+# leave every number the same.
 #
 #   bash benchmarks/same_numbers.sh OLD_CHECKOUT NEW_CHECKOUT     # e.g. a git worktree at the old commit
 set -euo pipefail
@@ -36,10 +37,13 @@ for method in ("td3", "ddpg"):
             x, y = torch.load(a / f, weights_only=True), torch.load(b / f, weights_only=True)
             checks[f] = x.keys() == y.keys() and all(torch.equal(x[k], y[k]) for k in x)
         ja, jb = (json.loads((d / "run.json").read_text()) for d in (a, b))
-        checks["run.json keys and config"] = list(ja) == list(jb) and ja["config"] == jb["config"]
+        # Keys may be added (a new record), never lost; the config must be the same.
+        checks["run.json config, and every old key kept"] = set(ja) <= set(jb) and ja["config"] == jb["config"]
         for name, ok in checks.items():
             print(f"{method} seed {seed} {name}: {'the same' if ok else 'DIFFERENT'}")
             same &= ok
+        if added := [k for k in jb if k not in ja]:
+            print(f"{method} seed {seed} run.json keys added: {', '.join(added)}")
 print("the same numbers" if same else "DIFFERENT numbers")
 sys.exit(0 if same else 1)
 PY

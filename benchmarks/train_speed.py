@@ -5,6 +5,7 @@ against the authors'-style update and SB3's TD3.
     python benchmarks/train_speed.py --steps 300 --reps 1 --threads 1 --impls ours,authors   # a smoke run
     python benchmarks/train_speed.py --members 1,10,20 --threads 1    # group sizes of 'ours'
     python benchmarks/train_speed.py --impls ours --baseline HEAD~1   # 'ours' before and after a change
+    python benchmarks/train_speed.py --products default,mkl-isa --precisions fp32   # both product paths
 
 Each measurement is a fresh process that fills 1000 uniform-random steps (the start phase) and then
 times N learning steps of Reacher-v5 (act with exploration noise, env step, store, sample, update).
@@ -19,6 +20,10 @@ the table shows the median steps/s over repetitions, and each ratio's median wit
   on gymnasium's `gym.make("Reacher-v5")` as their main.py steps it.
 - ours@REV (with --baseline REV): the same command from a git worktree of commit REV, so that a
   change's cost is measured side by side with the code before it, alternating in one invocation.
+- --products: every implementation on each product path (td3core.products: default, MKL as torch calls
+  it; mkl-isa, MKL's kernels for the CPU's instruction set); a path's rows are compared with their
+  peers on the same path, and each path with the default one, like for like. Default: the default
+  path and the one `--products auto` chooses here, when that is another.
 - sb3: Stable-Baselines3 TD3 with the same hyper-parameters (256-256, batch 256, lr 3e-4,
   train_freq 1, one gradient step, policy delay 2, target noise 0.2 clipped 0.5, N(0, 0.1)).
 """
@@ -27,7 +32,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import statistics
 import subprocess
 import sys
@@ -171,7 +175,13 @@ WORKERS = {"ours": worker_ours, "authors": worker_authors, "sb3": worker_sb3}
 
 
 def measure(
-    impl: str, steps: int, threads: int, precision: str, members: int = 1, worktree: Path | None = None
+    impl: str,
+    steps: int,
+    threads: int,
+    precision: str,
+    members: int = 1,
+    worktree: Path | None = None,
+    path: str = "default",
 ) -> dict:
     where = ["--root", str(worktree)] if impl.startswith("ours@") else []
     cmd = [
@@ -189,7 +199,10 @@ def measure(
         "--members",
         str(members),
     ]
-    env = {**os.environ, "OMP_NUM_THREADS": str(threads)}
+    from td3core import products
+
+    # The worker and what it starts run on `path`: preloaded or not, and td3core told so.
+    env = {**products.environment(path), "OMP_NUM_THREADS": str(threads), products.ENV: path}
     out = subprocess.run(cmd, capture_output=True, text=True, env=env, cwd=ROOT)
     if out.returncode:
         raise RuntimeError(f"{impl} worker failed:\n{out.stderr[-2000:]}")
@@ -206,6 +219,7 @@ def main() -> int:
     p.add_argument("--members", default="1,10", help="comma-separated group sizes of 'ours' (1 = one run)")
     p.add_argument("--json", type=Path, help="also write every measurement here")
     p.add_argument("--baseline", help="a git revision whose 'ours' runs beside this checkout's, as ours@REV")
+    p.add_argument("--products", help="comma-separated product paths (default: default, and auto's choice here)")
     p.add_argument("--worker", help=argparse.SUPPRESS)
     p.add_argument("--root", type=Path, default=ROOT, help=argparse.SUPPRESS)
     p.add_argument("--precision", default="fp32", help=argparse.SUPPRESS)
@@ -233,10 +247,30 @@ def main() -> int:
         return _compare(a, impls, worktree)
 
 
+def _paths(a) -> list[str]:
+    from td3core import products
+
+    if a.products:
+        paths = a.products.split(",")
+        if bad := [x for x in paths if x not in products.PATHS]:
+            raise SystemExit(f"--products: {', '.join(bad)} not among {', '.join(products.PATHS)}")
+    else:
+        paths = list(dict.fromkeys(["default", products.choose("auto", "cpu")[0]]))
+    for path in paths[:]:
+        try:
+            products.environment(path)
+        except products.Unavailable as e:
+            print(f"product path {path} cannot be used here ({e}); skipping it", file=sys.stderr)
+            paths.remove(path)
+    return paths
+
+
 def _compare(a, impls: list[str], worktree: Path | None) -> int:
-    # (implementation, precision, members); only 'ours' has precisions and groups.
+    paths = _paths(a)
+    # (implementation, precision, members, product path); only 'ours' has precisions and groups.
     variants = [
-        (i, pr, k)
+        (i, pr, k, path)
+        for path in paths
         for i in impls
         for pr in (a.precisions.split(",") if i.startswith("ours") else ["fp32"])
         for k in ([int(m) for m in a.members.split(",")] if i.startswith("ours") else [1])
@@ -245,11 +279,11 @@ def _compare(a, impls: list[str], worktree: Path | None) -> int:
     results: dict[tuple, list[dict]] = {}
     for rep in range(a.reps):
         for t in threads:
-            for impl, pr, k in variants:
-                r = measure(impl, a.steps, t, pr, k, worktree)
-                results.setdefault((impl, pr, k, t), []).append(r)
+            for impl, pr, k, path in variants:
+                r = measure(impl, a.steps, t, pr, k, worktree, path)
+                results.setdefault((impl, pr, k, t, path), []).append(r)
                 print(
-                    f"rep {rep + 1}/{a.reps}  {impl:8s} {pr} K={k} threads {t}: {r['steps_per_second']:.1f} "
+                    f"rep {rep + 1}/{a.reps}  {impl:8s} {pr} K={k} threads {t} {path}: {r['steps_per_second']:.1f} "
                     "member-steps/s",
                     file=sys.stderr,
                     flush=True,
@@ -258,38 +292,46 @@ def _compare(a, impls: list[str], worktree: Path | None) -> int:
     def sps(key):
         return [r["steps_per_second"] for r in results[key]]
 
+    def ratio(key, bkey) -> str:
+        if bkey not in results or bkey == key:
+            return ""
+        ratios = [x / y for x, y in zip(sps(key), sps(bkey))]  # paired by repetition
+        return f"{statistics.median(ratios):.2f}x ({min(ratios):.2f}-{max(ratios):.2f})"
+
     import torch
 
+    from td3core import products
     from td3core.runtime import choose_precision, cpu_kind
 
     auto, why = choose_precision(torch.device("cpu"))
+    chosen, chosen_why = products.choose("auto", "cpu")
     print(
         f"\nReacher-v5 learning phase, {a.steps} timed steps x {a.reps} reps, torch threads as shown;"
-        f" K = runs trained together in one process\nCPU: {cpu_kind()}; --precision auto chooses {auto} ({why})\n"
+        f" K = runs trained together in one process\nCPU: {cpu_kind()}; --precision auto chooses {auto} ({why});"
+        f" --products auto chooses {chosen} ({chosen_why})\n"
     )
     baseline = next((i for i in impls if i.startswith("ours@")), None)
     bases = ["authors", "sb3"] + ([baseline] if baseline else [])
+    others = [p for p in paths if p != "default"] and ["default path"]
     print(
-        "| implementation | precision | K | threads | member-steps/s (median) | update share | "
-        + " | ".join(f"vs {b}" for b in bases)
+        "| implementation | products | precision | K | threads | member-steps/s (median) | update share | "
+        + " | ".join(f"vs {b}" for b in bases + others)
         + " |"
     )
-    print("|---|---|---|---|---|---|" + "---|" * len(bases))
+    print("|---|---|---|---|---|---|---|" + "---|" * len(bases + others))
     for t in threads:
-        for impl, pr, k in variants:
-            key = (impl, pr, k, t)
+        for impl, pr, k, path in variants:
+            key = (impl, pr, k, t, path)
             share = [r["update_share"] for r in results[key] if r["update_share"] is not None]
             cols = []
             for base in bases:
-                # The authors' and SB3 are one fp32 run; the baseline is compared like for like.
-                bkey = (base, pr, k, t) if base == baseline else (base, "fp32", 1, t)
-                if bkey in results and impl != base and (base != baseline or impl == "ours"):
-                    ratios = [x / y for x, y in zip(sps(key), sps(bkey))]  # paired by repetition
-                    cols.append(f"{statistics.median(ratios):.2f}x ({min(ratios):.2f}-{max(ratios):.2f})")
-                else:
-                    cols.append("")
+                # The authors' and SB3 are one fp32 run, on the same path; the baseline is compared like for like.
+                bkey = (base, pr, k, t, path) if base == baseline else (base, "fp32", 1, t, path)
+                cols.append(ratio(key, bkey) if base != baseline or impl == "ours" else "")
+            if others:
+                cols.append(ratio(key, (impl, pr, k, t, "default")))
             print(
-                f"| {impl} | {pr} | {k} | {t} | {statistics.median(sps(key)):.1f} | "
+                f"| {impl} | {path} | {pr} | {k} | {t} | {statistics.median(sps(key)):.1f} | "
                 f"{f'{statistics.median(share):.0%}' if share else ''} | " + " | ".join(cols) + " |"
             )
     if a.json:

@@ -8,11 +8,13 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import shlex
 import signal
 import sys
 from pathlib import Path
 
+from td3core import products
 from td3core.config import (
     FIELDS,
     LOCOMOTION_START_STEPS,
@@ -99,6 +101,14 @@ def _train_parser() -> argparse.ArgumentParser:
     p.add_argument("--threads", type=int, default=1, help="torch threads (default 1)")
     p.add_argument("--device", default="auto", choices=["auto", "cpu", "cuda"])
     p.add_argument(
+        "--products",
+        default=os.environ.get(products.ENV, "auto"),
+        metavar="PATH",
+        help=f"the kernels of the fp32 products on the CPU: {', '.join(products.CHOICES)} (default auto, or"
+        f" ${products.ENV}): auto takes mkl-isa only where it is measured faster (docs/performance.md); a resumed"
+        " run keeps its checkpoint's",
+    )
+    p.add_argument(
         "--fixed-actor",
         type=Path,
         help="fixed-policy mode: train critics only towards this actor.pt ({seed}: one per run of a group)",
@@ -141,7 +151,9 @@ def _stop_on_signals() -> dict:
         return {}
 
 
-def train_main(argv: list[str]) -> int:
+def train_main(argv: list[str], reexec: bool = False) -> int:
+    """`train`; with `reexec` (the command's own process, not a caller's) it may re-execute itself on the
+    product path it chooses (td3core.products)."""
     args = _train_parser().parse_args(argv)
     try:
         overrides = read_config_file(args.config) if args.config else {}
@@ -170,12 +182,17 @@ def train_main(argv: list[str]) -> int:
         return _fail("checkpoint: --checkpoint is given but --checkpoint-every is 0, so none would be written")
     if args.log_every < 1:
         return _fail(f"log-every: must be >= 1, got {args.log_every}")
+    if args.products not in products.CHOICES:
+        given = any(a == "--products" or a.startswith("--products=") for a in argv)
+        source = "--products" if given else f"${products.ENV}"
+        return _fail(f"products: {source} is {args.products!r}; choose one of {', '.join(products.CHOICES)}")
 
     # Ctrl-C or a kill (the workflow's clean stop, workflow/lib/clean_stop.py) ends training with a line
     # and exit status 128 + the signal, not a traceback; files are atomic, so it is a kill's outcome.
+    products_choice = _product_path(args, seeds, argv, reexec)
     previous = _stop_on_signals()
     try:
-        return _train(args, cfg, seeds, argv)
+        return _train(args, cfg, seeds, argv, products_choice)
     except Stopped as e:
         from td3core.options import RunOptions
 
@@ -192,7 +209,38 @@ def train_main(argv: list[str]) -> int:
             signal.signal(s, handler)
 
 
-def _train(args: argparse.Namespace, cfg, seeds: list[int], argv: list[str]) -> int:
+def _product_path(args: argparse.Namespace, seeds: list[int], argv: list[str], reexec: bool) -> str:
+    """Why this process multiplies on its product path. Where the path chosen is not the one it runs on,
+    the command re-executes itself with it (MKL fixes its kernels once per process), so this returns
+    only in a process on its path, or with the reason it stays on another."""
+    from td3core.options import RunOptions
+
+    device = args.device
+    if device == "auto":
+        import torch
+
+        device = "cuda" if torch.cuda.is_available() else "cpu"
+    checkpoint = RunOptions(out=args.out, checkpoint=args.checkpoint).checkpoint_path(seeds)
+    path, why = products.choose(args.products, device, None if args.restart else checkpoint)
+    here = products.active()
+    if path == here:
+        os.environ.pop(products.REEXEC_ENV, None)  # not inherited by what this process starts
+        return why
+    if not reexec:
+        return f"{why}, but {path} needs a new process: this one, a caller's, runs {here}"
+    if os.environ.get(products.REEXEC_ENV):
+        os.environ.pop(products.REEXEC_ENV)
+        print(f"WARNING: products {path} ({why}) was not loaded in the re-executed process; {here} instead")
+        return f"{why}, but the dynamic linker did not load its library: {here} instead"
+    env = products.environment(path)
+    env[products.REEXEC_ENV] = "1"
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os.execve(sys.executable, [sys.executable, "-m", "td3core", "train", *argv], env)
+    raise AssertionError("unreachable: execve returns only by raising")
+
+
+def _train(args: argparse.Namespace, cfg, seeds: list[int], argv: list[str], products_choice: str) -> int:
     from td3core.checkpoint import CheckpointError
     from td3core.options import RunOptions
     from td3core.runtime import configure_process
@@ -209,6 +257,7 @@ def _train(args: argparse.Namespace, cfg, seeds: list[int], argv: list[str]) -> 
         live_view=args.live_view,
         # What a user types, not this machine's path to td3core/__main__.py.
         command=shlex.join(["python", "-m", "td3core", "train", *argv]),
+        products_choice=products_choice,
     )
     for s in seeds:
         actor, out = opts.member_fixed_actor(s), opts.member_out(s)
@@ -224,7 +273,8 @@ def _train(args: argparse.Namespace, cfg, seeds: list[int], argv: list[str]) -> 
     return 0
 
 
-def main(argv: list[str] | None = None) -> int:
+def main(argv: list[str] | None = None, reexec: bool = False) -> int:
+    """The command; `reexec`: this is `python -m td3core`'s own process, which `train` may re-execute."""
     argv = list(sys.argv[1:] if argv is None else argv)
     commands = "train, evaluate, presets, render"
     if not argv or argv[0] in ("-h", "--help"):
@@ -232,7 +282,7 @@ def main(argv: list[str] | None = None) -> int:
         return 0 if argv else 2
     command, rest = argv[0], argv[1:]
     if command == "train":
-        return train_main(rest)
+        return train_main(rest, reexec)
     if command == "evaluate":
         from td3core import final_eval
 

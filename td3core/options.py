@@ -35,6 +35,8 @@ class RunOptions:
     """Write TensorBoard scalars into each run folder's tensorboard/ while it trains (td3core/live.py)."""
     command: str | None = None
     """The command as a user types it (run.json's `command`); default: this process's own arguments."""
+    products_choice: str = "the path of the process that called train"
+    """Why the process runs on its product path (td3core.products.choose; run.json's `products_choice`)."""
 
     def member_out(self, seed: int) -> Path:
         return Path(str(self.out).replace(SEED, str(seed)))

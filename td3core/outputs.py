@@ -21,6 +21,7 @@ import numpy as np
 import torch
 
 from td3core import checkpoint as ckpt
+from td3core import products
 from td3core.agent import TD3Agent
 from td3core.group import Group, History
 from td3core.options import RunOptions
@@ -143,6 +144,10 @@ def run_info(group: Group, k: int, opts: RunOptions, timer: Timer, start_step: i
         "precision": cfg.precision,
         "precision_choice": provenance.precision_choice,
         "cpu": str(cpu_kind()),
+        # The kernels that multiplied its matrices (td3core.products), why, and MKL's code branch then.
+        "products": products.active(),
+        "products_choice": opts.products_choice,
+        "mkl_branch": products.mkl_branch(),
         # Each process that trained it: its machine, commit, start and the step it took over from.
         "trained_on": provenance.trained_on,
         "fixed_actor": str(opts.member_fixed_actor(seed)) if opts.fixed_actor else None,

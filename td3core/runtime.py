@@ -15,7 +15,7 @@ from pathlib import Path
 
 import torch
 
-from td3core import allocator
+from td3core import allocator, products
 
 
 def configure_process(threads: int) -> None:
@@ -73,10 +73,12 @@ def cpu_kind() -> CpuKind:
 
 
 def machine(device: torch.device) -> str:
-    """What computes a run's numbers: the CPU kind, or the GPU (results are reproducible per machine)."""
+    """What computes a run's numbers: the CPU kind and, off the default, its product path (td3core.products),
+    or the GPU. Results are reproducible per machine, so runs on different paths are noted as machines are."""
     if device.type == "cuda":
         return f"CUDA {torch.cuda.get_device_name(device)}"
-    return str(cpu_kind())
+    path = products.active()
+    return str(cpu_kind()) + ("" if path == "default" else f"; {products.DESCRIPTION[path]}")
 
 
 def git_commit(path: Path, only: str | None = None) -> str | None:

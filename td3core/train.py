@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
+from td3core import products
 from td3core.config import TD3Config, measurement_due, seed_spec
 from td3core.group import Group
 from td3core.options import RunOptions
@@ -41,6 +42,7 @@ def train(cfg: TD3Config, seeds: list[int], opts: RunOptions, log: Callable[[str
     log(
         f"seeds {seed_spec(group_seeds)}: {cfg.method} on {cfg.env_id}, {device}"
         f"{f' ({cpu_kind()})' if device.type == 'cpu' else ''}, precision {cfg.precision} ({precision_choice})"
+        f"{f', products {products.active()} ({opts.products_choice})' if device.type == 'cpu' else ''}"
     )
     if state is not None:
         seeds = list(state["group"]["seeds"])
@@ -59,7 +61,8 @@ def train(cfg: TD3Config, seeds: list[int], opts: RunOptions, log: Callable[[str
         group.load_state_dict(state["group"])
         timer, resumed_from = Timer(float(state["elapsed_s"])), group.step
         log(f"resumed from {path} at step {group.step}")
-    here = {"machine": machine(device), "commit": code_commit(), "started_at": utc_now()}
+    # products: the path this process multiplies on, which a resumed run keeps (td3core.products.choose).
+    here = {"machine": machine(device), "products": products.active(), "commit": code_commit(), "started_at": utc_now()}
     provenance = Provenance(
         precision_choice=precision_choice,
         group_seeds=group_seeds,

@@ -11,6 +11,10 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
+from td3core import products
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
@@ -39,25 +43,67 @@ def test_train_speed_prints_a_side_by_side_table(tmp_path):
     )
     assert out.returncode == 0, out.stderr[-2000:]
     rows = {
-        tuple(c[:4]): c
+        tuple(c[:5]): c
         for line in out.stdout.splitlines()
         if line.startswith(("| ours", "| authors"))
         for c in [[x.strip() for x in line.split("|")[1:-1]]]
     }
-    ours = [("ours", p, k, "1") for p in ("fp32", "bf16") for k in ("1", "3")]
-    assert set(rows) == {*ours, ("authors", "fp32", "1", "1")}
+    # Every implementation on the default path, and on the path auto chooses here when it is another.
+    paths = list(dict.fromkeys(["default", products.choose("auto", "cpu")[0]]))
+    ours = [("ours", path, p, k, "1") for path in paths for p in ("fp32", "bf16") for k in ("1", "3")]
+    assert set(rows) == {*ours, *(("authors", path, "fp32", "1", "1") for path in paths)}
     for key in ours:
         cells = rows[key]
-        assert float(cells[4]) > 0 and 0 < float(cells[5].rstrip("%")) <= 100
-        assert re.fullmatch(r"\d+\.\d\dx \(\d+\.\d\d-\d+\.\d\d\)", cells[6]), cells[6]  # ratio (min-max)
-    assert len(json.loads((tmp_path / "m.json").read_text())["ours/fp32/3/1"]) == 2
+        assert float(cells[5]) > 0 and 0 < float(cells[6].rstrip("%")) <= 100
+        assert re.fullmatch(r"\d+\.\d\dx \(\d+\.\d\d-\d+\.\d\d\)", cells[7]), cells[7]  # ratio (min-max)
+    assert len(json.loads((tmp_path / "m.json").read_text())["ours/fp32/3/1/default"]) == 2
+
+
+def test_train_speed_compares_each_product_path_with_the_default_one():
+    try:
+        products.environment("mkl-isa")
+    except products.Unavailable as e:
+        pytest.skip(f"mkl-isa cannot be built here: {e}")
+    args = ["--steps", "30", "--reps", "2", "--impls", "ours", "--members", "1", "--precisions", "fp32"]
+    cmd = [sys.executable, "benchmarks/train_speed.py", *args, "--products", "default,mkl-isa"]
+    out = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=900)
+    assert out.returncode == 0, out.stderr[-2000:]
+    header = next(line for line in out.stdout.splitlines() if line.startswith("| implementation"))
+    assert header.rstrip(" |").endswith("vs default path")
+    rows = {
+        c[1]: c
+        for line in out.stdout.splitlines()
+        if line.startswith("| ours")
+        for c in [[x.strip() for x in line.split("|")[1:-1]]]
+    }
+    assert set(rows) == {"default", "mkl-isa"}
+    assert re.fullmatch(r"\d+\.\d\dx \(\d+\.\d\d-\d+\.\d\d\)", rows["mkl-isa"][-1]), rows["mkl-isa"]
+    assert rows["default"][-1] == ""  # the default path is not compared with itself
+    bad = subprocess.run([*cmd[:-1], "fastest"], cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert bad.returncode and "--products: fastest not among default, mkl-isa" in bad.stderr
+
+
+def test_product_floor_prints_each_paths_rate_and_the_floor(tmp_path):
+    cmd = [sys.executable, "benchmarks/product_floor.py", "--reps", "1", "--seconds", "0.2", "--steps", "30"]
+    out = subprocess.run(
+        [*cmd, "--json", str(tmp_path / "f.json")], cwd=ROOT, capture_output=True, text=True, timeout=900
+    )
+    assert out.returncode == 0, out.stderr[-2000:]
+    got = json.loads((tmp_path / "f.json").read_text())
+    kernels = got["kernels"]
+    # The floor is the fastest fp32 rate measured, for each batch of products.
+    for k in ("1", "10"):
+        fp32 = [v[0] for key, v in kernels.items() if key.startswith("fp32") and key.endswith(f"/K{k}")]
+        assert got["floor"][k] == max(fp32) > 0
+    assert "fp32 bmm, default/K1" in kernels and got["update_flops"] > 1e7  # TD3's update: tens of MFLOP
+    assert "**fp32 floor**" in out.stdout and "| default |" in out.stdout
 
 
 def test_train_speed_measures_a_baseline_commit_beside_this_checkout():
     """--baseline REV: the same command from a worktree of REV, alternating with this checkout's,
     a paired ratio per row, and no worktree left behind."""
     args = ["--steps", "30", "--reps", "1", "--impls", "ours", "--members", "1", "--precisions", "fp32"]
-    cmd = [sys.executable, "benchmarks/train_speed.py", *args, "--baseline", "HEAD"]
+    cmd = [sys.executable, "benchmarks/train_speed.py", *args, "--products", "default", "--baseline", "HEAD"]
     out = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=900)
     assert out.returncode == 0, out.stderr[-2000:]
     assert "CPU: " in out.stdout and "--precision auto chooses" in out.stdout
@@ -216,3 +262,20 @@ def test_a_terminated_run_removes_its_baseline_worktree(tmp_path):
         proc.kill()
     assert worktrees(repo) == {repo.resolve()}
     assert not tree.parent.exists()
+
+
+@pytest.mark.slow
+def test_group_quality_compares_the_mkl_isa_group_with_the_default_one(tmp_path):
+    try:
+        products.environment("mkl-isa")
+    except products.Unavailable as e:
+        pytest.skip(f"mkl-isa cannot be built here: {e}")
+    args = ["--seeds", "0-1", "--steps", "1200", "--single-seeds", "none", "--no-bf16", "--mkl-isa"]
+    cmd = [sys.executable, "benchmarks/group_quality.py", "--out", str(tmp_path), *args]
+    out = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=1800)
+    assert out.returncode == 0, out.stderr[-2000:]
+    arms = {line.split("|")[1].strip() for line in out.stdout.splitlines() if line.startswith("| group")}
+    assert arms == {"group fp32", "group fp32 mkl-isa"}  # no bf16 group, as asked
+    assert "group fp32 mkl-isa - group fp32: " in out.stdout
+    info = json.loads((tmp_path / "group_fp32_mkl-isa" / "seed1" / "run.json").read_text())
+    assert info["products"] == "mkl-isa" and info["completed_steps"] == 1200

@@ -1,14 +1,13 @@
 """Whole runs through the command line: determinism, resume after a kill, divergence, bad input."""
 
 import json
-import signal
 import subprocess
 import sys
 import time
 
 import pytest
 import torch
-from train_cli import TINY
+from train_cli import TINY, kill_at_first_checkpoint
 from train_cli import train_cli as run
 
 from td3core.runtime import code_commit
@@ -46,13 +45,7 @@ def test_killed_run_resumes_to_the_same_evaluations(tmp_path):
     run(tmp_path / "whole", *args)
 
     out = tmp_path / "killed"
-    cmd = [sys.executable, "-m", "td3core", "train", "--out", str(out), *TINY, *args]
-    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    deadline = time.time() + 300
-    while not (out / "checkpoint.pt").exists() and proc.poll() is None and time.time() < deadline:
-        time.sleep(0.05)
-    proc.send_signal(signal.SIGKILL)
-    proc.wait()
+    kill_at_first_checkpoint(out, *args)
     assert (out / "checkpoint.pt").exists() and not (out / "run.json").exists()
     assert not (out / "evaluations.csv").exists()  # nothing half-written among the final outputs
 

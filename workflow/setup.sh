@@ -78,6 +78,18 @@ if [ "$(cat "$STAMP" 2>/dev/null)" != "$HASH" ]; then
 else
   echo "setup: $VENV matches environment.lock (stamp $STAMP); nothing to install"
 fi
+# td3core's mkl-isa product path preloads a one-function library built from td3core/native/mkl_isa.c
+# (td3core/products.py). Where `--products auto` takes it (AMD with full-width AVX-512), a C compiler
+# must be there to build it: install one if need be, and build it now rather than in the first job.
+AUTO_PATH=$("$VENV/bin/python" -c 'from td3core import products as p; print(p.auto_path(p.cpu_id())[0])')
+if [ "$AUTO_PATH" = mkl-isa ]; then
+  if ! command -v "${CC:-cc}" >/dev/null 2>&1 && command -v apt-get >/dev/null 2>&1; then
+    echo "setup: installing a C compiler for td3core's mkl-isa product path (MKL's AVX-512 kernels on this AMD CPU)"
+    apt_install gcc libc6-dev
+  fi
+  "$VENV/bin/python" -c 'from td3core import products; print("setup: mkl-isa product path built:", products.library())' ||
+    echo "setup: the mkl-isa product path cannot be built here; training takes the default path" >&2
+fi
 "$VENV/bin/python" -c 'import td3core, td3workflow, snakemake' || {
   echo "setup: $VENV is broken (td3core, td3workflow or snakemake not importable); rm -rf $VENV and run again" >&2
   exit 1

@@ -40,6 +40,9 @@ class Rate:
     precision: str
     env_id: str = "Reacher-v5"
     """The task the probes trained on (their value measurement's cost is that task kind's)."""
+    products: str = "default"
+    """The product path the probes multiplied on (td3core.products): the one the part's runs will take,
+    since the probes run the same command on the same machine."""
 
 
 def probe_command(method: str, seed: int, out: Path, precision: str, env_id: str) -> list[str]:
@@ -115,12 +118,14 @@ def measure(methods: dict[str, str], parallel: int, precision: str) -> dict[str,
                 )
                 for i, out in enumerate(outs)
             ]
-            measured = []
+            measured, paths = [], set()
             for proc, out, i in zip(procs, outs, range(parallel)):
                 _, err = proc.communicate()
                 if proc.returncode != 0:
                     raise RuntimeError(f"rate probe of {method} failed ({proc.returncode}): {err.strip()[-500:]}")
-                measured.append(rate_of(json.loads(Path(out, f"seed{i}", "run.json").read_text())))
+                info = json.loads(Path(out, f"seed{i}", "run.json").read_text())
+                measured.append(rate_of(info))
+                paths.add(info.get("products", "default"))
             rates[method] = Rate(
                 method,
                 sum(r[0] for r in measured) / parallel,
@@ -128,5 +133,6 @@ def measure(methods: dict[str, str], parallel: int, precision: str) -> dict[str,
                 parallel,
                 precision,
                 env_id,
+                "+".join(sorted(paths)),
             )
     return rates

@@ -328,7 +328,8 @@ def next_part(args, config: dict, presets: dict, scale: str) -> int:
         for n, r in probed.items():
             print(
                 f"rate of {n}: {r.learning_steps_per_second:.0f} learning member-steps/s per run,"
-                f" {1e6 * r.seconds_per_copy_step:.0f} us per copy-step ({r.parallel} side by side, {r.precision})"
+                f" {1e6 * r.seconds_per_copy_step:.0f} us per copy-step ({r.parallel} side by side, {r.precision},"
+                f" products {r.products})"
             )
     if todo:
         estimated = parts.estimates(config, presets, scale, todo, rates, order, done=here)

@@ -16,6 +16,8 @@ experiments:
         td3-tps:
         - 0
         - 1
+        - 2
+        - 3
   ddpg_baseline:
     methods:
     - td3
@@ -36,6 +38,8 @@ experiments:
         td3-tps:
         - 0
         - 1
+        - 2
+        - 3
   overestimation:
     methods:
     - td3

@@ -13,7 +13,7 @@ from test_train import _partial_checkpoint
 from train_cli import train_cli as cli
 from workflow_support import script, tool
 
-from td3core import resume
+from td3core import products, resume
 from td3core import train as train_module
 from td3core.agent import TD3Agent
 from td3core.config import ConfigError, resolve
@@ -124,8 +124,11 @@ def test_a_run_resumed_on_another_machine_says_so_and_records_both(tmp_path, mon
     assert f"resuming at step 300 on {there}" in warning and f"written on {here}" in warning
     first, second = info["trained_on"]
     started = first.pop("started_at")
-    assert first == {"machine": here, "commit": code_commit(), "from_step": 0, "from_seconds": 0.0}
+    # products: the product path each process multiplied on (td3core.products), which a resume keeps.
+    path = products.active()
+    assert first == {"machine": here, "products": path, "commit": code_commit(), "from_step": 0, "from_seconds": 0.0}
     assert second["machine"] == there and second["from_step"] == 300 and second["commit"] == code_commit()
+    assert second["products"] == path
     assert 0 < second["from_seconds"] < info["total_seconds"]
     # UTC times, in order: the run started with its first process and finished after its second began.
     times = [datetime.strptime(t, "%Y-%m-%dT%H:%M:%SZ") for t in (started, second["started_at"], info["finished_at"])]

@@ -10,7 +10,7 @@ import torch
 from train_cli import TINY, kill_at_first_checkpoint
 from train_cli import train_cli as run
 
-from td3core.runtime import code_commit
+from td3core.runtime import code_commit, machine
 
 
 def test_same_arguments_give_identical_evaluations(tmp_path):
@@ -54,9 +54,10 @@ def test_killed_run_resumes_to_the_same_evaluations(tmp_path):
     info = json.loads((out / "run.json").read_text())
     assert info["resumed_from"] in (500, 1000, 1500, 2000)
     # resumed where it started, by the same code: an entry per process, the second from the checkpoint's step
+    here = machine(torch.device("cpu"))  # the CPU kind, and the product path off the default one
     assert [(m["machine"], m["commit"], m["from_step"]) for m in info["trained_on"]] == [
-        (info["cpu"], code_commit(), 0),
-        (info["cpu"], code_commit(), info["resumed_from"]),
+        (here, code_commit(), 0),
+        (here, code_commit(), info["resumed_from"]),
     ]
     for name in ("evaluations.csv", "values.csv"):
         assert (out / name).read_bytes() == (tmp_path / "whole" / name).read_bytes(), name
@@ -105,7 +106,8 @@ def test_a_resume_on_its_own_machine_and_commit_records_when_it_started_and_from
     assert "resumed from" in p.stdout and "WARNING" not in p.stdout
     info = json.loads((out / "run.json").read_text())
     first, second = info["trained_on"]
-    assert list(first) == list(second) == ["machine", "commit", "started_at", "from_step", "from_seconds"]
+    keys = ["machine", "products", "commit", "started_at", "from_step", "from_seconds"]
+    assert list(first) == list(second) == keys and first["products"] == second["products"] == info["products"]
     assert first["machine"] == second["machine"] and first["commit"] == second["commit"] == code_commit()
     assert (first["from_step"], second["from_step"]) == (0, info["resumed_from"]) == (0, 300)
     assert first["from_seconds"] == 0.0 < second["from_seconds"] <= info["total_seconds"]

@@ -13,6 +13,7 @@ experiments:
         - 1
         - 2
         - 3
+        - 4
         td3-tps:
         - 0
         - 1
@@ -35,6 +36,7 @@ experiments:
         - 1
         - 2
         - 3
+        - 4
         td3-tps:
         - 0
         - 1

@@ -249,3 +249,30 @@ def test_next_part_plans_the_missing_groups_that_fit_and_snakemake_plans_the_sam
 
     written = yaml.safe_load(part_config.read_text())
     assert written["experiments"]  # the tables config of the runs in after the part
+
+
+@pytest.mark.slow
+def test_train_rules_start_in_the_order_named(tmp_path):
+    """A part's command names its train rules in the order its plan placed them on the cores; on one core
+    they start in that order (as a core frees, Snakemake starts the ready job of highest priority), not
+    in the order Snakemake would pick among equals. Four 1,000-step groups of the smoke scale, named
+    in an order that is neither their names' nor their definition's."""
+    named = [
+        "train_td3_tau0_1_d8_steps1000_seeds0",
+        "train_ourddpg_tau1_d1_steps1000_seeds0",
+        "train_td3_tau0_001_d1_steps1000_seeds0",
+        "train_td3_tau0_01_d4_steps1000_seeds0",
+    ]
+    workdir = tmp_path / "work"
+    workdir.mkdir()
+    proc = subprocess.run(
+        snakemake_command(workdir, *named, "--cores", "1", "--config", "scale=smoke"),
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=1800,
+    )
+    out = proc.stdout + proc.stderr
+    assert proc.returncode == 0, out[-4000:]
+    started = re.findall(r"^localrule (train_\w+):$", out, flags=re.M)
+    assert started == named, out[-4000:]

@@ -4,7 +4,9 @@ and the config of the tables of the runs that will then be in.
 A part holds whole groups (one run each where `group_seeds` is 1): a run is never shortened, and a
 group that would not finish within the hours on the machine at hand is not planned. Groups are taken
 in a priority order of methods (the plan's), each placed on the core that frees first; one that does
-not fit is skipped for a later, cheaper one that does.
+not fit is skipped for a later, cheaper one that does. The part's command names its rules in that
+order, and the workflow starts named train rules in the order named (priorities), so the part runs
+as planned.
 
 The part's tables config restricts each enabled experiment to the runs that are in after the part
 (shipped ones and the part's): `methods` to those with a run in, `method_seeds` to the seeds a method
@@ -149,9 +151,19 @@ def _config_words(configfiles: list[str], scale: str, tables_from: str | None) -
 
 def train_command(part: list[Planned], cores: int, configfiles: list[str], scale: str, tables_from: str | None) -> str:
     """The snakemake command that trains exactly the part's groups (their rules, by name: targets go
-    before --config)."""
+    before --config), named in the plan's order, which is the order they start in (priorities)."""
     rules = " ".join(p.group.rule_name for p in part)
     return f".venv/bin/snakemake {rules} --cores {cores}{_config_words(configfiles, scale, tables_from)}"
+
+
+def priorities(words: list[str], rule_names: list[str]) -> dict[str, int]:
+    """The Snakemake priority of each train rule among `words` (the command line's): the first named the
+    highest, every other train rule 0. As a core frees, Snakemake starts the ready job of highest
+    priority, so the jobs start in the order named, which is how `plan` placed them on the cores; left
+    to itself it may start two short jobs together and end a long one alone, past the part's hours."""
+    known = set(rule_names)
+    named = list(dict.fromkeys(w for w in words if w in known))
+    return {r: len(named) - i for i, r in enumerate(named)}
 
 
 def tables_command(cores: int, configfiles: list[str], part_config: str, scale: str, tables_from: str | None) -> str:

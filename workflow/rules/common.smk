@@ -11,7 +11,7 @@ from snakemake.utils import min_version, update_config
 
 # The workflow's library (workflow/lib/: the grid, the registry, statistics, plotting), installed in
 # .venv as the package td3workflow (workflow/setup.sh), as its script jobs import it too.
-from td3workflow import cost, exhibits, references, shipped_runs, study_config, study_grid, study_paths
+from td3workflow import cost, exhibits, parts, references, shipped_runs, study_config, study_grid, study_paths
 
 min_version("9.0")
 
@@ -94,6 +94,9 @@ if TABLES_FROM:
 SHIPPED_RUNS = set().union(*SHIPPED.values())
 # The training jobs: every enabled run (training and fixed-policy) not shipped, grouped by configuration.
 GROUPS = study_grid.study_groups(config, PRESETS, finished=SHIPPED_RUNS)
+# Train rules named as targets start in the order named (parts.priorities): a part's command
+# (study_cost.py --next-part) names them in the order its plan placed them on the cores.
+PART_PRIORITY = parts.priorities(sys.argv[1:], [g.rule_name for g in GROUPS])
 
 REFERENCE_DIR = os.path.join(REPO, "workflow", "resources", "reference")
 REFERENCE_CSVS = sorted(glob.glob(os.path.join(REFERENCE_DIR, "*.csv")))

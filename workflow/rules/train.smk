@@ -32,6 +32,7 @@ for _group in GROUPS:
         conda:
             "../envs/td3.yaml"
         threads: 1
+        priority: PART_PRIORITY.get(_group.rule_name, 0)
         resources:
             runtime=train_runtime_min(_group),
             mem_mb=train_mem_mb(_group),

@@ -5,8 +5,8 @@
 #   snakemake -n                                        # the plan;  --report report.html
 #
 # config.yaml -> common.smk (experiments -> de-duplicated runs) -> train -> final evaluation -> aggregate
-# -> exhibits (one rule per entry of workflow/lib/exhibits.py). The rules import the workflow's library,
-# td3workflow (workflow/lib), installed in .venv beside td3core by workflow/setup.sh.
+# -> exhibits (one rule per entry of workflow/td3workflow/exhibits.py). The rules import the workflow's library,
+# td3workflow (its folder workflow/td3workflow), installed in .venv beside td3core by workflow/setup.sh.
 
 
 configfile: os.path.join(workflow.basedir, "config.yaml")

@@ -144,7 +144,7 @@ experiments:
     methods: [td3, td3-cdq, td3-dp, td3-tps, ddpg, ourddpg]
     budget: table3
 
-  # Value-estimation experiments (exhibits in workflow/lib/exhibits.py). Their runs are
+  # Value-estimation experiments (exhibits in workflow/td3workflow/exhibits.py). Their runs are
   # ordinary training runs with the measurement above, so they share runs with the curves.
   # measure_every: the steps an experiment's exhibits read measurements at (Figures 3-5 draw
   # curves); without it, the final step only (every run measures its last step: the d x tau grid

@@ -28,9 +28,9 @@ from pathlib import Path
 
 import numpy as np
 
+from td3core.config import parse_seeds
+
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
-from td3core.config import parse_seeds  # noqa: E402
 
 ARMS = ("single fp32", "group fp32", "group bf16", "group fp32 mkl-isa")
 

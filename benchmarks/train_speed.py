@@ -31,6 +31,7 @@ the table shows the median steps/s over repetitions, and each ratio's median wit
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import json
 import statistics
 import subprocess
@@ -39,10 +40,9 @@ import tempfile
 import time
 from pathlib import Path
 
+from baseline_worktree import baseline_worktree  # beside this file: a script's folder is on its path
+
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))  # the checkout's td3core, installed or not
-sys.path.insert(0, str(ROOT / "benchmarks"))
-from baseline_worktree import baseline_worktree  # noqa: E402
 
 START = 1000
 
@@ -88,8 +88,11 @@ def worker_authors(steps: int, threads: int, precision: str) -> dict:
     import numpy as np
     import torch
 
-    sys.path.insert(0, str(ROOT / "tests"))
-    from reference_td3 import ReferenceTD3
+    # The tests' oracle of the authors' TD3, from its file (tests/ is no package).
+    spec = importlib.util.spec_from_file_location("reference_td3", ROOT / "tests" / "reference_td3.py")
+    reference_td3 = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(reference_td3)
+    ReferenceTD3 = reference_td3.ReferenceTD3
 
     from td3core.agent import Batch, TD3Agent
     from td3core.config import resolve

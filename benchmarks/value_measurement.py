@@ -25,20 +25,21 @@ from __future__ import annotations
 import argparse
 import contextlib
 import json
+import os
 import statistics
 import subprocess
 import sys
 import time
 from pathlib import Path
 
+from baseline_worktree import baseline_worktree  # beside this file: a script's folder is on its path
+
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "benchmarks"))
-from baseline_worktree import baseline_worktree  # noqa: E402
 
 
 def worker(a) -> dict:
-    """Time one measurement per group size with the td3core under a.root; {K: seconds and their split}."""
-    sys.path.insert(0, str(a.root))
+    """Time one measurement per group size with the td3core run_worker put first on PYTHONPATH; {K: seconds
+    and their split}."""
     import numpy as np
     import torch
 
@@ -94,10 +95,12 @@ def worker(a) -> dict:
 
 
 def run_worker(a, root: Path) -> dict:
-    cmd = [sys.executable, __file__, "--worker", "--root", str(root), "--members", a.members]
+    cmd = [sys.executable, __file__, "--worker", "--members", a.members]
     cmd += ["--states", str(a.states), "--rollouts", str(a.rollouts), "--horizon", str(a.horizon)]
     cmd += ["--env-id", a.env_id] + (["--final"] if a.final else [])
-    out = subprocess.run(cmd, capture_output=True, text=True, cwd=root)
+    # root's td3core before the installed one (the checkout's editable install comes after PYTHONPATH).
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(root), *filter(None, [os.environ.get("PYTHONPATH")])])}
+    out = subprocess.run(cmd, capture_output=True, text=True, cwd=root, env=env)
     if out.returncode:
         raise RuntimeError(f"measurement worker in {root} failed:\n{out.stderr[-2000:]}")
     return {int(k): v for k, v in json.loads(out.stdout.strip().splitlines()[-1]).items()}
@@ -114,7 +117,6 @@ def main() -> int:
     p.add_argument("--final", action="store_true", help="the final measurement (adds smoothed-policy rollouts)")
     p.add_argument("--baseline", help="a git revision measured beside this checkout, as ours@REV")
     p.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
-    p.add_argument("--root", type=Path, default=ROOT, help=argparse.SUPPRESS)
     a = p.parse_args()
     if a.worker:
         print(json.dumps(worker(a)))

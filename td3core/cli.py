@@ -187,7 +187,7 @@ def train_main(argv: list[str], reexec: bool = False) -> int:
         source = "--products" if given else f"${products.ENV}"
         return _fail(f"products: {source} is {args.products!r}; choose one of {', '.join(products.CHOICES)}")
 
-    # Ctrl-C or a kill (the workflow's clean stop, workflow/lib/clean_stop.py) ends training with a line
+    # Ctrl-C or a kill (the workflow's clean stop, workflow/td3workflow/clean_stop.py) ends training with a line
     # and exit status 128 + the signal, not a traceback; files are atomic, so it is a kill's outcome.
     products_choice = _product_path(args, seeds, argv, reexec)
     previous = _stop_on_signals()

@@ -4,7 +4,7 @@ While a member trains, its folder holds `progress.json` (docs/run-contract.md), 
 every EVERY_SECONDS, at the process's first step and at each checkpoint; it is removed when the
 member's folder is written, so a finished run's files are what they always were. A killed process
 leaves its last one behind: the step it had reached and the step of the checkpoint it resumes from.
-The workflow's progress line sums these over an invocation's runs (workflow/lib/progress_report.py).
+The workflow's progress line sums these over an invocation's runs (workflow/td3workflow/progress_report.py).
 
 The file is advisory: it is written beside the results, never read by training, touches no random
 stream, and a failure to write it never stops a run. Standard library only: the workflow reads it in

@@ -245,8 +245,12 @@ def test_a_killed_runs_baseline_worktree_is_removed_by_the_next_run(tmp_path):
 def test_a_terminated_run_removes_its_baseline_worktree(tmp_path):
     repo = a_repository(tmp_path)
     script = (
-        f"import sys, time; sys.path.insert(0, {str(ROOT / 'benchmarks')!r})\n"
-        "from baseline_worktree import baseline_worktree\n"
+        "import importlib.util, time\n"
+        f"path = {str(ROOT / 'benchmarks/baseline_worktree.py')!r}\n"
+        "spec = importlib.util.spec_from_file_location('baseline_worktree', path)\n"
+        "bw = importlib.util.module_from_spec(spec)\n"
+        "spec.loader.exec_module(bw)\n"
+        "baseline_worktree = bw.baseline_worktree\n"
         f"with baseline_worktree({str(repo)!r}, 'HEAD', 'train_speed_baseline_', parent={str(tmp_path)!r}) as t:\n"
         "    print('TREE', t, flush=True)\n"
         "    time.sleep(120)\n"

@@ -1,4 +1,4 @@
-"""What a scale costs before it runs (workflow/lib/cost.py, workflow/tools/study_cost.py): its runs,
+"""What a scale costs before it runs (workflow/td3workflow/cost.py, workflow/tools/study_cost.py): its runs,
 learning steps and value measurements, the rates finished runs measured, and the start-up message."""
 
 from __future__ import annotations
@@ -14,9 +14,8 @@ from workflow_support import REPO
 from td3workflow import study_config, study_grid
 
 
-def test_cost_command(presets):
-    cfg = study_config.load_config(scale="paper")
-    n = len(study_grid.study_runs(cfg, presets)) + len(study_grid.study_runs(cfg, presets, kind="fixed_policy"))
+def test_cost_command():
+    n = 166  # config.yaml's paper scale de-duplicated by hand (test_dry_runs.paper_runs_by_hand)
     out = subprocess.run(
         [sys.executable, "workflow/tools/study_cost.py", "--scale", "paper", "--results", "/nonexistent", "--no-probe"],
         cwd=REPO,

@@ -19,20 +19,33 @@ def test_lint_reports_nothing(tmp_path):
     assert "Lints for" not in out, out
 
 
-def test_paper_dry_run_schedules_each_run_once(tmp_path, presets):
-    cfg = study_config.load_config(scale="paper")
-    train = {r.dir for r in study_grid.study_runs(cfg, presets)}
-    # The critic-only runs of the fixed-policy figure (Figure 4) train as groups of their own.
-    fixed = {r.dir for r in study_grid.study_runs(cfg, presets, kind="fixed_policy")}
+def paper_runs_by_hand() -> set[str]:
+    """config.yaml's paper scale de-duplicated by hand (166 runs): Table 3's six methods and Figure 6's
+    d = 4 at 10 seeds x 500k (td3-dp is td3 at d = 1, Figures 3 and 7 reuse td3 and ourddpg; 70), the
+    learned-policy tau runs (ourddpg, 3 tau x 10 seeds x 200k; 30), the d x tau grid (16 cells x 3
+    seeds x 200k; 48), the sigma sweep's 0.1 and 0.4 (3 seeds x 500k; sigma 0.2 is td3's seeds 0-2; 6)
+    and the fixed-policy critics (4 tau x 3 seeds x 500k; 12)."""
+    cells = {f"{c}/steps500000": 10 for c in ("td3/tau0.005_d2", "td3/tau0.005_d1", "td3/tau0.005_d4")}
+    cells |= {f"{c}/steps500000": 10 for c in ("td3-cdq/tau0.005_d2", "td3-tps/tau0.005_d2")}
+    cells |= {"ourddpg/tau0.005_d1/steps500000": 10, "ddpg/tau0.001_d1/steps500000": 10}
+    cells |= {f"ourddpg/tau{t}_d1/steps200000": 10 for t in ("1", "0.1", "0.01")}
+    cells |= {f"td3/tau{t}_d{d}/steps200000": 3 for t in ("0.001", "0.005", "0.01", "0.1") for d in (1, 2, 4, 8)}
+    cells |= {f"td3/tau0.005_d2_policy_noise{s}/steps500000": 3 for s in ("0.1", "0.4")}
+    cells |= {f"fixed-td3/tau{t}_d2/steps500000": 3 for t in ("1", "0.1", "0.01", "0.005")}
+    return {f"results/runs/{c}/seed{seed}" for c, n in cells.items() for seed in range(n)}
+
+
+def test_paper_dry_run_schedules_each_run_once(tmp_path):
     _, out = snakemake("-n", "--config", "scale=paper", workdir=tmp_path)
     assert "td3-reacher: the study" not in out  # the cost is said before real runs only
     dirs = planned_train_dirs(out)
     assert len(dirs) == len(set(dirs)), "a run is scheduled twice"
-    assert set(dirs) == train | fixed
-    # One job per group; at the paper scale a group is one run (group_seeds: 1, its parts hold whole runs).
-    groups = study_grid.study_groups(cfg, presets)
-    assert train_jobs(planned_rules(out)) == {g.rule_name: 1 for g in groups}
-    assert len(groups) == len(dirs) and {len(g.runs) for g in groups} == {1}
+    assert set(dirs) == paper_runs_by_hand() and len(dirs) == 166
+    # One job per run at the paper scale (group_seeds: 1, its parts hold whole runs): 166 train rules,
+    # each planned once, each with one run.
+    jobs = train_jobs(planned_rules(out))
+    assert len(jobs) == 166 and set(jobs.values()) == {1}
+    assert all(re.search(r"_seeds\d+$", rule) for rule in jobs), sorted(jobs)[:3]
     assert not (tmp_path / "results").exists()
 
 

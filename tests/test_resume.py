@@ -85,7 +85,7 @@ def test_changing_plot_code_reruns_only_plots(smoke):
 
     (A mere touch is not a change: snakemake compares the checksums of small inputs.)
     """
-    plotting = REPO / "workflow" / "lib" / "plotting.py"
+    plotting = REPO / "workflow" / "td3workflow" / "plotting.py"
     original, st = plotting.read_bytes(), plotting.stat()
     try:
         plotting.write_bytes(original + b"\n# a change to the plotting code\n")

@@ -15,7 +15,7 @@ import numpy as np
 import pandas as pd
 import pytest
 from PIL import Image
-from workflow_support import script, tool
+from workflow_support import script, snakemake_command, tool
 
 from td3workflow import plotting, valuestats
 
@@ -38,6 +38,7 @@ def png_content(path: Path):
         return np.asarray(im.convert("RGBA")), im.text.get(plotting.DRAWN_KEY)
 
 
+@pytest.mark.slow  # runs the workflow: every exhibit of the scale
 @pytest.mark.parametrize("scale", sorted(SHIPPED_RUNS))
 def test_shipped_tables_rebuild_the_shipped_exhibits(tmp_path, scale):
     """`snakemake --config scale=S tables_from=docs/results/S/tables` trains nothing and gives
@@ -46,7 +47,7 @@ def test_shipped_tables_rebuild_the_shipped_exhibits(tmp_path, scale):
     shipped = RESULTS / scale
     tables = shipped / "tables"
     assert tables.is_dir(), f"{tables}: nothing shipped"
-    cmd = [sys.executable, "-m", "snakemake", "-s", str(REPO / "Snakefile"), "--directory", str(tmp_path)]
+    cmd = snakemake_command(tmp_path)
     if scale in CONFIGFILES:
         cmd += ["--configfile", str(REPO / "config.yaml"), *(str(shipped / f) for f in CONFIGFILES[scale])]
     cmd += ["--cores", "2", "--config", f"scale={scale}", f"tables_from={tables}"]

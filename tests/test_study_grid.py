@@ -1,5 +1,5 @@
 """Experiments -> runs (study_grid): runs named by their resolved parameters and de-duplicated, any
-hyper-parameter as an axis, when each run measures, and the registry of exhibits (workflow/lib/exhibits.py)
+hyper-parameter as an axis, when each run measures, and the registry of exhibits (workflow/td3workflow/exhibits.py)
 the workflow generates its rules, targets and report from."""
 
 from __future__ import annotations

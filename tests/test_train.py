@@ -12,6 +12,8 @@ from train_cli import train_cli as run
 
 from td3core.runtime import code_commit, machine
 
+pytestmark = pytest.mark.slow  # every test trains through the command line
+
 
 def test_same_arguments_give_identical_evaluations(tmp_path):
     run(tmp_path / "a", "--total-steps", "1000", "--seed", "3")

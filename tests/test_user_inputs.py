@@ -7,18 +7,17 @@ from __future__ import annotations
 
 import re
 import subprocess
-import sys
 from pathlib import Path
 
 import pytest
+from workflow_support import snakemake_command
 
 REPO = Path(__file__).resolve().parents[1]
-pytestmark = pytest.mark.slow  # each parses the workflow (seconds)
 
 
 def dry_run(tmp_path: Path, *args: str) -> tuple[int, str]:
-    cmd = [sys.executable, "-m", "snakemake", "-n", "-s", str(REPO / "Snakefile"), "--directory", str(tmp_path)]
-    p = subprocess.run([*cmd, *args], cwd=REPO, capture_output=True, text=True, timeout=600)
+    """A dry run (it parses the workflow, seconds; not slow: nothing trains or runs)."""
+    p = subprocess.run(snakemake_command(tmp_path, "-n", *args), cwd=REPO, capture_output=True, text=True, timeout=600)
     return p.returncode, p.stdout + p.stderr
 
 

@@ -3,7 +3,7 @@
 # renderer needs (Figure 1), Graphviz's dot (the DAG's drawing) and the project's own virtual
 # environment .venv/ with the exact Python environment of environment.lock plus this project's
 # packages, editable (pyproject.toml):
-# td3core and the workflow's library td3workflow (workflow/lib). Nothing is installed into the
+# td3core and the workflow's library td3workflow (in workflow/td3workflow). Nothing is installed into the
 # system Python (Debian 12 / Ubuntu 23.04+ refuse that: PEP 668), and nothing needs activating:
 #
 #   bash workflow/setup.sh && .venv/bin/snakemake --cores 2 --config scale=quick

@@ -19,6 +19,6 @@ dependencies:
       - pillow==13.0.0
       - PyYAML==6.0.4
       - tensorboard==2.22.0
-# Jobs import td3core and td3workflow (workflow/lib) by name: in such an environment, install the
+# Jobs import td3core and td3workflow (in workflow/td3workflow) by name: in such an environment, install the
 # checkout into it too (pip install --no-deps -e .), as workflow/setup.sh does into .venv. The
 # project's tested route is .venv; conda deployment is not run by CI.

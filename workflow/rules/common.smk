@@ -9,7 +9,7 @@ import sys
 from snakemake.exceptions import WorkflowError
 from snakemake.utils import min_version, update_config
 
-# The workflow's library (workflow/lib/: the grid, the registry, statistics, plotting), installed in
+# The workflow's library (workflow/td3workflow/: the grid, the registry, statistics, plotting), installed in
 # .venv as the package td3workflow (workflow/setup.sh), as its script jobs import it too.
 from td3workflow import cost, exhibits, parts, references, shipped_runs, study_config, study_grid, study_paths
 
@@ -407,7 +407,7 @@ def check_targets():
             hint = f"did you mean {' or '.join(close)}? " if close else ""
             raise WorkflowError(
                 f"target {target}: no exhibit or tidy table writes it; {hint}"
-                f"the exhibits: {', '.join(ex.name for ex in exhibits.EXHIBITS)} (workflow/lib/exhibits.py)"
+                f"the exhibits: {', '.join(ex.name for ex in exhibits.EXHIBITS)} (workflow/td3workflow/exhibits.py)"
             )
 
 

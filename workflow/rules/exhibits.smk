@@ -1,4 +1,4 @@
-# Every figure and table of the study: one rule per entry of the registry, workflow/lib/exhibits.py
+# Every figure and table of the study: one rule per entry of the registry, workflow/td3workflow/exhibits.py
 # (which also gives `rule all` its targets, the report its captions and the tests their files). A rule
 # reads only the tidy tables of its own experiments; the shared modules its script imports are inputs
 # too, so changing one reruns the exhibits that use it and nothing upstream. All run in seconds: on a

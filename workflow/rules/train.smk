@@ -29,10 +29,10 @@ for _group in GROUPS:
             f"results/logs/train/{_group.id}.log",
         benchmark:
             f"results/benchmarks/train/{_group.id}.tsv"
+        priority: PART_PRIORITY.get(_group.rule_name, 0)
         conda:
             "../envs/td3.yaml"
         threads: 1
-        priority: PART_PRIORITY.get(_group.rule_name, 0)
         resources:
             runtime=train_runtime_min(_group),
             mem_mb=train_mem_mb(_group),

@@ -274,7 +274,7 @@ properties:
   experiments:
     description: >
       the study's experiments, by name (lower case, digits and underscores); the exhibits name the
-      experiments they show (workflow/lib/exhibits.py), and an experiment no exhibit names still
+      experiments they show (workflow/td3workflow/exhibits.py), and an experiment no exhibit names still
       trains its runs and writes its tidy tables
     type: object
     minProperties: 1

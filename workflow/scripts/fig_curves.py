@@ -1,6 +1,6 @@
 """Figures 7-9: the experiment's methods over seeds (its order), the published curves overlaid.
 
-The registry (workflow/lib/exhibits.py, _curve_figure) gives the title and which published
+The registry (workflow/td3workflow/exhibits.py, _curve_figure) gives the title and which published
 algorithms to overlay: Figure 7 TD3's learning curve, Figure 8 TD3 against its ablations (CDQ,
 DP, TPS), Figure 9 TD3 settings against the DDPG baselines.
 """

@@ -98,7 +98,7 @@ def table2(runs: pd.DataFrame) -> pd.DataFrame:
 if __name__ == "__main__":
     joblog.to_log(snakemake)  # noqa: F821 (snakemake script)
     runs = pd.read_csv(snakemake.input.runs)  # noqa: F821
-    # Two exhibits, one script: the rule's name says which table (workflow/lib/exhibits.py).
+    # Two exhibits, one script: the rule's name says which table (workflow/td3workflow/exhibits.py).
     first = snakemake.rule == "table1_hyperparameters"  # noqa: F821
     t = table1(runs) if first else table2(runs)
     t.to_csv(snakemake.output.csv, index=False)  # noqa: F821

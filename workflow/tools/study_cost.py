@@ -1,5 +1,5 @@
 """What a scale of the study costs, before running it, and which part of it to train next (the model:
-workflow/lib/cost.py; parts: workflow/lib/parts.py).
+workflow/td3workflow/cost.py; parts: workflow/td3workflow/parts.py).
 
     .venv/bin/python workflow/tools/study_cost.py --scale paper [--cores 2] [--per-experiment]
     .venv/bin/python workflow/tools/study_cost.py --scale paper --tables-from docs/results/paper/tables

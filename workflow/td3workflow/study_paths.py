@@ -12,7 +12,7 @@ from pathlib import Path
 
 import td3core.config
 
-REPO = Path(__file__).resolve().parents[2]  # the checkout: workflow/lib/ is two folders down
+REPO = Path(__file__).resolve().parents[2]  # the checkout: this package is two folders down
 
 seed_spec = td3core.config.seed_spec  # [0, 1, 2, 5] -> '0-2,5', for the tables that name seeds
 # The study's task: its runs, tables and figures sit in results/{runs,tables,figures}/ themselves.

@@ -5,7 +5,7 @@ the tests their expected files.
 Adding an exhibit is one entry here and one script, workflow/scripts/<name>.py, that reads
 `snakemake.input.<kind>` (the tidy tables of `reads`) and writes `snakemake.output.<key>` (see
 `Exhibit.outputs`), plus one caption per report file in workflow/report/<stem>.rst. The shared modules a
-script imports (td3workflow, workflow/lib/) are found by reading it (`shared_code`), so that changing one
+script imports (this package, td3workflow) are found by reading it (`shared_code`), so that changing one
 reruns exactly the exhibits that use it.
 
 One naming rule (naming_problems checks it): an exhibit's name is its rule's, its script's and its

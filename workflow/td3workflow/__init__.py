@@ -1,4 +1,4 @@
-"""td3workflow: the library of the study's Snakemake workflow, installed from workflow/lib beside td3core.
+"""td3workflow: the library of the study's Snakemake workflow (workflow/td3workflow), installed beside td3core.
 
 The experiment grid and its de-duplicated runs (study_grid), the checked config (study_config), where
 runs live (study_paths), the cost model (cost), the registry of exhibits (exhibits), the tables shipped

@@ -42,7 +42,7 @@ def save_torch(path: Path, obj: Any) -> None:
     atomic_write(path, lambda p: torch.save(obj, p))
 
 
-def load_checkpoint(path: Path) -> dict:
+def read_checkpoint(path: Path) -> dict:
     """Load a checkpoint written by `save_torch`, or raise CheckpointError naming it."""
     try:
         state = torch.load(path, map_location="cpu", weights_only=True)

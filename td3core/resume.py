@@ -34,7 +34,7 @@ def config_differences(saved: dict, cfg: TD3Config, ignore=RESUMABLE_CHANGES) ->
 
 
 def save_checkpoint(path: Path, group: Group, opts: RunOptions, elapsed_s: float, trained_on: list[dict]) -> None:
-    """Everything a killed group needs to go on as if uninterrupted (load_checkpoint reads it back)."""
+    """Everything a killed group needs to go on as if uninterrupted (resumable_state reads it back)."""
     ckpt.save_torch(
         path,
         {
@@ -48,12 +48,12 @@ def save_checkpoint(path: Path, group: Group, opts: RunOptions, elapsed_s: float
     )
 
 
-def load_checkpoint(path: Path, cfg: TD3Config, seeds: list[int], opts: RunOptions, log) -> dict | None:
+def resumable_state(path: Path, cfg: TD3Config, seeds: list[int], opts: RunOptions, log) -> dict | None:
     """The checkpoint's state when it can resume this command; None when there is none (or --restart)."""
     if not path.exists():
         return None
     try:
-        state = ckpt.load_checkpoint(path)
+        state = ckpt.read_checkpoint(path)
         if state.get("format") != CHECKPOINT_FORMAT:
             raise ckpt.CheckpointError(
                 f"checkpoint {str(path)!r} has format {state.get('format')!r}, this td3core writes {CHECKPOINT_FORMAT}"

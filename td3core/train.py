@@ -22,7 +22,7 @@ from td3core.group import Group
 from td3core.options import RunOptions
 from td3core.outputs import Provenance, Timer, progress_line, run_info, utc_now, write_outputs
 from td3core.progress import ProgressFiles
-from td3core.resume import finished_members, load_checkpoint, resolve_precision, save_checkpoint, trained_on_so_far
+from td3core.resume import finished_members, resolve_precision, resumable_state, save_checkpoint, trained_on_so_far
 from td3core.runtime import code_commit, cpu_kind, machine, resolve_device
 
 
@@ -36,7 +36,7 @@ def train(cfg: TD3Config, seeds: list[int], opts: RunOptions, log: Callable[[str
     group_seeds = list(seeds)
     device = resolve_device(opts.device)
     path = opts.checkpoint_path(group_seeds)
-    state = load_checkpoint(path, cfg, group_seeds, opts, log)
+    state = resumable_state(path, cfg, group_seeds, opts, log)
     requested = cfg  # precision auto: finished runs keep the precision they chose
     cfg, precision_choice = resolve_precision(cfg, device, state)
     log(

@@ -29,9 +29,9 @@ def smoke_config() -> dict:
     return raw
 
 
-def fake_group(method: str, seed: int) -> study_grid.Group:
+def fake_group(method: str, seed: int) -> study_grid.RunGroup:
     run = study_grid.Run(method=method, tau=0.005, d=2, steps=1000, seed=seed)
-    return study_grid.Group((run,))
+    return study_grid.RunGroup((run,))
 
 
 # --- the plan: whole groups, on the core that frees first, within the hours --------------------------

@@ -15,19 +15,29 @@ from td3workflow import exhibits, study_config, study_grid
 SCALES = list(study_config.load_config()["scales"])
 
 
-def captions(config: dict, scale: str) -> list[str]:
-    """The caption stems of the exhibits built at `scale` (any of their experiments enabled), and the
-    report's front page."""
-    on = set(study_grid.experiment_names(config, scale=scale))
-    stems = {cap for ex in exhibits.EXHIBITS if on & set(ex.experiments) for _, _, cap in ex.files() if cap}
-    return sorted(stems) + ["workflow"]
+def captions(config: dict, scale: str) -> list[tuple[str, str | None]]:
+    """(caption stem, the experiment its rule passes as `experiment`) of every exhibit built at `scale`
+    on any of its tasks (study_grid.exhibit_experiments, the rules' own), and the report's front page."""
+    tasks = {
+        env for e in study_grid.experiment_names(config, scale=scale) for env in study_grid.experiment_envs(config, e)
+    }
+    found = set()
+    for ex in exhibits.EXHIBITS:
+        for env in sorted(tasks):
+            shown = study_grid.exhibit_experiments(config, ex.experiments, env, scale)
+            if shown and not ex.from_actors:
+                found |= {(cap, shown[0]) for _, _, cap in ex.files() if cap}
+            elif shown:
+                found |= {(cap, None) for _, _, cap in ex.files() if cap}  # Figure 1's rule has no such param
+    return sorted(found) + [("workflow", None)]
 
 
 class _Snakemake:
-    """What a caption sees as `snakemake` (snakemake.report renders with the job's config)."""
+    """What a caption sees as `snakemake` (snakemake.report renders with the job's config and params)."""
 
-    def __init__(self, config):
+    def __init__(self, config, experiment):
         self.config = config
+        self.params = type("Params", (), {"experiment": experiment})() if experiment else object()
 
 
 @pytest.mark.parametrize("scale", SCALES)
@@ -35,10 +45,10 @@ def test_every_caption_renders_without_a_docutils_message(scale):
     config = study_config.load_config(scale=scale)
     env = jinja2.Environment(undefined=jinja2.StrictUndefined)
     problems = []
-    for stem in captions(config, scale):
+    for stem, experiment in captions(config, scale):
         text = (REPO / "workflow" / "report" / f"{stem}.rst").read_text()
         try:
-            rst = env.from_string(text).render(snakemake=_Snakemake(config), categories={}, files={})
+            rst = env.from_string(text).render(snakemake=_Snakemake(config, experiment), categories={}, files={})
         except jinja2.UndefinedError as e:
             problems.append(f"{stem}.rst: {e}")
             continue
@@ -47,6 +57,22 @@ def test_every_caption_renders_without_a_docutils_message(scale):
         if messages.getvalue():
             problems.append(f"{stem}.rst: {messages.getvalue().strip()}")
     assert not problems, "\n".join(problems)
+
+
+def test_table3_captions_read_the_experiment_their_rule_reads():
+    """Table 3 reads returns_table where the scale runs it, else the ablations (the horizon scale): each
+    caption gives the seeds and steps of that one."""
+    env = jinja2.Environment(undefined=jinja2.StrictUndefined)
+    text = (REPO / "workflow" / "report" / "table3_returns.rst").read_text()
+    for scale, experiment, said in [
+        ("verify", "returns_table", "10 × 30000 steps at scale ``verify``"),
+        ("horizon", "ablations", "20 × 45000 steps at scale ``horizon``"),
+    ]:
+        config = study_config.load_config(scale=scale)
+        ex = exhibits.BY_NAME["table3_returns"]
+        assert study_grid.exhibit_experiments(config, ex.experiments, "Reacher-v5")[0] == experiment
+        rst = env.from_string(text).render(snakemake=_Snakemake(config, experiment), categories={}, files={})
+        assert said in " ".join(rst.split()), rst
 
 
 def test_the_check_sees_a_blank_setting():

@@ -18,8 +18,8 @@ localrules:
 # experiment's shipped tables hold is read from those.
 rule aggregate:
     input:
-        runs=lambda wildcards: member_files(wildcards.experiment, env_of(wildcards)),
-        shipped=lambda wildcards: aggregation_tables(wildcards.experiment, env_of(wildcards)),
+        runs=lambda wildcards: PLAN.member_files(wildcards.experiment, env_of(wildcards)),
+        shipped=lambda wildcards: PLAN.aggregation_tables(wildcards.experiment, env_of(wildcards)),
     output:
         evaluations="results/tables/{envdir}{experiment}_evaluations.csv",
         values="results/tables/{envdir}{experiment}_values.csv",
@@ -31,7 +31,7 @@ rule aggregate:
         "../envs/td3.yaml"
     params:
         # The experiment's cells: method as the figure names it, the run serving it, shipped or not.
-        members=lambda wildcards: member_rows(wildcards.experiment, env_of(wildcards)),
-        shipped=lambda wildcards: shipped_tables(wildcards.experiment, env_of(wildcards)),
+        members=lambda wildcards: PLAN.member_rows(wildcards.experiment, env_of(wildcards)),
+        shipped=lambda wildcards: PLAN.shipped_tables(wildcards.experiment, env_of(wildcards)),
     script:
         "../scripts/aggregate_runs.py"

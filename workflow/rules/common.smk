@@ -1,4 +1,5 @@
-# Shared helpers: config validation, the experiment grid and the list of final targets.
+# The Snakemake glue over the study's plan (td3workflow.plan): the checked config, the plan, the rules'
+# input functions and params, the final targets, and the invocation's start-up line, progress and stop.
 import difflib
 import glob
 import os
@@ -9,9 +10,9 @@ import sys
 from snakemake.exceptions import WorkflowError
 from snakemake.utils import min_version, update_config
 
-# The workflow's library (workflow/td3workflow/: the grid, the registry, statistics, plotting), installed in
-# .venv as the package td3workflow (workflow/setup.sh), as its script jobs import it too.
-from td3workflow import cost, exhibits, parts, references, shipped_runs, study_config, study_grid, study_paths
+# The workflow's library, the package td3workflow (workflow/td3workflow: the plan, the grid, the
+# registry, statistics, plotting), installed in .venv by workflow/setup.sh, as its script jobs import it.
+from td3workflow import cost, exhibits, parts, plan, references, study_config, study_grid, study_paths, train_jobs
 
 min_version("9.0")
 
@@ -66,34 +67,20 @@ SCALE = config["scale"]
 # Build the exhibits from shipped tidy tables instead of run folders (aggregate.smk), training nothing.
 TABLES_FROM = config["tables_from"]
 SETTINGS = config["scales"][SCALE]
-# The methods' presets (td3core.config, read in this process); runs are de-duplicated against them.
-PRESETS = study_grid.load_presets()
-MEMBERS = {
-    name: study_grid.experiment_members(config, name, PRESETS)
-    for name in study_grid.experiment_names(config, enabled_only=False)
-}
-# Runs that the shipped tables of tables_from hold count as finished (shipped_runs.py): {experiment:
-# {its members' run folders found there: the experiment whose tables hold it}}. A scale is extended
-# by asking for more runs than they hold.
-SHIPPED = {}
-_tables_problem = TABLES_FROM and shipped_runs.tables_folder_problem(TABLES_FROM)
-if _tables_problem:
+# The study's plan, built once (td3workflow.plan): every experiment's cells (MEMBERS), the runs the
+# shipped tables of tables_from hold, which count as finished ({experiment: {run folder: the
+# experiment whose tables hold it}}; a scale is extended by asking for more runs than they hold), and
+# the training jobs: every enabled run (training and fixed-policy) not shipped, grouped by configuration.
+try:
+    PLAN = plan.build(config, tables_from=TABLES_FROM)
+except plan.PlanError as e:
     # Refused, not read as "nothing shipped": that would train the whole scale again.
-    raise WorkflowError(
-        f"{_tables_problem} (seen from the working directory {os.getcwd()}; an absolute path with --directory)"
+    where = (
+        f" (seen from the working directory {os.getcwd()}; an absolute path with --directory)" if e.of_folder else ""
     )
-if TABLES_FROM:
-    SHIPPED, _problems = shipped_runs.shipped(
-        TABLES_FROM,
-        {e: MEMBERS[e] for e in study_grid.experiment_names(config)},
-        SETTINGS,
-        study_grid.load_presets,
-    )
-    if _problems:
-        raise WorkflowError(f"tables_from={TABLES_FROM}:\n  " + "\n  ".join(shipped_runs.summary(_problems)))
-SHIPPED_RUNS = set().union(*SHIPPED.values())
-# The training jobs: every enabled run (training and fixed-policy) not shipped, grouped by configuration.
-GROUPS = study_grid.study_groups(config, PRESETS, finished=SHIPPED_RUNS)
+    raise WorkflowError(f"{e}{where}") from None
+PRESETS, MEMBERS, SHIPPED, GROUPS = PLAN.presets, PLAN.members, PLAN.shipped, PLAN.groups
+SHIPPED_RUNS = PLAN.shipped_runs
 # Train rules named as targets start in the order named (parts.priorities): a part's command
 # (study_cost.py --next-part) names them in the order its plan placed them on the cores.
 PART_PRIORITY = parts.priorities(sys.argv[1:], [g.rule_name for g in GROUPS])
@@ -118,56 +105,16 @@ def env_of(wildcards):
 
 def enabled(experiment, env=None):
     """Whether `rule all` builds this experiment (of any kind) and its exhibits (on task env)."""
-    if experiment not in study_grid.experiment_names(config):
-        return False
-    return env is None or env in study_grid.experiment_envs(config, experiment)
+    return bool(study_grid.exhibit_experiments(config, [experiment], env))
 
 
-# The files of a run that its experiments' aggregation reads: training's, and the final evaluation's.
-AGGREGATED_FILES = ("evaluations.csv", "values.csv", "run.json", "final_evaluation.csv")
-
-
-def member_files(experiment, env):
-    """The run files an experiment's aggregation on one task reads (only its own runs: targeted
-    rebuilds), of the runs trained here (not those the shipped tables hold)."""
-    runs = dict.fromkeys(m.run for m in MEMBERS[experiment] if m.env == env and m.run.dir not in SHIPPED_RUNS)
-    return [f"{run.dir}/{f}" for run in runs for f in AGGREGATED_FILES]
-
-
-def member_rows(experiment, env):
-    """The aggregation's members (study_grid.Member.row), each marked shipped (in the experiment's own
-    shipped tables) or trained here; a run that another experiment's shipped tables hold has
-    shipped_from, those tables ({kind: path})."""
-    found = SHIPPED.get(experiment, {})
-    rows = []
-    for m in MEMBERS[experiment]:
-        if m.env != env:
-            continue
-        holder = found.get(m.run.dir)
-        rows.append(m.row() | {"shipped": holder == experiment})
-        if holder not in (None, experiment):
-            rows[-1]["shipped_from"] = shipped_tables(holder, env)
-    return rows
-
-
-def shipped_tables(experiment, env):
-    """{kind: path} of the experiment's shipped tidy tables that exist (tables_from), else {}."""
-    if not TABLES_FROM:
-        return {}
-    paths = {kind: shipped_runs.table_path(TABLES_FROM, experiment, env, kind) for kind in TIDY_KINDS}
-    return {kind: str(p) for kind, p in paths.items() if p.is_file()}
-
-
-def aggregation_tables(experiment, env):
-    """The shipped tables an experiment's aggregation reads: its own, and those of the experiments
-    holding runs it shares with them."""
-    own = list(shipped_tables(experiment, env).values())
-    others = [p for row in member_rows(experiment, env) for p in row.get("shipped_from", {}).values()]
-    return list(dict.fromkeys(own + others))
+def shown(ex, env):
+    """The experiments exhibit ex shows on task env; one that does not read all reads the first."""
+    return PLAN.exhibit_experiments(ex, env)
 
 
 # An experiment's tidy tables (aggregate_runs.py): per evaluation, value measurement, run, final episode.
-TIDY_KINDS = ("evaluations", "values", "runs", "final")
+TIDY_KINDS = study_paths.TIDY_KINDS
 
 
 def tables(experiment, env=None):
@@ -181,25 +128,11 @@ def references_for(env):
     return references.files_for_task(env, REFERENCE_CSVS)
 
 
-def train_runtime_min(group):
-    """Scheduler hint for a group's job: its member-steps at the slowest rate met on one core, 1.25x,
-    plus measurement slack (a job past it is killed, and its rerun resumes from the checkpoint)."""
-    member_steps = len(group.runs) * group.runs[0].steps
-    return int(1.25 * member_steps / cost.SLOWEST_STEPS_PER_SECOND / 60) + 10
-
-
-def train_mem_mb(group):
-    """Scheduler hint: torch and the simulators, plus per member its replay buffer (164 bytes a
-    transition, capacity min(steps, 1e6)) and networks (benchmarks/memory.py measures it)."""
-    steps = min(group.runs[0].steps, 1_000_000)
-    return 1500 + len(group.runs) * (100 + steps * 164 // 2**20)
-
-
 def has_comparison(ex, env):
     """Whether the experiment a comparing exhibit reads on task env (its first enabled one) has a method
     besides TD3 to compare: a scale in parts may hold TD3's runs alone so far."""
-    shown = [e for e in ex.experiments if enabled(e, env)]
-    return bool(shown) and len(config["experiments"][shown[0]]["methods"]) > 1
+    experiments = shown(ex, env)
+    return bool(experiments) and len(config["experiments"][experiments[0]]["methods"]) > 1
 
 
 def exhibit_targets():
@@ -211,7 +144,7 @@ def exhibit_targets():
         for ex in exhibits.EXHIBITS
         if not (TABLES_FROM and ex.from_actors)  # no runs: no actors to film
         for env in TASKS
-        if any(enabled(e, env) for e in ex.experiments) and (not ex.compares or has_comparison(ex, env))
+        if shown(ex, env) and (not ex.compares or has_comparison(ex, env))
     }
 
 
@@ -302,71 +235,33 @@ def announce_cost():
         planned = {job.rule.name for job in workflow.dag.needrun_jobs()}
     except AttributeError:  # another Snakemake's internals: cost the whole scale, and say so
         planned = None
-    text = cost.announcement(config, PRESETS, parallel, planned=planned, tables_from=TABLES_FROM, shipped=SHIPPED)
+    text = cost.announcement(config, PRESETS, parallel, planned=planned, tables_from=TABLES_FROM, plan=PLAN)
     print(text, file=sys.stderr, flush=True)
 
 
-def source_actors(group):
-    """The folders of the final actors (actor.pt, run.json) that a fixed-policy group fixes: its source
-    runs' own, or, where the shipped tables hold the sources (study_groups keeps those apart), the
-    actors shipped beside those tables (shipped_runs.actor_dir), which no job here writes."""
-    if not group.actors or group.actors[0].dir not in SHIPPED_RUNS:
-        return [a.dir for a in group.actors or ()]
-    dirs = [shipped_runs.actor_dir(TABLES_FROM, a.dir) for a in group.actors]
-    missing = [str(d / "actor.pt") for d in dirs if not (d / "actor.pt").is_file()]
-    if missing:
-        raise WorkflowError(
-            f"tables_from={TABLES_FROM}: the fixed-policy runs {group.id} fix the final actors of runs the"
-            f" shipped tables hold, and {', '.join(missing)} is not there: ship those runs with"
-            " ship_results --actors, or build without tables_from"
-        )
-    return [str(d) for d in dirs]
+def train_actors(group):
+    """The final actors a fixed-policy group fixes (train_jobs.source_actors), refused by name where missing."""
+    try:
+        return train_jobs.source_actors(PLAN, group)
+    except train_jobs.TrainJobError as e:
+        raise WorkflowError(str(e)) from None
 
 
-def train_params(group):
-    """Every value of one group's command (train.smk's shell), in one place. Each is a param, so that
-    Snakemake reruns a job whose command changed; simple values, so that it can track them."""
-    run = group.runs[0]
-    m = SETTINGS["measurement"]
-    # Options where the study's commands have none unless set (None: left out): a scale's settings,
-    # the task unless it is the study's, a grid's hyper-parameters where they differ from the preset.
-    extra = {
-        "--env-id": None if group.env == study_paths.DEFAULT_ENV else group.env,
-        **{f"--{field.replace('_', '-')}": study_paths.cli_text(v) for field, v in run.params},
-        "--precision": SETTINGS["precision"],
-        "--eval-episodes": SETTINGS["eval_episodes"],
-        "--start-steps": SETTINGS["start_steps"],
-        "--checkpoint-every": SETTINGS["checkpoint_every"],
-        "--value-states": m["value_states"],
-        "--true-value-rollouts": m["true_value_rollouts"],
-        "--true-value-horizon": m["true_value_horizon"],
-    }
-    actors = source_actors(group)
-    fixed = f" --fixed-actor {os.path.dirname(actors[0])}/seed{{seed}}/actor.pt" if actors else ""
-    return {
-        "method": group.method,
-        "seeds": study_grid.td3core.config.seed_spec(group.seeds),
-        # Functions, so that snakemake does not read the {seed} of these paths as a wildcard.
-        "out": lambda wildcards, out=group.out: out,
-        "fixed_actor": lambda wildcards, fixed=fixed: fixed,
-        "steps": run.steps,
-        "tau": study_paths.fmt_float(run.tau),
-        "d": run.d,
-        # The steps its experiments read measurements at (study_grid.run_periods); 0 = the last only.
-        "measure_every": ",".join(map(str, group.measure_every)) or "0",
-        "eval_every": SETTINGS["eval_every"],
-        "extra": " ".join(f"{k} {v}" for k, v in extra.items() if v is not None),
-        "device": config["device"],
-    }
+def train_job_params(group):
+    """Every value of a group's command (train_jobs.params)."""
+    try:
+        return train_jobs.params(PLAN, group)
+    except train_jobs.TrainJobError as e:
+        raise WorkflowError(str(e)) from None
 
 
 def exhibit_inputs(ex, env):
     """An exhibit's tidy tables on task env (exhibits.Exhibit: reads, read_all, also) and published curves."""
-    shown = [e for e in ex.experiments if enabled(e, env)]
+    experiments = shown(ex, env)
     if ex.read_all:
-        inputs = {kind: [tables(e, env)[kind] for e in shown] for kind in ex.reads}
+        inputs = {kind: [tables(e, env)[kind] for e in experiments] for kind in ex.reads}
     else:  # the first of its experiments that the task has
-        inputs = {kind: tables(shown[0], env)[kind] for kind in ex.reads}
+        inputs = {kind: tables(experiments[0], env)[kind] for kind in ex.reads}
     for prefix, other in ex.also:
         if enabled(other, env):
             inputs.update({f"{prefix}_{kind}": tables(other, env)[kind] for kind in ex.reads})
@@ -384,8 +279,9 @@ def exhibit_outputs(ex):
 
 
 def render_run(env):
-    """The run whose final actor is filmed: the learning curve's first TD3 seed on the task."""
-    return next(m.run for m in MEMBERS["learning_curve"] if m.method == "td3" and m.env == env)
+    """The run whose final actor is filmed: the first TD3 seed on the task of the experiment Figure 1 shows."""
+    experiment = shown(exhibits.BY_NAME["fig1"], env)[0]
+    return next(m.run for m in MEMBERS[experiment] if m.method == "td3" and m.env == env)
 
 
 def check_targets():

@@ -27,6 +27,8 @@ for _exhibit in exhibits.EXHIBITS:
             **{key: SETTINGS.get(key) for key in _exhibit.settings},
             # The script path is read when the job runs (the loop has moved on): from params.
             script=_exhibit.script or _exhibit.name,
+            # The experiment it reads (its first shown on the task): its caption names its seeds and steps.
+            experiment=lambda wildcards, ex=_exhibit: shown(ex, env_of(wildcards))[0],
         script:
             "../scripts/{params.script}.py"
 

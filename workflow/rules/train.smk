@@ -1,5 +1,5 @@
 # Training: one job per group, the runs of one configuration that differ only in seed
-# (study_grid.Group; at most scales.<scale>.group_seeds of them), trained in one process by
+# (study_grid.RunGroup; at most scales.<scale>.group_seeds of them), trained in one process by
 # `python -m td3core train --seeds ...`. A run stays the unit of results: each member writes its
 # own folder (study_grid.Run.dir), and the outputs of a group's job are its members' files.
 #
@@ -22,7 +22,7 @@ for _group in GROUPS:
         name:
             _group.rule_name
         input:
-            [f"{a}/{f}" for a in source_actors(_group) for f in ("actor.pt", "run.json")],
+            [f"{a}/{f}" for a in train_actors(_group) for f in ("actor.pt", "run.json")],
         output:
             [update(f) for f in _group.files()],
         log:
@@ -34,10 +34,10 @@ for _group in GROUPS:
             "../envs/td3.yaml"
         threads: 1
         resources:
-            runtime=train_runtime_min(_group),
-            mem_mb=train_mem_mb(_group),
+            runtime=train_jobs.runtime_min(_group),
+            mem_mb=train_jobs.mem_mb(_group),
         params:
-            **train_params(_group),
+            **train_job_params(_group),
         shell:
             "python -m td3core train --method {params.method} --seeds {params.seeds}"
             " --out {params.out} --total-steps {params.steps}"

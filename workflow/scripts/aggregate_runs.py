@@ -27,10 +27,10 @@ from pathlib import Path
 
 import pandas as pd
 
-from td3workflow import joblog
+from td3workflow import joblog, study_paths
 
 ID_COLUMNS = ["experiment", "env", "method", "run_method", "tau", "d", "steps", "seed"]
-KINDS = ("evaluations", "values", "runs", "final")
+KINDS = study_paths.TIDY_KINDS
 # A member's fields that are not id columns: where its run is, and where its rows come from.
 MEMBER_ONLY = ("run_dir", "shipped", "shipped_from")
 FINAL_FILE, FINAL_COLUMNS = "final_evaluation.csv", ["episode", "reset_seed", "return", "length"]

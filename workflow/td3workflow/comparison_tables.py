@@ -14,7 +14,7 @@ import numpy as np
 import pandas as pd
 
 from . import pairing, studystats
-from .final_scores import FINAL_EVALUATION, LAST_K, final_score
+from .final_scores import FINAL_EVALUATION, LAST_K, K, final_score
 from .study_grid import METHOD_ORDER  # display order: the registry, td3core.config.METHODS
 from .study_paths import seed_spec, td3core
 from .table_text import to_markdown  # noqa: F401 (docs/workflow.md's example calls it here)
@@ -36,7 +36,7 @@ def _last_k_scores(curves: pd.DataFrame, method, k: int) -> np.ndarray:
 
 
 def returns_table(
-    curves_by_method: pd.DataFrame, k: int = 10, confidence: float = 0.95, n_resamples: int = 10000, seed: int = 0
+    curves_by_method: pd.DataFrame, k: int = K, confidence: float = 0.95, n_resamples: int = 10000, seed: int = 0
 ) -> pd.DataFrame:
     """One row per method: paper metric, last-k mean, and IQM (with CI) of final scores.
 
@@ -78,7 +78,7 @@ def _others(curves: pd.DataFrame, reference_method: str) -> list:
 def pairwise_poi(
     curves: pd.DataFrame,
     reference_method: str = "td3",
-    k: int = 10,
+    k: int = K,
     confidence: float = 0.95,
     n_resamples: int = 5000,
     seed: int = 0,
@@ -115,7 +115,7 @@ SCORES = {
 }
 
 
-def seed_scores(ev: pd.DataFrame, final: pd.DataFrame | None, method: str, k: int = 10) -> dict[str, pd.Series]:
+def seed_scores(ev: pd.DataFrame, final: pd.DataFrame | None, method: str, k: int = K) -> dict[str, pd.Series]:
     """A method's final scores per seed: {'last10': mean of each seed's last k evaluations, 'final': mean
     return of its final evaluation (seeds that have one)}, each a Series indexed by seed."""
     last = final_score(ev[ev["method"] == method][["seed", "step", "mean_return"]], LAST_K, k=k)
@@ -192,7 +192,7 @@ def paired_comparisons(
     runs: pd.DataFrame,
     final: pd.DataFrame | None = None,
     reference_method: str = "td3",
-    k: int = 10,
+    k: int = K,
     **ci,
 ) -> pd.DataFrame:
     """reference_method against each other method, paired by seed (studystats.paired_difference), beside
@@ -249,7 +249,7 @@ def plan_note(comparisons: pd.DataFrame, plan: dict | None, short=lambda m: m) -
     )
 
 
-def running_final_scores(curves: pd.DataFrame, method, k: int = 10) -> pd.DataFrame:
+def running_final_scores(curves: pd.DataFrame, method, k: int = K) -> pd.DataFrame:
     """Each seed's final score as training goes: at every evaluation step, the mean of its last k
     evaluations up to that step (final_scores.LAST_K had training stopped there; fewer at the start,
     where it has fewer). Seeds x steps, NaN where a seed has not reached the step."""
@@ -260,7 +260,7 @@ def running_final_scores(curves: pd.DataFrame, method, k: int = 10) -> pd.DataFr
 
 
 def poi_over_steps(
-    curves: pd.DataFrame, reference_method: str = "td3", k: int = 10, runs: pd.DataFrame | None = None, **ci
+    curves: pd.DataFrame, reference_method: str = "td3", k: int = K, runs: pd.DataFrame | None = None, **ci
 ) -> pd.DataFrame:
     """reference_method against each other method at every evaluation step that all compared seeds of
     both reached, on running final scores (running_final_scores): the comparison the study's final

@@ -483,6 +483,7 @@ def announcement(
     tables_from: str | None = None,
     shipped: dict[str, dict[str, str]] | None = None,
     docs: Path | None = None,
+    plan=None,
 ) -> str:
     """What the workflow prints before its first job: scale, runs, estimated wall time, the shipped
     results of the scale where it does not read them (shipped_options), and the finished runs that
@@ -490,19 +491,23 @@ def announcement(
 
     Runs whose run.json exists are finished; the others are costed at their full step count and
     measurements, in their groups, on `parallel` jobs of one core each (the wall time is at least the
-    longest group). planned: the training rules this invocation runs (Group.rule_name), so that
+    longest group). planned: the training rules this invocation runs (RunGroup.rule_name), so that
     naming one figure costs what it trains; None: every group of the scale. shipped: the runs the
     tables of tables_from hold (shipped_runs.shipped), counted as in, never as work. docs: the folder
-    of the shipped scales (default SHIPPED_DOCS).
+    of the shipped scales (default SHIPPED_DOCS). plan: the invocation's plan.StudyPlan, whose shipped
+    runs, groups and periods are read instead of derived again (the workflow passes it).
     """
     from . import shipped_runs
 
     scale = config["scale"]
-    shipped = shipped or {}
+    if plan is not None:
+        shipped, groups, periods = plan.shipped, plan.groups, plan.periods
+    else:
+        shipped = shipped or {}
+        groups = study_grid.study_groups(config, presets, scale, finished=set().union(*shipped.values()))
+        periods = study_grid.run_periods(config, presets, scale)
     held = set().union(*shipped.values())
-    groups = study_grid.study_groups(config, presets, scale, finished=held)
     runs = [r for g in groups for r in g.runs]
-    periods = study_grid.run_periods(config, presets, scale)
     in_tables = [r for r in periods if r.dir in held]
     finished, n_groups = sum(Path(r.dir, "run.json").exists() for r in runs), len(groups)
     subset = planned is not None and {g.rule_name for g in groups} - set(planned)
@@ -534,7 +539,7 @@ def announcement(
     )
     if not tables_from:
         text += shipped_options(scale, presets, parallel, results, docs)
-    missing = study_grid.missing_measurements(config, presets, scale)
+    missing = study_grid.missing_measurements(config, presets, scale, all_periods=periods)
     if missing:
         text += (
             f"\ntd3-reacher: WARNING: {len(missing)} finished run(s) lack value measurements that an experiment now "

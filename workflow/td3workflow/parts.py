@@ -25,7 +25,7 @@ from . import cost, study_grid
 class Planned:
     """One group of the part, with its estimated core-seconds and the core it runs on."""
 
-    group: study_grid.Group
+    group: study_grid.RunGroup
     label: str
     """The method as the experiments name it (td3-dp, not td3 at d = 1): the plan's order and the rate read it."""
     seconds: float
@@ -41,7 +41,7 @@ def run_labels(config: dict, presets: dict, scale: str) -> dict[str, list[str]]:
     return {run: list(names) for run, names in labels.items()}
 
 
-def label_of(group: study_grid.Group, labels: dict[str, list[str]], order: list[str]) -> str:
+def label_of(group: study_grid.RunGroup, labels: dict[str, list[str]], order: list[str]) -> str:
     """The name a group is planned and rated under: of its run's names, the first in `order`, a name
     other than its folder's method (td3-dp for td3 at d = 1) before that one."""
     names = labels.get(group.runs[0].dir) or [group.method]
@@ -50,7 +50,12 @@ def label_of(group: study_grid.Group, labels: dict[str, list[str]], order: list[
 
 
 def group_seconds(
-    config: dict, group: study_grid.Group, scale: str, steps_per_second: float, per_copy_step: float, done=frozenset()
+    config: dict,
+    group: study_grid.RunGroup,
+    scale: str,
+    steps_per_second: float,
+    per_copy_step: float,
+    done=frozenset(),
 ):
     """Estimated core-seconds of one group's job: the learning member-steps of its runs not `done` at the
     rate, and their value measurements at the seconds per copy-step (cost.run_seconds)."""
@@ -62,7 +67,7 @@ def group_seconds(
     )
 
 
-def trainable(groups, done: set[str]) -> tuple[list[study_grid.Group], list[study_grid.Group]]:
+def trainable(groups, done: set[str]) -> tuple[list[study_grid.RunGroup], list[study_grid.RunGroup]]:
     """(groups a part can train, fixed-policy groups that wait): a group with runs left to train, whose
     fixed actors, if it has any, are `done`: finished here (results/runs: a job reads them from there,
     and a part does not order one group after another) or shipped (their actors beside the tables)."""
@@ -82,7 +87,7 @@ def estimates(
     rates: dict[str, tuple[float, float]],
     order: list[str],
     done=frozenset(),
-) -> list[tuple[str, study_grid.Group, float]]:
+) -> list[tuple[str, study_grid.RunGroup, float]]:
     """(method name, group, estimated core-seconds of its runs not `done`) of each group, in `order` of
     its method, then seed.
 
@@ -97,7 +102,7 @@ def estimates(
     return [(label, g, group_seconds(config, g, scale, *rates.get(label, first), done=done)) for label, g in keyed]
 
 
-def plan(estimated: list[tuple[str, study_grid.Group, float]], hours: float, cores: int) -> list[Planned]:
+def plan(estimated: list[tuple[str, study_grid.RunGroup, float]], hours: float, cores: int) -> list[Planned]:
     """The next part: the groups of `estimated` (estimates: in priority order), each on the core that
     frees first, as long as that core still finishes within `hours`; one that does not fit is left
     for a later part and a cheaper one after it may still fit."""

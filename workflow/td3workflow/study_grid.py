@@ -6,8 +6,8 @@ registry of methods, order included); cells whose fully resolved hyper-parameter
 one run, named by the first method in METHOD_ORDER whose preset (with the cell's tau and d)
 resolves to the same configuration. So td3-dp is trained as td3 with d = 1, and the td3 default run
 is shared by every figure that uses it. Runs of one configuration that differ only in seed train as
-a Group. Checking config.yaml is study_config's; where files live and how folders are named,
-study_paths'.
+a RunGroup: one training job, whose process trains them as a td3core.group.Group. Checking
+config.yaml is study_config's; where files live and how folders are named, study_paths'.
 
 Plain Python (no Snakemake import at module level) so that scripts and tests can use it.
 """
@@ -207,6 +207,16 @@ def experiment_envs(config: dict, name: str, scale: str | None = None) -> list[s
     return list(envs or [DEFAULT_ENV])
 
 
+def exhibit_experiments(config: dict, experiments, env: str | None = None, scale: str | None = None) -> list[str]:
+    """The experiments an exhibit shows on task env (any task where None) at `scale`: those of its
+    `experiments` (exhibits.Exhibit.experiments, in the registry's order) that are enabled there and run
+    on env. An exhibit that does not read them all reads the first: the one rule of which experiment an
+    exhibit reads, for its rule's inputs, its targets, its caption (the rule's `experiment` param) and
+    Figure 1's run."""
+    on = set(experiment_names(config, scale=scale))
+    return [e for e in experiments if e in on and (env is None or env in experiment_envs(config, e, scale))]
+
+
 def experiment_members(config: dict, name: str, presets: dict, scale: str | None = None) -> list[Member]:
     """Every cell of experiment `name` at `scale` (default: config['scale']), in grid order, task by task.
 
@@ -246,7 +256,7 @@ def experiment_members(config: dict, name: str, presets: dict, scale: str | None
 
 
 @dataclass(frozen=True)
-class Group:
+class RunGroup:
     """Runs of one configuration that differ only in seed: one job, one process (`--seeds`).
 
     A run stays the unit of results (its own folder, the same files); the group is the unit of
@@ -304,15 +314,17 @@ def run_periods(config: dict, presets: dict, scale: str | None = None) -> dict[R
     return {run: tuple(sorted(p)) for run, p in periods.items()}
 
 
-def study_groups(config: dict, presets: dict, scale: str | None = None, finished=frozenset()) -> list[Group]:
+def study_groups(
+    config: dict, presets: dict, scale: str | None = None, finished=frozenset(), periods=None
+) -> list[RunGroup]:
     """Every enabled run (training and fixed-policy), grouped: runs that differ only in seed and that
     measure at the same steps, at most `scales.<scale>.group_seeds` per group, seeds in ascending order
     (group_seeds 1: one job per run). `finished`: run folders not to train (shipped_runs: the runs that
     shipped tables hold), left out before the groups are cut; a fixed-policy group's source runs are
-    all finished or none."""
+    all finished or none. `periods`: run_periods' answer, where the caller has it (plan.build)."""
     scale = scale or config["scale"]
     size = int(config["scales"][scale]["group_seeds"])  # the schema's default where config.yaml names none
-    periods = run_periods(config, presets, scale)
+    periods = periods if periods is not None else run_periods(config, presets, scale)
     by_config: dict[tuple, dict[int, tuple[Run, Run | None]]] = {}
     for kind in ("train", "fixed_policy"):
         for name in experiment_names(config, kind, scale=scale):
@@ -331,16 +343,20 @@ def study_groups(config: dict, presets: dict, scale: str | None = None, finished
         for i in range(0, len(members), size):
             chunk = members[i : i + size]
             actors = tuple(a for _, a in chunk) if chunk[0][1] else None
-            groups.append(Group(tuple(r for r, _ in chunk), actors, key[-1]))
+            groups.append(RunGroup(tuple(r for r, _ in chunk), actors, key[-1]))
     return groups
 
 
-def missing_measurements(config: dict, presets: dict, scale: str | None = None) -> dict[Run, list[int]]:
+def missing_measurements(
+    config: dict, presets: dict, scale: str | None = None, all_periods=None
+) -> dict[Run, list[int]]:
     """Finished runs (run.json present) that lack value measurements their experiments read now: {run:
     missing steps}. A run finished before an experiment that reads it more often was added; it is
-    never retrained for that (measuring does not change training), so the workflow names it."""
+    never retrained for that (measuring does not change training), so the workflow names it.
+    `all_periods`: run_periods' answer, where the caller has it."""
     missing = {}
-    for run, periods in run_periods(config, presets, scale).items():
+    all_periods = all_periods if all_periods is not None else run_periods(config, presets, scale)
+    for run, periods in all_periods.items():
         folder = Path(run.dir)
         try:
             info = json.loads((folder / "run.json").read_text())

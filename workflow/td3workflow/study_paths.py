@@ -20,6 +20,8 @@ DEFAULT_ENV = td3core.config.FIELDS["env_id"].default
 # The files a finished run writes (docs/run-contract.md); never the checkpoint.
 RUNS_DIR = "results/runs"
 RUN_FILES = ("evaluations.csv", "values.csv", "run.json", "actor.pt", "critic.pt")
+# The tidy tables of an experiment, results/tables/{envdir}{experiment}_{kind}.csv (aggregate_runs.py).
+TIDY_KINDS = ("evaluations", "values", "runs", "final")
 
 
 def is_reacher(env: str) -> bool:

@@ -247,7 +247,7 @@ def _keepable(dest: Path) -> list[Path]:
 
     renders = {f for ex in exhibits.EXHIBITS if ex.from_actors for _, f, _ in ex.files()}
     figures = [f for f in (dest / "figures").glob("**/*") if f.is_file() and f.name in renders]
-    tidy = ("_evaluations.csv", "_values.csv", "_runs.csv", "_final.csv")
+    tidy = tuple(f"_{kind}.csv" for kind in study_paths.TIDY_KINDS)
     return figures + [f for f in (dest / "tables").glob("**/*") if f.is_file() and f.name.endswith(tidy)]
 
 

@@ -34,7 +34,7 @@ from pathlib import Path
 import yaml
 
 from td3workflow import cost as costs
-from td3workflow import machine_rate, parts, shipped_runs, study_config, study_grid
+from td3workflow import machine_rate, parts, plan, study_config, study_grid
 from td3workflow.cost import cost, hours_text, measured_throughput
 
 REPO = Path(__file__).resolve().parents[2]
@@ -155,11 +155,14 @@ def main(argv=None) -> int:
     presets = study_grid.load_presets()
     if args.next_part:
         return next_part(args, config, presets, scale)
-    shipped = shipped_in(args.tables_from, config, presets, scale)
-    if shipped is None:
+    # The whole scale, and the rest of it where shipped tables hold some of its runs.
+    whole_plan = study_plan(config, presets, scale, None)
+    rest_plan = study_plan(config, presets, scale, args.tables_from) if args.tables_from else whole_plan
+    if rest_plan is None:
         return 2
+    shipped = rest_plan.shipped_runs
     c = cost(config, presets, scale)
-    groups = study_grid.study_groups(config, presets, scale)
+    groups = whole_plan.groups
     # Probed only where nothing else gives the training rate; a rates file is read whatever gives it.
     measure = not (args.steps_per_second or measured_throughput(args.results)[0] or args.no_probe)
     try:
@@ -199,7 +202,7 @@ def main(argv=None) -> int:
         f" {args.cores} cores"
     )
     left = lambda run: not Path(run.dir, "run.json").is_file()  # run folders: relative, as the workflow's
-    rest_groups = study_grid.study_groups(config, presets, scale, finished=shipped)
+    rest_groups = rest_plan.groups
     rest = costs.estimate(config, presets, scale, rest_groups, at, args.cores, left=left)
     if rest.runs != c["runs"]:  # some are in: what is left, as the workflow's start-up message costs it
         here = sum(1 for g in rest_groups for r in g.runs if not left(r))
@@ -228,21 +231,14 @@ def plan_order(config: dict, scale: str) -> tuple[list[str], str]:
     return order + rest, f"scales.{scale}.plan.order, as {config['scales'][scale]['plan']['file']} fixes it"
 
 
-def shipped_in(tables_from: str | None, config: dict, presets: dict, scale: str) -> set[str] | None:
-    """The run folders the shipped tables of tables_from hold (none without it); None, the problem
-    printed, where they cannot be read."""
-    if not tables_from:
-        return set()
-    problem = shipped_runs.tables_folder_problem(tables_from)
-    if problem:
-        print(f"error: {problem}", file=sys.stderr)
+def study_plan(config: dict, presets: dict, scale: str, tables_from: str | None) -> plan.StudyPlan | None:
+    """The scale's plan (plan.build, as the workflow builds it) with the runs the shipped tables of
+    tables_from hold counted as in; None, the problem printed, where they cannot be read."""
+    try:
+        return plan.build(config, presets, tables_from, scale)
+    except plan.PlanError as e:
+        print(f"error: {e}", file=sys.stderr)
         return None
-    members = {e: study_grid.experiment_members(config, e, presets, scale) for e in study_grid.experiment_names(config)}
-    found, problems = shipped_runs.shipped(tables_from, members, config["scales"][scale], study_grid.load_presets)
-    if problems:
-        print("error: " + "\n  ".join(shipped_runs.summary(problems)), file=sys.stderr)
-        return None
-    return set().union(*found.values())
 
 
 def probe(
@@ -290,15 +286,15 @@ def next_part(args, config: dict, presets: dict, scale: str) -> int:
     given = " (--hours)" if args.hours is not None else " (the default --hours)"
     print(f"planning {hours:.1f} h{given}" if hours >= 0.1 else f"planning {hours:g} h{given}")
     print(f"order: {', '.join(order)} ({whence})")
-    members = {e: study_grid.experiment_members(config, e, presets, scale) for e in study_grid.experiment_names(config)}
-    wanted = {m.run.dir for ms in members.values() for m in ms}
-    shipped = shipped_in(args.tables_from, config, presets, scale)
-    if shipped is None:
+    the_plan = study_plan(config, presets, scale, args.tables_from)
+    if the_plan is None:
         return 2
+    wanted = {m.run.dir for e in study_grid.experiment_names(config, scale=scale) for m in the_plan.members[e]}
+    shipped = the_plan.shipped_runs
     # Trained here and not shipped yet: run folders are relative to the working directory, as the workflow's.
     here = {run for run in wanted - shipped if Path(run, "run.json").is_file()}
     # Groups cut as the workflow cuts them (the shipped runs left out), so that their rules are its rules.
-    groups = study_grid.study_groups(config, presets, scale, finished=shipped)
+    groups = the_plan.groups
     todo, waiting = parts.trainable(groups, here | shipped)
     print(
         f"scale {scale}: {len(wanted)} runs; {len(shipped)} in the shipped tables, {len(here)} finished here"

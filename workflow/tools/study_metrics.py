@@ -19,30 +19,32 @@ from pathlib import Path
 
 import pandas as pd
 
+from td3workflow import studystats
+from td3workflow.final_scores import FINAL_EVALUATION, LAST_K, final_score
+
 REFERENCE = Path(__file__).resolve().parents[1] / "resources" / "reference" / "sfujim_td3_reacher_v1.csv"
-LAST_K = 10
 
 
 def readings(evaluations: pd.DataFrame, finals: pd.DataFrame | None = None) -> pd.DataFrame:
     """One row per method: seeds, max average return (and its step), mean over all evaluations, mean of
-    the last 10 evaluations, final evaluation (the mean over seeds of each seed's 100-episode mean)."""
+    the last 10 evaluations, final evaluation (the mean over seeds of each seed's 100-episode mean):
+    the library's readings (studystats.max_average_return, final_scores.final_score)."""
     rows = []
     for method, ev in evaluations.groupby("method", sort=False):
-        curve = ev.groupby("step")["mean_return"].mean()
-        last = ev.sort_values("step").groupby("seed")["mean_return"].apply(lambda r: r.tail(LAST_K).mean())
+        best = studystats.max_average_return(ev)
         row = {
             "method": method,
             "seeds": ev["seed"].nunique(),
-            "max_average_return": curve.max(),
-            "at_step": int(curve.idxmax()),
+            "max_average_return": best["value"],
+            "at_step": best["step"],
             "mean_over_all_evaluations": ev["mean_return"].mean(),
-            "last10_mean": last.mean(),
+            "last10_mean": final_score(ev, LAST_K).mean(),
             "final_evaluation": float("nan"),
         }
         if finals is not None and len(finals):
             f = finals[finals["method"] == method]
             if len(f):
-                row["final_evaluation"] = f.groupby("seed")["return"].mean().mean()
+                row["final_evaluation"] = final_score(f, FINAL_EVALUATION).mean()
         rows.append(row)
     return pd.DataFrame(rows)
 

@@ -155,6 +155,11 @@ def main(argv=None) -> int:
     presets = study_grid.load_presets()
     if args.next_part:
         return next_part(args, config, presets, scale)
+    return scale_cost(args, config, presets, scale)
+
+
+def scale_cost(args, config: dict, presets: dict, scale: str) -> int:
+    """Print what the whole scale costs here, and the rest of it where shipped tables hold some runs."""
     # The whole scale, and the rest of it where shipped tables hold some of its runs.
     whole_plan = study_plan(config, presets, scale, None)
     rest_plan = study_plan(config, presets, scale, args.tables_from) if args.tables_from else whole_plan
@@ -302,32 +307,10 @@ def next_part(args, config: dict, presets: dict, scale: str) -> int:
         + (f", {len(waiting)} fixed-policy group(s) waiting for their actors to finish here" if waiting else "")
     )
     part = []
-    if todo and args.steps_per_second:
-        per_copy = (args.measurement_us or 30.0) * 1e-6
-        rates = {n: (args.steps_per_second, per_copy) for n in order}
-        print(f"rate: {args.steps_per_second:.0f} learning member-steps/s per core, given with --steps-per-second")
-    elif todo:
-        try:
-            probed = probe(config, presets, scale, todo, args.cores, args.rates, measure=not args.no_probe)
-        except ValueError as e:
-            print(f"error: {e}", file=sys.stderr)
-            return 2
-        lacking = sorted(set(costs.rate_names(config, presets, scale, todo)) - set(probed))
-        if lacking:
-            print(
-                f"error: --no-probe: {args.rates} has no rate of {', '.join(lacking)}; measure them (without"
-                " --no-probe) or give --steps-per-second",
-                file=sys.stderr,
-            )
-            return 2
-        rates = {n: (r.learning_steps_per_second, r.seconds_per_copy_step) for n, r in probed.items()}
-        for n, r in probed.items():
-            print(
-                f"rate of {n}: {r.learning_steps_per_second:.0f} learning member-steps/s per run,"
-                f" {1e6 * r.seconds_per_copy_step:.0f} us per copy-step ({r.parallel} side by side, {r.precision},"
-                f" products {r.products})"
-            )
     if todo:
+        rates = part_rates(args, config, presets, scale, todo, order)
+        if rates is None:
+            return 2
         estimated = parts.estimates(config, presets, scale, todo, rates, order, done=here)
         part = parts.plan(estimated, hours, args.cores)
         if not part:
@@ -345,6 +328,12 @@ def next_part(args, config: dict, presets: dict, scale: str) -> int:
         "# results/runs, or planned in the next part.\n"
         + yaml.safe_dump(parts.tables_config(config, presets, scale, runs_in), sort_keys=False)
     )
+    print_part(args, scale, part, here, shipped, runs_in, part_config)
+    return 0 if part or not todo else 1
+
+
+def print_part(args, scale: str, part, here: set, shipped: set, runs_in: set, part_config: Path) -> None:
+    """The part's groups, core by core, and the commands that train it, build its tables and ship it."""
     step = 1
     train = ""
     if part:
@@ -366,7 +355,36 @@ def next_part(args, config: dict, presets: dict, scale: str) -> int:
         print("   " + parts.tables_command(args.cores, args.configfile, str(part_config), scale, args.tables_from))
         for line in ship_commands(scale, args.tables_from, bool(shipped), train, part_config):
             print(line.replace("STEP", str(step + 1)))
-    return 0 if part or not todo else 1
+
+
+def part_rates(args, config: dict, presets: dict, scale: str, todo, order: list[str]) -> dict | None:
+    """{method: (learning member-steps/s per run, seconds per copy-step)} to plan the groups `todo` at:
+    --steps-per-second for every method, or the probe's (probe), each printed; None, the problem
+    printed, where the rates cannot be had."""
+    if args.steps_per_second:
+        per_copy = (args.measurement_us or 30.0) * 1e-6
+        print(f"rate: {args.steps_per_second:.0f} learning member-steps/s per core, given with --steps-per-second")
+        return {n: (args.steps_per_second, per_copy) for n in order}
+    try:
+        probed = probe(config, presets, scale, todo, args.cores, args.rates, measure=not args.no_probe)
+    except ValueError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return None
+    lacking = sorted(set(costs.rate_names(config, presets, scale, todo)) - set(probed))
+    if lacking:
+        print(
+            f"error: --no-probe: {args.rates} has no rate of {', '.join(lacking)}; measure them (without"
+            " --no-probe) or give --steps-per-second",
+            file=sys.stderr,
+        )
+        return None
+    for n, r in probed.items():
+        print(
+            f"rate of {n}: {r.learning_steps_per_second:.0f} learning member-steps/s per run,"
+            f" {1e6 * r.seconds_per_copy_step:.0f} us per copy-step ({r.parallel} side by side, {r.precision},"
+            f" products {r.products})"
+        )
+    return {n: (r.learning_steps_per_second, r.seconds_per_copy_step) for n, r in probed.items()}
 
 
 def ship_commands(scale: str, tables_from: str | None, extended: bool, train: str, part_config: Path) -> list[str]:

@@ -269,7 +269,7 @@ def ship(results: Path, dest: Path) -> list[Path]:
     return written
 
 
-def main(argv=None) -> int:
+def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--results", type=Path, default=Path("results"), help="the finished scale's results/ folder")
     p.add_argument("--dest", type=Path, required=True, help="e.g. docs/results/verify")
@@ -315,7 +315,11 @@ def main(argv=None) -> int:
         " of the source runs retrained for the actors a fixed-policy experiment fixes; those runs are not"
         " shipped (DEST keeps its own), their cost and machines go in the entry's `actors`",
     )
-    a = p.parse_args(argv)
+    return p
+
+
+def refuse_nonsense(a) -> None:
+    """Exit naming the option where the arguments cannot ship: before anything is read or written."""
     for sub in ("figures", "tables"):
         if not (a.results / sub).is_dir():
             sys.exit(f"--results {a.results}: no {sub}/ folder; run the scale first")
@@ -332,6 +336,67 @@ def main(argv=None) -> int:
         sys.exit(f"--staged {a.staged}: " + ("no such file" if a.extended else "needs --extended"))
     if a.actors and (a.rebuilt or a.retrained):
         sys.exit("--actors: with --rebuilt or --retrained (it ships runs trained now: a first ship, or --extended)")
+
+
+def extended_info(a, old_info: dict, old_dirs: set, commit: str, machine: str, staged) -> dict:
+    """An extension's provenance: DEST's parts and this one (extended_parts), the cost of all of them."""
+    new_part = {"command": a.command, "commit": commit, "machine": machine, "wall_seconds": round(a.wall_s)}
+    if a.trained_commit:
+        new_part["trained_commit"] = a.trained_commit
+    parts = extended_parts(old_info, old_dirs, a.dest / "tables", new_part)
+    if staged is not None:
+        parts[-1]["staged"] = staged
+    info = {
+        "scale": a.scale,
+        "command": a.command,
+        "commit": commit,
+        "trained_commit": [p["trained_commit"] for p in parts],
+        "machine": machine,
+        "wall_seconds": sum(p["wall_seconds"] for p in parts),
+        **cost(a.dest / "tables"),
+        "parts": parts,
+    }
+    if (where := trained_on(a.dest / "tables")) is not None:
+        info["trained_on"] = where
+    return info
+
+
+def retrained_info(a, commit: str, machine: str) -> dict:
+    """DEST's provenance with a `retrained` entry for the experiments retrained now."""
+    experiments = a.retrained.split(",")
+    info = json.loads((a.dest / "provenance.json").read_text())
+    entry = {"experiments": experiments, "commit": commit, "machine": machine, "wall_seconds": round(a.wall_s)}
+    entry.update(cost(a.dest / "tables", experiments))
+    if (where := trained_on(a.dest / "tables", experiments)) is not None:
+        entry["trained_on"] = where
+    if a.actors_runs:
+        entry["actors"] = actors_entry(pd.read_csv(a.actors_runs))
+    info["retrained"] = [*info.get("retrained", []), entry]
+    info.update(cost(a.dest / "tables"))
+    return info
+
+
+def first_info(a, commit: str, machine: str) -> dict:
+    """A first ship's provenance: the command, the commits, the machine, the cost and the runs' span."""
+    info = {
+        "scale": a.scale,
+        "command": a.command,
+        "commit": commit,  # the exhibits' (and, unless trained_commit says otherwise, the runs')
+        "trained_commit": a.trained_commit or trained_commit(a.dest / "tables") or commit,
+        "machine": machine,
+        "wall_seconds": round(a.wall_s),
+        **cost(a.dest / "tables"),
+    }
+    info |= time_span(_runs(a.dest / "tables"))
+    if (where := trained_on(a.dest / "tables")) is not None:
+        info["trained_on"] = where  # what the runs themselves record, machine by machine
+    return info
+
+
+def main(argv=None) -> int:
+    a = parser().parse_args(argv)
+    refuse_nonsense(a)
+    base = a.dest / "provenance.json"
     old_info = json.loads(base.read_text()) if a.extended or a.rebuilt else None
     old_dirs = run_dirs(a.dest / "tables") if a.extended or a.rebuilt else set()
     if a.rebuilt and old_dirs != run_dirs(a.results / "tables"):
@@ -356,56 +421,19 @@ def main(argv=None) -> int:
             written.append(f)
     machine = this_machine()
     if a.extended:
-        new_part = {"command": a.command, "commit": commit, "machine": machine, "wall_seconds": round(a.wall_s)}
-        if a.trained_commit:
-            new_part["trained_commit"] = a.trained_commit
-        parts = extended_parts(old_info, old_dirs, a.dest / "tables", new_part)
-        if staged is not None:
-            parts[-1]["staged"] = staged
+        info = extended_info(a, old_info, old_dirs, commit, machine, staged)
         if a.actors:
             written += ship_actors(a.results, a.dest, sorted(trained_now))
-        info = {
-            "scale": a.scale,
-            "command": a.command,
-            "commit": commit,
-            "trained_commit": [p["trained_commit"] for p in parts],
-            "machine": machine,
-            "wall_seconds": sum(p["wall_seconds"] for p in parts),
-            **cost(a.dest / "tables"),
-            "parts": parts,
-        }
-        if (where := trained_on(a.dest / "tables")) is not None:
-            info["trained_on"] = where
     elif a.rebuilt:
         info = old_info | {"commit": commit}
         info["rebuilt"] = [*old_info.get("rebuilt", []), {"commit": commit, "machine": machine}]
     elif a.retrained:
-        experiments = a.retrained.split(",")
-        info = json.loads(base.read_text())
-        entry = {"experiments": experiments, "commit": commit, "machine": machine, "wall_seconds": round(a.wall_s)}
-        entry.update(cost(a.dest / "tables", experiments))
-        if (where := trained_on(a.dest / "tables", experiments)) is not None:
-            entry["trained_on"] = where
-        if a.actors_runs:
-            entry["actors"] = actors_entry(pd.read_csv(a.actors_runs))
-        info["retrained"] = [*info.get("retrained", []), entry]
-        info.update(cost(a.dest / "tables"))
+        info = retrained_info(a, commit, machine)
     else:
-        info = {
-            "scale": a.scale,
-            "command": a.command,
-            "commit": commit,  # the exhibits' (and, unless trained_commit says otherwise, the runs')
-            "trained_commit": a.trained_commit or trained_commit(a.dest / "tables") or commit,
-            "machine": machine,
-            "wall_seconds": round(a.wall_s),
-            **cost(a.dest / "tables"),
-        }
-        info |= time_span(_runs(a.dest / "tables"))
-        if (where := trained_on(a.dest / "tables")) is not None:
-            info["trained_on"] = where  # what the runs themselves record, machine by machine
+        info = first_info(a, commit, machine)
         if a.actors:
             written += ship_actors(a.results, a.dest, sorted(run_dirs(a.dest / "tables")))
-    (a.dest / "provenance.json").write_text(json.dumps(info, indent=2) + "\n")
+    base.write_text(json.dumps(info, indent=2) + "\n")
     size = sum(f.stat().st_size for f in written)
     print(f"shipped {len(written)} files ({size / 2**20:.1f} MiB) to {a.dest}; provenance: {json.dumps(info)}")
     return 0

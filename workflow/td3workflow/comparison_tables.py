@@ -36,7 +36,11 @@ def _last_k_scores(curves: pd.DataFrame, method, k: int) -> np.ndarray:
 
 
 def returns_table(
-    curves_by_method: pd.DataFrame, k: int = K, confidence: float = 0.95, n_resamples: int = 10000, seed: int = 0
+    curves_by_method: pd.DataFrame,
+    k: int = K,
+    confidence: float = studystats.CONFIDENCE,
+    n_resamples: int = studystats.RESAMPLES,
+    seed: int = 0,
 ) -> pd.DataFrame:
     """One row per method: paper metric, last-k mean, and IQM (with CI) of final scores.
 
@@ -79,8 +83,8 @@ def pairwise_poi(
     curves: pd.DataFrame,
     reference_method: str = "td3",
     k: int = K,
-    confidence: float = 0.95,
-    n_resamples: int = 5000,
+    confidence: float = studystats.CONFIDENCE,
+    n_resamples: int = studystats.POI_RESAMPLES,
     seed: int = 0,
 ) -> pd.DataFrame:
     """PoI of ``reference_method`` over each other method, on per-seed final (last-k) scores.

@@ -63,7 +63,7 @@ def new_axes(title: str, figsize=(6.4, 4.2)):
     return fig, ax
 
 
-def band(ax, curves: pd.DataFrame, label: str, color: str, confidence: float = 0.95):
+def band(ax, curves: pd.DataFrame, label: str, color: str, confidence: float = studystats.CONFIDENCE):
     """Mean over seeds with a bootstrap CI band of the mean; label gets the number of seeds."""
     b = studystats.mean_ci_band(curves[["seed", "step", "mean_return"]], confidence=confidence)
     n = int(b["n_seeds"].max())

@@ -31,6 +31,12 @@ from scipy import stats
 CURVE_COLUMNS = ("seed", "step", "mean_return")
 # How every interval here is computed, for its `what`.
 BOOTSTRAP = "bootstrap over seeds (BCa; percentile where BCa is undefined)"
+# Each interval's defaults, written once (a shipped interval's numbers depend on them): the level, and
+# the bootstrap resamples by statistic.
+CONFIDENCE = 0.95
+RESAMPLES = 10_000  # IQM, mean and paired differences: one interval each
+POI_RESAMPLES = 5_000  # the probability of improvement: an n_a x n_b comparison per resample
+BAND_RESAMPLES = 2_000  # a curve's band: one interval per evaluation step
 
 
 # ----------------------------------------------------------------------------- result types
@@ -175,7 +181,7 @@ def iqm(x) -> float:
     return float(_iqm_stat(x))
 
 
-def iqm_ci(x, confidence: float = 0.95, n_resamples: int = 10000, seed: int = 0) -> Interval:
+def iqm_ci(x, confidence: float = CONFIDENCE, n_resamples: int = RESAMPLES, seed: int = 0) -> Interval:
     """IQM with a bootstrap CI over seeds (scipy.stats.bootstrap, BCa with percentile fallback).
 
     With fewer than two values there is nothing to resample, so the bounds are NaN (and the IQM
@@ -189,7 +195,7 @@ def iqm_ci(x, confidence: float = 0.95, n_resamples: int = 10000, seed: int = 0)
     return Interval(point, float(lo), float(hi), what)
 
 
-def mean_ci(x, confidence: float = 0.95, n_resamples: int = 10000, seed: int = 0) -> Interval:
+def mean_ci(x, confidence: float = CONFIDENCE, n_resamples: int = RESAMPLES, seed: int = 0) -> Interval:
     """Mean over seeds with a bootstrap CI (BCa with percentile fallback); NaN bounds below two values.
 
     Non-finite values are dropped first.
@@ -229,7 +235,7 @@ def probability_of_improvement(a, b) -> float:
     return float(_poi_stat(a, b))
 
 
-def poi_ci(a, b, confidence: float = 0.95, n_resamples: int = 5000, seed: int = 0) -> Interval:
+def poi_ci(a, b, confidence: float = CONFIDENCE, n_resamples: int = POI_RESAMPLES, seed: int = 0) -> Interval:
     """PoI with a bootstrap CI, resampling the two groups independently (paired=False).
 
     BCa is tried first; on degenerate data (e.g. fully separated samples, where every
@@ -258,7 +264,9 @@ def _paired_poi_stat(d, axis=-1):
     return (d > 0).mean(axis=axis) + 0.5 * (d == 0).mean(axis=axis)
 
 
-def paired_difference(a, b, confidence: float = 0.95, n_resamples: int = 10000, seed: int = 0) -> PairedDifference:
+def paired_difference(
+    a, b, confidence: float = CONFIDENCE, n_resamples: int = RESAMPLES, seed: int = 0
+) -> PairedDifference:
     """A - B paired by seed (a[i] and b[i] are one seed's two runs): what the study's design allows.
 
     Seed s of every method shares its initial actor, environment seeds and evaluation targets, so the
@@ -323,7 +331,7 @@ BAND_COLUMNS = ("step", "mean", "lo", "hi", "n_seeds")
 
 
 def mean_ci_band(
-    curves: pd.DataFrame, confidence: float = 0.95, n_resamples: int = 2000, seed: int = 0
+    curves: pd.DataFrame, confidence: float = CONFIDENCE, n_resamples: int = BAND_RESAMPLES, seed: int = 0
 ) -> pd.DataFrame:
     """Bootstrap CI of the mean over seeds at each evaluation step, for shaded curve plots: a band
     (BAND_COLUMNS).

@@ -48,7 +48,7 @@ def curves(values: pd.DataFrame, kind: str) -> pd.DataFrame:
     return c[["seed", "step", "value"]].rename(columns={"value": "mean_return"})
 
 
-def band(values: pd.DataFrame, kind: str, confidence: float = 0.95) -> pd.DataFrame:
+def band(values: pd.DataFrame, kind: str, confidence: float = studystats.CONFIDENCE) -> pd.DataFrame:
     """Mean over seeds with a bootstrap CI band per step (studystats.mean_ci_band)."""
     return studystats.mean_ci_band(curves(values, kind), confidence=confidence)
 

@@ -206,7 +206,7 @@ def test_the_start_up_line_gives_the_tools_estimate_at_the_rates_the_tool_measur
     code, out, err = run(study_cost, capsys, *PAPER_PART)
     assert code == 0, out + err
     rest = next(ln for ln in out.splitlines() if ln.startswith("  the rest: "))
-    assert rest.startswith("  the rest: 31 runs in 31 groups, ") and "(in: 29 in the shipped tables of" in rest
+    assert rest.startswith("  the rest: 27 runs in 27 groups, ") and "(in: 33 in the shipped tables of" in rest
     start_up = cost.announcement(paper, presets, 2, tables_from=str(PAPER / "tables"), shipped=shipped)
-    assert "31 to train" in start_up
+    assert "27 to train" in start_up
     assert numbers(start_up, "2 parallel") == numbers(rest, "2 cores")

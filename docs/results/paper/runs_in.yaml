@@ -14,11 +14,15 @@ experiments:
         - 2
         - 3
         - 4
+        - 5
+        - 6
         td3-tps:
         - 0
         - 1
         - 2
         - 3
+        - 4
+        - 5
   ddpg_baseline:
     methods:
     - td3
@@ -37,11 +41,15 @@ experiments:
         - 2
         - 3
         - 4
+        - 5
+        - 6
         td3-tps:
         - 0
         - 1
         - 2
         - 3
+        - 4
+        - 5
   overestimation:
     methods:
     - td3

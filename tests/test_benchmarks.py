@@ -18,6 +18,7 @@ from td3core import products
 ROOT = Path(__file__).resolve().parents[1]
 
 
+@pytest.mark.slow  # trains
 def test_train_speed_prints_a_side_by_side_table(tmp_path):
     out = subprocess.run(
         [
@@ -59,6 +60,7 @@ def test_train_speed_prints_a_side_by_side_table(tmp_path):
     assert len(json.loads((tmp_path / "m.json").read_text())["ours/fp32/3/1/default"]) == 2
 
 
+@pytest.mark.slow  # trains
 def test_train_speed_compares_each_product_path_with_the_default_one():
     try:
         products.environment("mkl-isa")
@@ -83,6 +85,7 @@ def test_train_speed_compares_each_product_path_with_the_default_one():
     assert bad.returncode and "--products: fastest not among default, mkl-isa" in bad.stderr
 
 
+@pytest.mark.slow  # trains
 def test_product_floor_prints_each_paths_rate_and_the_floor(tmp_path):
     cmd = [sys.executable, "benchmarks/product_floor.py", "--reps", "1", "--seconds", "0.2", "--steps", "30"]
     out = subprocess.run(
@@ -99,6 +102,7 @@ def test_product_floor_prints_each_paths_rate_and_the_floor(tmp_path):
     assert "**fp32 floor**" in out.stdout and "| default |" in out.stdout
 
 
+@pytest.mark.slow  # trains
 def test_train_speed_measures_a_baseline_commit_beside_this_checkout():
     """--baseline REV: the same command from a worktree of REV, alternating with this checkout's,
     a paired ratio per row, and no worktree left behind."""
@@ -120,6 +124,7 @@ def test_train_speed_measures_a_baseline_commit_beside_this_checkout():
     assert "train_speed_baseline" not in worktrees
 
 
+@pytest.mark.slow  # trains
 def test_value_measurement_and_memory_print_their_tables():
     out = subprocess.run(
         [

@@ -49,6 +49,7 @@ def learn(cfg, seeds, updates, device="cpu"):
 PLACEMENTS = {"alone": [3], "first of 2": [3, 4], "second of 2": [5, 3], "fourth of 10": list(range(10))}
 
 
+@pytest.mark.slow  # trains
 @pytest.mark.parametrize("precision", ["fp32", "bf16"])
 @pytest.mark.parametrize("method", ["td3", "ddpg"])
 def test_a_member_computes_what_it_computes_alone_and_in_any_group(method, precision):
@@ -74,6 +75,7 @@ def test_a_member_computes_what_it_computes_alone_and_in_any_group(method, preci
     assert not torch.equal(ten.member_state_dict(3)["weights.0"], ten.member_state_dict(4)["weights.0"])
 
 
+@pytest.mark.slow  # trains
 def test_group_writes_a_run_folder_per_member_and_is_deterministic(tmp_path):
     args = [
         "--seeds",
@@ -106,6 +108,7 @@ def test_group_writes_a_run_folder_per_member_and_is_deterministic(tmp_path):
     assert same_files(tmp_path / "single", tmp_path / "a" / "seed1"), f"member 1 of 2 differs on {cpu_kind()}"
 
 
+@pytest.mark.slow  # trains
 def test_killed_group_resumes_to_the_same_files(tmp_path):
     args = [
         "--seeds",
@@ -175,6 +178,7 @@ def test_a_diverged_member_stops_alone_and_the_others_are_untouched(tmp_path, mo
     assert same_files(tmp_path / "div" / "seed0", tmp_path / "calm" / "seed0")
 
 
+@pytest.mark.slow  # trains
 def test_finished_members_are_not_retrained(tmp_path):
     """One run's files deleted, the group command again: only that run trains, and it gets its numbers back."""
     args = ["--seeds", "0-2", "--total-steps", "700"]
@@ -193,6 +197,7 @@ def test_finished_members_are_not_retrained(tmp_path):
     assert "nothing to do" in p.stdout
 
 
+@pytest.mark.slow  # trains
 def test_a_finished_member_of_another_configuration_is_an_error_and_is_kept(tmp_path):
     cli(tmp_path / "seed{seed}", "--seeds", "0-1", "--total-steps", "400")
     before = (tmp_path / "seed0" / "evaluations.csv").read_bytes()
@@ -201,6 +206,7 @@ def test_a_finished_member_of_another_configuration_is_an_error_and_is_kept(tmp_
     assert (tmp_path / "seed0" / "evaluations.csv").read_bytes() == before
 
 
+@pytest.mark.slow  # trains
 def test_fixed_actor_group_fixes_each_members_own_actor(tmp_path):
     cli(tmp_path / "src" / "seed{seed}", "--seeds", "0-1", "--total-steps", "400")
     fixed = ["--seeds", "0-1", "--total-steps", "600", "--tau", "1"]

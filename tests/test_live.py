@@ -22,6 +22,7 @@ def rows(path):
         return list(csv.DictReader(f))
 
 
+@pytest.mark.slow  # trains
 def test_a_run_shows_its_evaluations_values_and_speed_in_tensorboard(tmp_path):
     out = tmp_path / "run"
     run(out, "--total-steps", "1000", "--seed", "2", *MEASURE)
@@ -44,6 +45,7 @@ def test_a_run_shows_its_evaluations_values_and_speed_in_tensorboard(tmp_path):
     assert [s for s, _ in scalars(out, "eval/mean_return")] == [0, 500, 1000]
 
 
+@pytest.mark.slow  # trains
 def test_a_group_writes_one_view_per_member_and_no_live_view_writes_none(tmp_path):
     run(tmp_path / "g" / "seed{seed}", "--seeds", "0-1", "--total-steps", "600")
     for seed in (0, 1):

@@ -96,6 +96,7 @@ def test_a_finished_auto_run_keeps_its_precision_on_another_cpu(tmp_path, monkey
     assert (tmp_path / "seed0" / "evaluations.csv").read_bytes() == before
 
 
+@pytest.mark.slow  # trains
 def test_a_resumed_auto_run_keeps_its_checkpoints_precision(tmp_path):
     """A checkpoint made in bf16 resumes in bf16 under auto whatever this CPU would choose, so that it
     computes what it would have uninterrupted; an explicit fp32 refuses it by name."""

@@ -104,6 +104,7 @@ def test_a_bad_path_is_named_with_where_it_came_from(tmp_path):
     assert p.returncode == 2 and f"${products.ENV} is 'fastest'" in p.stderr
 
 
+@pytest.mark.slow  # trains
 def test_run_json_records_the_path_the_process_ran_on(tmp_path):
     mkl_isa_env()  # skips where it cannot be built
     cli(tmp_path / "isa", "--total-steps", "600", "--products", "mkl-isa")
@@ -167,6 +168,7 @@ def test_the_default_paths_invariants_hold_on_mkl_isa(tmp_path):
     assert " passed" in p.stdout and "failed" not in p.stdout, p.stdout[-2000:]
 
 
+@pytest.mark.slow  # trains
 def test_a_resumed_run_keeps_its_checkpoints_path_under_auto(tmp_path):
     mkl_isa_env()
     args = ["--total-steps", "1500", "--checkpoint-every", "500", "--seed", "2"]

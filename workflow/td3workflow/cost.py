@@ -134,14 +134,17 @@ def measurement_rates(results: Path) -> dict[bool, tuple[float, str]]:
     return rates
 
 
-def cost(config: dict, presets: dict, scale: str) -> dict:
+def cost(config: dict, presets: dict, scale: str, plan=None) -> dict:
+    """The whole scale's runs, steps and measurements. plan: the scale's plan.StudyPlan without shipped
+    tables, whose periods and groups are read instead of derived again (study_cost.py passes it)."""
     train = study_grid.study_runs(config, presets, scale, kind="train")
     fixed = study_grid.study_runs(config, presets, scale, kind="fixed_policy")
     cells = {n: study_grid.experiment_members(config, n, presets, scale) for n in study_grid.experiment_names(config)}
-    periods = study_grid.run_periods(config, presets, scale)
+    periods = plan.periods if plan is not None else study_grid.run_periods(config, presets, scale)
+    groups = plan.groups if plan is not None else study_grid.study_groups(config, presets, scale, periods=periods)
     measure_at = study_grid.td3core.config.measurement_steps
     return {
-        "groups": len(study_grid.study_groups(config, presets, scale)),
+        "groups": len(groups),
         "measurements": sum(len(measure_at(periods[r], True, r.steps)) for r in train + fixed),
         # Simulator copy-steps of those measurements, by task kind (Reacher: batched in C).
         "measurement_copy_steps": {

@@ -166,7 +166,7 @@ def scale_cost(args, config: dict, presets: dict, scale: str) -> int:
     if rest_plan is None:
         return 2
     shipped = rest_plan.shipped_runs
-    c = cost(config, presets, scale)
+    c = cost(config, presets, scale, plan=whole_plan)
     groups = whole_plan.groups
     # Probed only where nothing else gives the training rate; a rates file is read whatever gives it.
     measure = not (args.steps_per_second or measured_throughput(args.results)[0] or args.no_probe)

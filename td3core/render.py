@@ -89,32 +89,94 @@ def _annotate(image, text: str):
     return image
 
 
-def main(argv: list[str] | None = None) -> int:
-    args = _parser().parse_args(argv)
+def _input_problem(args) -> str | None:
+    """What is wrong with the command line before anything is opened, naming the option."""
     if (args.out_filmstrip or args.gif) and not args.actor:
-        print("error: actor: --out-filmstrip/--gif need --actor", file=sys.stderr)
-        return 2
+        return "actor: --out-filmstrip/--gif need --actor"
     if args.actor and not args.actor.is_file():
-        print(f"error: actor: no such file {str(args.actor)!r}", file=sys.stderr)
-        return 2
+        return f"actor: no such file {str(args.actor)!r}"
     if args.frames < 1:
-        print(f"error: frames: must be >= 1, got {args.frames}", file=sys.stderr)
-        return 2
-    os.environ.setdefault("MUJOCO_GL", "egl")
-    import mujoco
-    from PIL import Image
+        return f"frames: must be >= 1, got {args.frames}"
+    return None
 
+
+def _open_env(args):
+    """The task of the actor's run (or --env-id, or the study's): (Env, None), or (None, the problem)."""
     from td3core.config import FIELDS
     from td3core.envs import Env
 
     run_env = _run_config(args.actor).get("env_id")
     if run_env and args.env_id and run_env != args.env_id:
-        print(f"error: env-id: {args.env_id!r}, but the actor's run trained on {run_env!r}", file=sys.stderr)
-        return 2
+        return None, f"env-id: {args.env_id!r}, but the actor's run trained on {run_env!r}"
     try:
-        env = Env(run_env or args.env_id or FIELDS["env_id"].default)
+        return Env(run_env or args.env_id or FIELDS["env_id"].default), None
     except ValueError as e:
-        print(f"error: {e}", file=sys.stderr)
+        return None, str(e)
+
+
+def _episode(env, obs, actor, torch, frame, camera):
+    """One deterministic episode of the actor from obs: its frames, each frame's caption (Reacher: the
+    fingertip's distance to the target; else the return so far), and a line of what happened."""
+    reacher = env.is_reacher
+
+    def distance() -> float:
+        tip = env.env.get_body_com("fingertip") - env.env.get_body_com("target")
+        return float(np.linalg.norm(tip[:2]))
+
+    def caption() -> str:
+        return f"t={t} d={distance():.3f}" if reacher else f"t={t} return={ret:.1f}"
+
+    ret, t = 0.0, 0
+    frames, texts = [frame(camera)], [caption()]
+    done = terminated = False
+    while not done:
+        with torch.no_grad():
+            action = actor(torch.as_tensor(obs, dtype=torch.float32)[None])[0].numpy()
+        obs, reward, terminated, truncated = env.step(action)
+        ret += reward
+        t += 1
+        done = terminated or truncated
+        frames.append(frame(camera))
+        texts.append(caption())
+    end = f", final distance {distance():.3f} m" if reacher else (", fell" if terminated else "")
+    return frames, texts, f"episode: {t} steps, return {ret:.2f}{end}"
+
+
+def _write_filmstrip(path: Path, frames, texts, n: int, size: int) -> None:
+    """n frames spread evenly over the episode, side by side, each with its caption."""
+    from PIL import Image
+
+    picks = np.unique(np.linspace(0, len(frames) - 1, n).round().astype(int))
+    strip = Image.new("RGB", (size * len(picks), size), "white")
+    for i, k in enumerate(picks):
+        strip.paste(_annotate(frames[k].copy(), texts[k]), (i * size, 0))
+    path.parent.mkdir(parents=True, exist_ok=True)
+    strip.save(path)
+    print(f"filmstrip ({len(picks)} frames) -> {path}")
+
+
+def _write_gif(path: Path, frames, texts) -> None:
+    """The episode as a GIF of at most GIF_FRAMES captioned frames."""
+    every = -(-len(frames) // GIF_FRAMES)  # ceil: Reacher's 51 frames all stay
+    annotated = [_annotate(f, s) for f, s in list(zip(frames, texts))[::every]]
+    path.parent.mkdir(parents=True, exist_ok=True)
+    annotated[0].save(path, save_all=True, append_images=annotated[1:], duration=80, loop=0)
+    print(f"gif ({len(annotated)} frames) -> {path}")
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = _parser().parse_args(argv)
+    problem = _input_problem(args)
+    if problem:
+        print(f"error: {problem}", file=sys.stderr)
+        return 2
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    import mujoco
+    from PIL import Image
+
+    env, problem = _open_env(args)
+    if problem:
+        print(f"error: {problem}", file=sys.stderr)
         return 2
     reacher = env.is_reacher
     # The Reacher arena is 0.4 x 0.4 m; enlarge the offscreen buffer if asked for big frames.
@@ -135,44 +197,12 @@ def main(argv: list[str] | None = None) -> int:
     if args.actor:
         actor, torch = _load_actor(args.actor, env.obs_dim, env.act_dim, env.max_action)
         top = _camera(mujoco, elevation=-90.0, distance=0.8) if reacher else _tracking_camera(mujoco, env)
-        frames, texts = [], []
-
-        def distance() -> float:
-            tip = env.env.get_body_com("fingertip") - env.env.get_body_com("target")
-            return float(np.linalg.norm(tip[:2]))
-
-        def caption() -> str:
-            return f"t={t} d={distance():.3f}" if reacher else f"t={t} return={ret:.1f}"
-
-        ret, t = 0.0, 0
-        frames.append(frame(top))
-        texts.append(caption())
-        done = False
-        while not done:
-            with torch.no_grad():
-                action = actor(torch.as_tensor(obs, dtype=torch.float32)[None])[0].numpy()
-            obs, reward, terminated, truncated = env.step(action)
-            ret += reward
-            t += 1
-            done = terminated or truncated
-            frames.append(frame(top))
-            texts.append(caption())
-        end = f", final distance {distance():.3f} m" if reacher else (", fell" if terminated else "")
-        print(f"episode: {t} steps, return {ret:.2f}{end}")
+        frames, texts, summary = _episode(env, obs, actor, torch, frame, top)
+        print(summary)
         if args.out_filmstrip:
-            picks = np.unique(np.linspace(0, len(frames) - 1, args.frames).round().astype(int))
-            strip = Image.new("RGB", (args.size * len(picks), args.size), "white")
-            for i, k in enumerate(picks):
-                strip.paste(_annotate(frames[k].copy(), texts[k]), (i * args.size, 0))
-            args.out_filmstrip.parent.mkdir(parents=True, exist_ok=True)
-            strip.save(args.out_filmstrip)
-            print(f"filmstrip ({len(picks)} frames) -> {args.out_filmstrip}")
+            _write_filmstrip(args.out_filmstrip, frames, texts, args.frames, args.size)
         if args.gif:
-            every = -(-len(frames) // GIF_FRAMES)  # ceil: Reacher's 51 frames all stay
-            annotated = [_annotate(f, s) for f, s in list(zip(frames, texts))[::every]]
-            args.gif.parent.mkdir(parents=True, exist_ok=True)
-            annotated[0].save(args.gif, save_all=True, append_images=annotated[1:], duration=80, loop=0)
-            print(f"gif ({len(annotated)} frames) -> {args.gif}")
+            _write_gif(args.gif, frames, texts)
     renderer.close()
     env.close()
     return 0

@@ -29,7 +29,7 @@ def test_sfujim_curve_matches_readme_statistics():
     assert round(mean[100000], 2) == -4.63 and round(std[100000], 2) == 0.40
     assert round(mean[500000], 2) == -4.11 and round(std[500000], 2) == 0.52
     mar = studystats.max_average_return(df)
-    assert mar["step"] == 520000 and round(mar["value"], 2) == -3.70
+    assert mar.step == 520000 and round(mar.mean, 2) == -3.70
 
 
 def test_tianshou_curves_match_readme_means_at_500k():
@@ -83,7 +83,7 @@ def test_authors_locomotion_curves_reproduce_their_table1(task, table1, at_1m):
     """The TD3 paper's Table 1 is the max average return of these curves (shared/reference README)."""
     df = references.load_reference(SHIPPED / f"sfujim_td3_{task}_v1.csv")
     assert df["seed"].nunique() == 10 and df["step"].max() == 1_000_000
-    assert round(studystats.max_average_return(df)["value"], 2) == pytest.approx(table1, abs=0.01)
+    assert round(studystats.max_average_return(df).mean, 2) == pytest.approx(table1, abs=0.01)
     assert round(df[df.step == 1_000_000]["mean_return"].mean()) == at_1m
 
 

@@ -29,10 +29,10 @@ def test_max_average_return_picks_best_mean_step_and_population_std():
     # 10000 (-1) must not decide it.
     m = [[-10, -3, -1], [-10, -5, -11]]
     r = studystats.max_average_return(curves_from(m))
-    assert r["step"] == 5000
-    assert r["value"] == pytest.approx(-4.0)
-    assert r["std"] == pytest.approx(1.0)  # population std of (-3, -5); ddof=1 would be 1.414
-    assert r["n_seeds"] == 2
+    assert r.step == 5000
+    assert r.mean == pytest.approx(-4.0)
+    assert r.std == pytest.approx(1.0)  # population std of (-3, -5); ddof=1 would be 1.414
+    assert r.n_seeds == 2
 
 
 def test_max_average_return_ignores_steps_not_reached_by_every_seed():
@@ -42,8 +42,16 @@ def test_max_average_return_ignores_steps_not_reached_by_every_seed():
     c = pd.concat([full, extra], ignore_index=True)
     c.loc[(c.seed == 0) & (c.step == 10000), "mean_return"] = 0.0
     r = studystats.max_average_return(c)
-    assert r["step"] == 5000
-    assert r["n_seeds"] == 3
+    assert r.step == 5000
+    assert r.n_seeds == 3
+
+
+def test_the_mean_at_a_step_needs_every_seed_there():
+    c = curves_from([[-10, -3, -1], [-10, -5, -11]])
+    assert studystats.mean_at_step(c, 10000) == studystats.StepMean(10000, -6.0, 5.0, 2)
+    assert studystats.mean_at_step(c, 15000) is None  # no seed reached it
+    c.loc[(c.seed == 1) & (c.step == 10000), "mean_return"] = np.nan  # seed 1 has none there
+    assert studystats.mean_at_step(c, 10000) is None
 
 
 def test_max_average_return_rejects_duplicates():
@@ -184,7 +192,7 @@ def test_returns_table_and_pairwise_poi():
     assert table["method"].tolist() == ["td3", "td3-cdq", "ddpg"]  # study order
     td3 = table.set_index("method").loc["td3"]
     sub = curves[curves.method == "td3"]
-    assert td3["max_avg"] == pytest.approx(studystats.max_average_return(sub)["value"])
+    assert td3["max_avg"] == pytest.approx(studystats.max_average_return(sub).mean)
     assert td3["last10_mean"] == pytest.approx(final_scores.final_score(sub, final_scores.LAST_K).mean())
     assert td3["iqm_last10_lo"] <= td3["iqm_last10"] <= td3["iqm_last10_hi"]
     assert (table["n_seeds"] == 5).all()
@@ -221,7 +229,7 @@ def test_poi_over_steps_on_running_final_scores():
 def test_poi_over_steps_ends_at_the_pairwise_poi():
     curves = study(np.random.default_rng(1), {"td3": -4.0, "td3-cdq": -4.2, "td3-tps": -3.9})
     over = comparison_tables.poi_over_steps(curves, n_resamples=1000)
-    last = over[over["step"] == over["step"].max()].reset_index(drop=True)
+    last = over[over.step == over.step.max()].reset_index(drop=True)
     pairwise = comparison_tables.pairwise_poi(curves, n_resamples=1000)
     cols = ["method_b", "poi", "lo", "hi"]
     pd.testing.assert_frame_equal(last[cols], pairwise[cols])

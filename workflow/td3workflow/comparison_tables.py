@@ -57,9 +57,9 @@ def returns_table(
         rows.append(
             {
                 "method": method,
-                "max_avg": mar["value"],
-                "max_avg_std": mar["std"],
-                "max_avg_step": mar["step"],
+                "max_avg": mar.mean,
+                "max_avg_std": mar.std,
+                "max_avg_step": mar.step,
                 "last10_mean": float(last.mean()),
                 "last10_std": float(last.std(ddof=0)),  # population std, as the paper's
                 "iqm_last10": iqm.point,
@@ -332,20 +332,6 @@ def resolved_from(poi: pd.DataFrame, low: str = "lo", high: str = "hi", null: fl
     return pd.DataFrame(rows)
 
 
-def _at_step(curves: pd.DataFrame, step: int):
-    """Mean, population std and n over seeds at ``step``, or None unless every seed reached it.
-
-    Requiring every seed (as max_average_return does) keeps partially finished studies from
-    being reported on the few seeds that happen to be ahead.
-    """
-    seeds = curves["seed"].unique()
-    at = curves[(curves["step"] == step) & np.isfinite(curves["mean_return"].astype(float))]
-    if at.empty or at["seed"].nunique() < len(seeds):
-        return None
-    v = at["mean_return"].to_numpy(dtype=float)
-    return float(v.mean()), float(v.std(ddof=0)), int(len(v))
-
-
 def reference_comparison(
     curves: pd.DataFrame,
     references: pd.DataFrame,
@@ -368,23 +354,23 @@ def reference_comparison(
         groups = list(refs.groupby(["source", "algorithm", "env"], sort=True))
         for step in steps:
             for (source, algo, env), ref in groups:
-                o, r = _at_step(ours, step), _at_step(ref, step)
+                o, r = studystats.mean_at_step(ours, step), studystats.mean_at_step(ref, step)
                 if o is None or r is None:
                     continue
                 rows.append(
                     {
                         "method": method,
                         "step": int(step),
-                        "ours_mean": o[0],
-                        "ours_std": o[1],
-                        "ours_n": o[2],
+                        "ours_mean": o.mean,
+                        "ours_std": o.std,
+                        "ours_n": o.n_seeds,
                         "source": source,
                         "ref_algorithm": algo,
                         "ref_env": env,
-                        "ref_mean": r[0],
-                        "ref_std": r[1],
-                        "ref_n": r[2],
-                        "diff": o[0] - r[0],
+                        "ref_mean": r.mean,
+                        "ref_std": r.std,
+                        "ref_n": r.n_seeds,
+                        "diff": o.mean - r.mean,
                     }
                 )
     cols = [

@@ -139,14 +139,24 @@ def _as_1d(x) -> np.ndarray:
 # ----------------------------------------------------------------------------- paper metric
 
 
-def max_average_return(curves: pd.DataFrame) -> dict:
+@dataclass(frozen=True)
+class StepMean:
+    """The seeds' evaluations at one step: their mean and population std (ddof=0), the one result type
+    of a reading at a step (max_average_return, mean_at_step)."""
+
+    step: int
+    mean: float
+    std: float
+    n_seeds: int
+
+
+def max_average_return(curves: pd.DataFrame) -> StepMean:
     """The TD3 paper's "max average return": best evaluation of the seed-averaged curve.
 
     Mean over seeds at each evaluation step, pick the step with the highest mean, and report
     the population std (ddof=0) across seeds at that same step. Only steps that every seed
     reached (with a finite value) are considered, so a seed that stopped early (diverged, or
     still running) cannot make a late step look better by dropping out of the average.
-    Returns {"value", "std", "step", "n_seeds"}.
     """
     wide = _wide(curves)
     n_seeds = curves["seed"].nunique()
@@ -155,12 +165,18 @@ def max_average_return(curves: pd.DataFrame) -> dict:
         raise ValueError("no evaluation step is shared by all seeds")
     means = common.mean(axis=1)
     best = means.idxmax()  # first maximum on ties: the earliest step
-    return {
-        "value": float(means.loc[best]),
-        "std": float(common.loc[best].std(ddof=0)),
-        "step": int(best),
-        "n_seeds": int(n_seeds),
-    }
+    return StepMean(int(best), float(means.loc[best]), float(common.loc[best].std(ddof=0)), int(n_seeds))
+
+
+def mean_at_step(curves: pd.DataFrame, step: int) -> StepMean | None:
+    """The seeds' mean and population std at `step`, or None unless every seed reached it (as
+    max_average_return requires: a study in progress is not read on the few seeds that are ahead)."""
+    seeds = curves["seed"].unique()
+    at = curves[(curves["step"] == step) & np.isfinite(curves["mean_return"].astype(float))]
+    if at.empty or at["seed"].nunique() < len(seeds):
+        return None
+    v = at["mean_return"].to_numpy(dtype=float)
+    return StepMean(int(step), float(v.mean()), float(v.std(ddof=0)), int(len(v)))
 
 
 # ----------------------------------------------------------------------------- IQM

@@ -35,8 +35,8 @@ def readings(evaluations: pd.DataFrame, finals: pd.DataFrame | None = None) -> p
         row = {
             "method": method,
             "seeds": ev["seed"].nunique(),
-            "max_average_return": best["value"],
-            "at_step": best["step"],
+            "max_average_return": best.mean,
+            "at_step": best.step,
             "mean_over_all_evaluations": ev["mean_return"].mean(),
             "last10_mean": final_score(ev, LAST_K).mean(),
             "final_evaluation": float("nan"),

@@ -196,7 +196,7 @@ def secondary_lines(tables: Tables, plan: Plan, horizon: Path | None) -> list[st
         mar = studystats.max_average_return(ev)
         study = STUDY_TABLE3.get(method, float("nan"))
         out.append(
-            f"  {method} (seeds {seed_spec(sorted(ev['seed'].unique()))}): {mar['value']:.2f} at {mar['step']:,};"
+            f"  {method} (seeds {seed_spec(sorted(ev['seed'].unique()))}): {mar.mean:.2f} at {mar.step:,};"
             f" {ev['mean_return'].mean():.2f}; the study {study:.1f}"
         )
     out.append("secondary 2: the same paired test on the mean of the last 10 evaluations (Holm over the four)")

@@ -23,9 +23,7 @@ include: "workflow/rules/report.smk"
 # Before the first job, never for dry runs, --lint or "Nothing to be done": what this invocation
 # costs, so that a bare `snakemake --cores 2` (the paper scale: days) can be stopped at once.
 onstart:
-    check_gpu_here()
-    announce_cost()
-    watch_invocation()  # a progress line a minute while it trains; Ctrl-C stops it cleanly (common.smk)
+    start_invocation()  # the cost line; a progress line a minute while it trains; Ctrl-C stops it cleanly
 
 
 onsuccess:
@@ -43,5 +41,5 @@ localrules:
 rule all:
     default_target: True
     input:
-        # every enabled experiment's runs, tables and exhibits (common.smk)
-        lambda wildcards: final_targets(),
+        # every enabled experiment's runs, tables and exhibits (td3workflow.targets)
+        lambda wildcards: targets.final_targets(PLAN, report=REPORT),

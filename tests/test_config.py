@@ -19,7 +19,7 @@ def test_seeds_may_be_a_number_a_range_or_a_list(presets):
     cfg = study_config.load_config(scale="horizon")
     for spec, want in ((3, [0, 1, 2]), ("10-12,15", [10, 11, 12, 15]), ([3, 1], [1, 3])):
         cfg["experiments"]["ablations"]["seeds"]["horizon"] = spec
-        assert sorted({m.seed for m in study_grid.experiment_members(cfg, "ablations", presets)}) == want
+        assert sorted({m.seed for m in study_grid.experiment_cells(cfg, "ablations", presets)}) == want
     with pytest.raises(td3core.config.ConfigError, match="names a seed twice"):
         study_grid.seed_list([1, 1])
 
@@ -152,11 +152,11 @@ def test_a_budget_is_written_once_and_each_scale_default_once(presets, tmp_path)
     sharing = [n for n, e in raw["experiments"].items() if e.get("budget") == "table3"]
     assert {"ablations", "returns_table", "overestimation", "smoothing_noise"} <= set(sharing)
     for name in sharing:
-        members = study_grid.experiment_members(cfg, name, presets)
+        members = study_grid.experiment_cells(cfg, name, presets)
         assert {m.steps for m in members} == {3000}, name
-    assert {m.seed for m in study_grid.experiment_members(cfg, "ablations", presets)} == {0, 1, 2}
+    assert {m.seed for m in study_grid.experiment_cells(cfg, "ablations", presets)} == {0, 1, 2}
     # smoothing_noise's own seeds replace the budget's; learning_curve's locomotion scale is its own
-    assert {m.seed for m in study_grid.experiment_members(cfg, "smoothing_noise", presets)} == {0}
+    assert {m.seed for m in study_grid.experiment_cells(cfg, "smoothing_noise", presets)} == {0}
     assert cfg["experiments"]["learning_curve"]["steps"] == {**raw["budgets"]["table3"]["steps"], "locomotion": 125000}
     paper = cfg["scales"]["paper"]
     for field in study_config.PROTOCOL_FIELDS:

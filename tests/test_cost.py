@@ -11,7 +11,7 @@ from pathlib import Path
 
 from workflow_support import REPO
 
-from td3workflow import study_config, study_grid
+from td3workflow import plan, study_config, study_grid
 
 
 def test_cost_command():
@@ -66,7 +66,7 @@ def test_finished_runs_lacking_measurements_are_named_not_retrained(presets, tmp
     assert study_grid.missing_measurements(cfg, presets) == {}
     cfg["experiments"]["ablations"]["measure_every"] = {"smoke": 500}
     assert study_grid.missing_measurements(cfg, presets) == {cdq: [500, 1000, 1500]}
-    text = cost.announcement(cfg, presets, 2)
+    text = cost.announcement(plan.build(cfg, presets), 2)
     assert "WARNING: 1 finished run(s) lack value measurements" in text
     assert f"{cdq.dir} (steps 500, 1000, 1500)" in text and "not retrained" in text
 
@@ -78,15 +78,15 @@ def test_the_start_up_message_costs_the_groups_this_invocation_runs(presets, tmp
     monkeypatch.chdir(tmp_path)
     cfg = study_config.load_config(scale="smoke")
     groups = study_grid.study_groups(cfg, presets)
-    whole = cost.announcement(cfg, presets, 2)
+    whole = cost.announcement(plan.build(cfg, presets), 2)
     n = sum(len(g.runs) for g in groups)
     assert f"{n} training runs in {len(groups)} groups" in whole and f"0 finished, {n} to train: about" in whole
     cdq = [g for g in groups if g.method == "td3-cdq"]
-    some = cost.announcement(cfg, presets, 2, planned={g.rule_name for g in cdq} | {"fig8_ablations"})
+    some = cost.announcement(plan.build(cfg, presets), 2, planned={g.rule_name for g in cdq} | {"fig8_ablations"})
     k = sum(len(g.runs) for g in cdq)
     assert f"{n} training runs in {len(groups)} groups" in some
     assert f"0 finished, {k} to train for this invocation's targets ({len(cdq)} group(s)): about" in some
-    assert cost.announcement(cfg, presets, 2, planned={g.rule_name for g in groups}) == whole
+    assert cost.announcement(plan.build(cfg, presets), 2, planned={g.rule_name for g in groups}) == whole
 
 
 def test_cost_counts_each_runs_measurements_at_their_measured_cost(presets, tmp_path):
@@ -144,7 +144,7 @@ def test_the_start_up_message_names_the_shipped_results_a_build_does_not_read(pr
 
     monkeypatch.chdir(tmp_path)  # no run folders here
     paper = study_config.load_config(scale="paper")
-    text = cost.announcement(paper, presets, 2, results=tmp_path)
+    text = cost.announcement(plan.build(paper, presets), 2, results=tmp_path)
     assert "td3-reacher: docs/results/paper ships this scale's results, which this build trains again" in text
     assert f"rebuild every exhibit from them, training nothing: {PAPER_REBUILD}\n" in text
     assert re.search(
@@ -154,11 +154,13 @@ def test_the_start_up_message_names_the_shipped_results_a_build_does_not_read(pr
     assert text.index("Stop now (Ctrl-C)") < text.index(PAPER_REBUILD)
 
     tables = str(REPO / "docs/results/paper/tables")
-    given = cost.announcement(paper, presets, 2, results=tmp_path, tables_from=tables, shipped={})
+    given = cost.announcement(plan.build(paper, presets, tables_from=tables), 2, results=tmp_path)
     assert "ships this scale's results" not in given and PAPER_REBUILD not in given and PAPER_EXTEND not in given
     for scale in ("quick", "smoke"):
         assert cost.shipped_commands(scale) is None
-        assert "ships this scale's results" not in cost.announcement(study_config.load_config(scale=scale), presets, 2)
+        assert "ships this scale's results" not in cost.announcement(
+            plan.build(study_config.load_config(scale=scale), presets), 2
+        )
 
 
 def test_the_shipped_commands_are_those_the_readmes_head(tmp_path):

@@ -121,7 +121,7 @@ def test_locomotion_scale_runs_the_task_experiments_alone(presets):
     ]
     assert study_grid.experiment_envs(cfg, "overestimation") == ["Hopper-v5", "Walker2d-v5"]
     assert study_grid.experiment_envs(cfg, "overestimation", scale="quick") == ["Reacher-v5"]
-    assert study_grid.experiment_members(cfg, "ablations", presets) == []
+    assert study_grid.experiment_cells(cfg, "ablations", presets) == []
     for scale in ("paper", "verify", "quick", "smoke"):
         runs = study_grid.study_runs(cfg, presets, scale=scale) + study_grid.study_runs(
             cfg, presets, scale=scale, kind="fixed_policy"

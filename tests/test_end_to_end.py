@@ -80,7 +80,7 @@ def test_smoke_table3_matches_the_run_outputs(smoke, presets):
     """Recompute Table 3 from the run folders, independently of the workflow's scripts."""
     cfg = smoke_study(smoke)
     table = pd.read_csv(smoke / "results/tables/table3_returns.csv").set_index("method")
-    members = study_grid.experiment_members(cfg, "returns_table", presets)
+    members = study_grid.experiment_cells(cfg, "returns_table", presets)
     assert set(table.index) == {m.method for m in members}
     for method in table.index:
         curves = np.stack(

@@ -16,7 +16,7 @@ import pytest
 import yaml
 from workflow_support import planned_train_dirs, snakemake
 
-from td3workflow import parts, study_config, study_grid
+from td3workflow import parts, plan, study_config, study_grid
 
 REPO = Path(__file__).resolve().parents[1]
 PAPER = REPO / "docs" / "results" / "paper"
@@ -108,7 +108,7 @@ def test_the_whole_paper_scale_extends_from_the_shipped_runs(tmp_path):
     )
     config = study_config.load_config(scale="paper")
     presets = study_grid.load_presets()
-    members = [study_grid.experiment_members(config, e, presets) for e in study_grid.experiment_names(config)]
+    members = [study_grid.experiment_cells(config, e, presets) for e in study_grid.experiment_names(config)]
     wanted = {m.run.dir for ms in members for m in ms}
     shipped = set(runs()["run_dir"])
     assert shipped < wanted
@@ -124,11 +124,11 @@ def test_the_start_up_message_counts_the_shipped_runs_in_and_names_those_measure
     presets, tables = study_grid.load_presets(), str(PAPER / "tables")
 
     def message(cfg):
-        members = {e: study_grid.experiment_members(cfg, e, presets) for e in study_grid.experiment_names(cfg)}
+        members = {e: study_grid.experiment_cells(cfg, e, presets) for e in study_grid.experiment_names(cfg)}
         shipped, problems = shipped_runs.shipped(tables, members, cfg["scales"]["paper"], study_grid.load_presets)
         assert problems == []
         periods = study_grid.run_periods(cfg, presets)
-        text = cost.announcement(cfg, presets, 2, results=tmp_path, tables_from=tables, shipped=shipped)
+        text = cost.announcement(plan.build(cfg, presets, tables_from=tables), 2, results=tmp_path)
         return text, shipped_runs.missing_measurements(tables, shipped, periods), len(periods)
 
     cfg = paper_config()

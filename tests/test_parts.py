@@ -79,9 +79,7 @@ def test_a_run_is_planned_under_the_name_its_experiments_give_it():
 
 def test_tables_config_holds_exactly_the_runs_in():
     config = smoke_config()
-    members = {
-        e: study_grid.experiment_members(config, e, PRESETS, "smoke") for e in study_grid.experiment_names(config)
-    }
+    members = {e: study_grid.experiment_cells(config, e, PRESETS, "smoke") for e in study_grid.experiment_names(config)}
     td3 = {m.run.dir for m in members["returns_table"] if m.method == "td3"}
     ddpg_seed0 = {m.run.dir for m in members["returns_table"] if m.method == "ddpg" and m.seed == 0}
     runs_in = td3 | ddpg_seed0
@@ -92,7 +90,7 @@ def test_tables_config_holds_exactly_the_runs_in():
     raw["scale"] = "smoke"
     study_config.prepare(raw)  # the written config is a valid one
     held = {
-        e: {m.run.dir for m in study_grid.experiment_members(raw, e, PRESETS, "smoke")}
+        e: {m.run.dir for m in study_grid.experiment_cells(raw, e, PRESETS, "smoke")}
         for e in study_grid.experiment_names(raw)
     }
     for name, cells in members.items():
@@ -115,7 +113,7 @@ def test_method_seeds_give_a_method_fewer_seeds():
     raw["scale"] = "smoke"
     study_config.prepare(raw)
     seeds = {}
-    for m in study_grid.experiment_members(raw, "ablations", PRESETS, "smoke"):
+    for m in study_grid.experiment_cells(raw, "ablations", PRESETS, "smoke"):
         seeds.setdefault(m.method, []).append(m.seed)
     assert seeds == {"td3": [0, 1], "td3-cdq": [1], "td3-dp": [0, 1], "td3-tps": [0, 1]}
 
@@ -191,7 +189,7 @@ def write_shipped_tables(folder: Path, config: dict, runs_in: set[str]) -> None:
                 "env": m.env,
                 "run_dir": m.run.dir,
             }
-            for m in study_grid.experiment_members(config, name, PRESETS, "smoke")
+            for m in study_grid.experiment_cells(config, name, PRESETS, "smoke")
             if m.run.dir in runs_in
         ]
         if rows:

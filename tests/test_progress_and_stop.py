@@ -142,7 +142,7 @@ def test_sigint_stops_the_invocation_cleanly_and_the_same_command_resumes(tmp_pa
     # A checkpoint at every 500 steps: the first comes with the end of the random steps, 1,500 before the end.
     overrides = ["scale=smoke", 'scales={"smoke": {"checkpoint_every": 500}}']
     cfg = study_config.load_config(scale="smoke")
-    run = next(m.run for m in study_grid.experiment_members(cfg, "learning_curve", presets))
+    run = next(m.run for m in study_grid.experiment_cells(cfg, "learning_curve", presets))
     group = next(g for g in study_grid.study_groups(cfg, presets) if run in g.runs)
     target = f"{run.dir}/run.json"
     args = [target, "--cores", "1", "--config", *overrides]  # targets before --config

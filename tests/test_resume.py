@@ -102,7 +102,7 @@ def test_changing_plot_code_reruns_only_plots(smoke):
 def test_killed_run_resumes_from_its_checkpoint(tmp_path, presets):
     """Kill the workflow in the middle of a run; the rerun continues from the checkpoint."""
     cfg = study_config.load_config(scale="smoke")
-    run = next(m.run for m in study_grid.experiment_members(cfg, "learning_curve", presets))
+    run = next(m.run for m in study_grid.experiment_cells(cfg, "learning_curve", presets))
     group = next(g for g in study_grid.study_groups(cfg, presets) if run in g.runs)
     target = f"{run.dir}/run.json"
     cmd = snakemake_command(tmp_path, target, "--cores", "1", "--config", "scale=smoke")  # targets before --config

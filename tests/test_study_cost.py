@@ -15,7 +15,7 @@ import pytest
 import yaml
 from workflow_support import REPO, tool
 
-from td3workflow import cost, machine_rate, shipped_runs, study_config, study_grid
+from td3workflow import cost, machine_rate, plan, study_config
 
 PAPER = REPO / "docs/results/paper"
 PAPER_PART = ["--scale", "paper", "--configfile", str(PAPER / "table3.yaml"), "--tables-from", str(PAPER / "tables")]
@@ -186,7 +186,7 @@ def test_the_start_up_line_gives_the_tools_estimate_at_the_rates_the_tool_measur
 ):
     monkeypatch.chdir(tmp_path)
     cfg = study_config.load_config(scale="smoke")
-    before = cost.announcement(cfg, presets, 2)
+    before = cost.announcement(plan.build(cfg, presets), 2)
     assert "at 100 learning member-steps/s per core, the planning default" in before
     assert ".venv/bin/python workflow/tools/study_cost.py --scale smoke measures this machine's rates" in before
 
@@ -194,19 +194,17 @@ def test_the_start_up_line_gives_the_tools_estimate_at_the_rates_the_tool_measur
     assert code == 0, out + err
     assert len(measured) == 1 and (tmp_path / "results/rates.json").is_file()
     line = next(ln for ln in out.splitlines() if "estimated cost" in ln)
-    after = cost.announcement(cfg, presets, 2)
+    after = cost.announcement(plan.build(cfg, presets), 2)
     assert "probed on this machine by study_cost.py (results/rates.json)" in after
     assert numbers(after, "2 parallel") == numbers(line, "2 cores")
     assert numbers(after, "2 parallel") != numbers(before, "2 parallel")  # 250 steps/s, not the default's 100
 
     # The rest of a scale in parts: the tool's line and the start-up line of the part's build.
     paper = study_config.load_config(scale="paper", configfiles=[PAPER / "table3.yaml"])
-    members = {e: study_grid.experiment_members(paper, e, presets) for e in study_grid.experiment_names(paper)}
-    shipped, _ = shipped_runs.shipped(str(PAPER / "tables"), members, paper["scales"]["paper"], study_grid.load_presets)
     code, out, err = run(study_cost, capsys, *PAPER_PART)
     assert code == 0, out + err
     rest = next(ln for ln in out.splitlines() if ln.startswith("  the rest: "))
     assert rest.startswith("  the rest: 27 runs in 27 groups, ") and "(in: 33 in the shipped tables of" in rest
-    start_up = cost.announcement(paper, presets, 2, tables_from=str(PAPER / "tables"), shipped=shipped)
+    start_up = cost.announcement(plan.build(paper, presets, tables_from=str(PAPER / "tables")), 2)
     assert "27 to train" in start_up
     assert numbers(start_up, "2 parallel") == numbers(rest, "2 cores")

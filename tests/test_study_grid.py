@@ -16,17 +16,17 @@ from td3workflow import exhibits, study_config, study_grid, study_paths
 
 def test_runs_are_named_by_parameters_and_deduplicated(presets):
     cfg = study_config.load_config(scale="paper")
-    members = study_grid.experiment_members(cfg, "ablations", presets)
+    members = study_grid.experiment_cells(cfg, "ablations", presets)
     by_method = {m.method: m.run for m in members if m.seed == 0}
     # td3-dp is td3 with d = 1; the others keep their own name.
     assert by_method["td3-dp"] == study_grid.Run("td3", 0.005, 1, 500000, 0)
     assert by_method["td3-dp"].dir == "results/runs/td3/tau0.005_d1/steps500000/seed0"
     assert by_method["td3-cdq"].method == "td3-cdq"
     # The policy-delay figure's d = 1 curve is the same run as the ablation's td3-dp.
-    delay = {m.d: m.run for m in study_grid.experiment_members(cfg, "policy_delay", presets) if m.seed == 0}
+    delay = {m.d: m.run for m in study_grid.experiment_cells(cfg, "policy_delay", presets) if m.seed == 0}
     assert delay[1] == by_method["td3-dp"]
     # DDPG at its own default tau.
-    ddpg = [m.run for m in study_grid.experiment_members(cfg, "ddpg_baseline", presets) if m.method == "ddpg"]
+    ddpg = [m.run for m in study_grid.experiment_cells(cfg, "ddpg_baseline", presets) if m.method == "ddpg"]
     assert ddpg[0].dir.startswith("results/runs/ddpg/tau0.001_d1/")
     # No two runs compute the same thing.
     runs = study_grid.study_runs(cfg, presets)
@@ -47,19 +47,19 @@ def test_any_hyper_parameter_is_an_axis_named_in_the_folder_only_where_it_differ
     study_config.prepare(cfg)  # checked, budgets and defaults filled in
     cfg["scale"] = "smoke"
     runs = {
-        (m.method, dict(m.axes)["batch_size"]): m.run for m in study_grid.experiment_members(cfg, "ablations", presets)
+        (m.method, dict(m.axes)["batch_size"]): m.run for m in study_grid.experiment_cells(cfg, "ablations", presets)
     }
     assert runs[("td3", 64)].dir == "results/runs/td3/tau0.005_d2_batch_size64/steps2000/seed1"
     assert runs[("td3", 64)].params == (("batch_size", 64),)
     assert runs[("td3", 256)] == study_grid.Run("td3", 0.005, 2, 2000, 1)  # the shared default run
     assert runs[("td3-dp", 64)].dir == "results/runs/td3/tau0.005_d1_batch_size64/steps2000/seed1"
-    ddpg = {m.method: m.run for m in study_grid.experiment_members(cfg, "ddpg_baseline", presets) if m.seed == 0}
+    ddpg = {m.method: m.run for m in study_grid.experiment_cells(cfg, "ddpg_baseline", presets) if m.seed == 0}
     assert ddpg["td3"] == study_grid.Run("td3-cdq", 0.005, 2, 2000, 0)
     assert ddpg["ddpg"] == study_grid.Run("ddpg", 0.001, 1, 2000, 0)  # DDPG has one critic already
     # The grid's column labels every row of the experiment's tables; other experiments keep theirs.
-    rows = [m.row() for m in study_grid.experiment_members(cfg, "ablations", presets)]
+    rows = [m.row() for m in study_grid.experiment_cells(cfg, "ablations", presets)]
     assert list(rows[0])[-2:] == ["batch_size", "run_dir"] and {r["batch_size"] for r in rows} == {64, 256}
-    assert "batch_size" not in study_grid.experiment_members(cfg, "learning_curve", presets)[0].row()
+    assert "batch_size" not in study_grid.experiment_cells(cfg, "learning_curve", presets)[0].row()
     path = tmp_path / "grid.yaml"
     path.write_text(yaml.safe_dump(cfg))
     _, out = snakemake("-n", "--configfile", str(path), "--config", "scale=smoke", workdir=tmp_path / "wd")

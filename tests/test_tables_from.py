@@ -265,7 +265,7 @@ def test_each_shipped_scale_holds_the_value_measurements_its_config_reads(scale,
     presets, tables = study_grid.load_presets(), str(REPO / "docs" / "results" / scale / "tables")
 
     def lacking(cfg):
-        members = {e: study_grid.experiment_members(cfg, e, presets) for e in study_grid.experiment_names(cfg)}
+        members = {e: study_grid.experiment_cells(cfg, e, presets) for e in study_grid.experiment_names(cfg)}
         shipped, problems = shipped_runs.shipped(tables, members, cfg["scales"][scale], study_grid.load_presets)
         assert problems == [] and set().union(*shipped.values()) == {m.run.dir for ms in members.values() for m in ms}
         return shipped_runs.missing_measurements(tables, shipped, study_grid.run_periods(cfg, presets))
@@ -274,7 +274,7 @@ def test_each_shipped_scale_holds_the_value_measurements_its_config_reads(scale,
     assert lacking(cfg) == {}
     measured = cfg["experiments"][experiment].get("measure_every", {}).get(scale)  # None: the last step alone
     cfg["experiments"][experiment].setdefault("measure_every", {})[scale] = every
-    runs = {m.run for m in study_grid.experiment_members(cfg, experiment, presets)}
+    runs = {m.run for m in study_grid.experiment_cells(cfg, experiment, presets)}
     missing = lacking(cfg)
     assert set(missing) == runs
     for r, steps in missing.items():

@@ -415,7 +415,7 @@ def test_rule_all_builds_the_value_exhibits_and_fixed_policy_runs(tmp_path, scal
     ]
     assert {d for d, _ in planned} == fixed and len(planned) == len(fixed)
     # Each critic-only run is trained towards the final actor of the same seed's learning-curve run.
-    src = {m.seed: m.run.dir for m in study_grid.experiment_members(cfg, "learning_curve", study_grid.load_presets())}
+    src = {m.seed: m.run.dir for m in study_grid.experiment_cells(cfg, "learning_curve", study_grid.load_presets())}
     for run_dir, actor in planned:
         assert actor == f"{src[int(run_dir.rsplit('seed', 1)[1])]}/actor.pt"
 

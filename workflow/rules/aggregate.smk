@@ -4,7 +4,7 @@
 
 
 wildcard_constraints:
-    experiment="|".join(MEMBERS),
+    experiment="|".join(CELLS),
 
 
 # Seconds per experiment: on a cluster it runs on the submitting host, not as a job of its own.
@@ -18,7 +18,7 @@ localrules:
 # experiment's shipped tables hold is read from those.
 rule aggregate:
     input:
-        runs=lambda wildcards: PLAN.member_files(wildcards.experiment, env_of(wildcards)),
+        runs=lambda wildcards: PLAN.run_files(wildcards.experiment, env_of(wildcards)),
         shipped=lambda wildcards: PLAN.aggregation_tables(wildcards.experiment, env_of(wildcards)),
     output:
         evaluations="results/tables/{envdir}{experiment}_evaluations.csv",
@@ -31,7 +31,7 @@ rule aggregate:
         "../envs/td3.yaml"
     params:
         # The experiment's cells: method as the figure names it, the run serving it, shipped or not.
-        members=lambda wildcards: PLAN.member_rows(wildcards.experiment, env_of(wildcards)),
+        cells=lambda wildcards: PLAN.cell_rows(wildcards.experiment, env_of(wildcards)),
         shipped=lambda wildcards: PLAN.shipped_tables(wildcards.experiment, env_of(wildcards)),
     script:
         "../scripts/aggregate_runs.py"

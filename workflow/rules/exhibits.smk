@@ -13,7 +13,7 @@ for _exhibit in exhibits.EXHIBITS:
         name:
             _exhibit.name
         input:
-            unpack(lambda wildcards, ex=_exhibit: exhibit_inputs(ex, env_of(wildcards))),
+            unpack(lambda wildcards, ex=_exhibit: targets.exhibit_inputs(PLAN, ex, env_of(wildcards), REFERENCE_CSVS)),
             code=exhibits.shared_code(_exhibit.script_path()),
         output:
             **exhibit_outputs(_exhibit),
@@ -28,7 +28,7 @@ for _exhibit in exhibits.EXHIBITS:
             # The script path is read when the job runs (the loop has moved on): from params.
             script=_exhibit.script or _exhibit.name,
             # The experiment it reads (its first shown on the task): its caption names its seeds and steps.
-            experiment=lambda wildcards, ex=_exhibit: shown(ex, env_of(wildcards))[0],
+            experiment=lambda wildcards, ex=_exhibit: PLAN.exhibit_experiments(ex, env_of(wildcards))[0],
         script:
             "../scripts/{params.script}.py"
 
@@ -37,8 +37,8 @@ for _exhibit in exhibits.EXHIBITS:
 # The submitting host has workflow/setup.sh's offscreen OpenGL libraries.
 rule fig1:
     input:
-        actor=lambda wildcards: f"{render_run(env_of(wildcards)).dir}/actor.pt",
-        run_json=lambda wildcards: f"{render_run(env_of(wildcards)).dir}/run.json",
+        actor=lambda wildcards: f"{targets.render_run(PLAN, env_of(wildcards)).dir}/actor.pt",
+        run_json=lambda wildcards: f"{targets.render_run(PLAN, env_of(wildcards)).dir}/run.json",
     output:
         **exhibit_outputs(exhibits.BY_NAME["fig1"]),
     log:

@@ -22,7 +22,7 @@ for _group in GROUPS:
         name:
             _group.rule_name
         input:
-            [f"{a}/{f}" for a in train_actors(_group) for f in ("actor.pt", "run.json")],
+            [f"{a}/{f}" for a in group_values(train_jobs.source_actors, _group) for f in ("actor.pt", "run.json")],
         output:
             [update(f) for f in _group.files()],
         log:
@@ -37,7 +37,7 @@ for _group in GROUPS:
             runtime=train_jobs.runtime_min(_group),
             mem_mb=train_jobs.mem_mb(_group),
         params:
-            **train_job_params(_group),
+            **group_values(train_jobs.params, _group),
         shell:
             "python -m td3core train --method {params.method} --seeds {params.seeds}"
             " --out {params.out} --total-steps {params.steps}"

@@ -14,7 +14,7 @@ from them, as text, and the runs trained now from their folders; the union is so
 aggregation is, and every shipped row keeps its bytes (a table new runs add columns to gains
 empty cells at the end of the old rows). A kind the shipped tables lack (the final evaluation of
 runs from before it) has no rows for those runs. A run that another experiment's shipped tables
-hold (member shipped_from) is read from those: its rows' own cells as they are, its ids this
+hold (cell shipped_from) is read from those: its rows' own cells as they are, its ids this
 experiment's (the method as it names it, its grid fields), as if aggregated from its folder.
 """
 
@@ -31,8 +31,8 @@ from td3workflow import joblog, study_paths
 
 ID_COLUMNS = ["experiment", "env", "method", "run_method", "tau", "d", "steps", "seed"]
 KINDS = study_paths.TIDY_KINDS
-# A member's fields that are not id columns: where its run is, and where its rows come from.
-MEMBER_ONLY = ("run_dir", "shipped", "shipped_from")
+# A cell's fields that are not id columns: where its run is, and where its rows come from.
+CELL_ONLY = ("run_dir", "shipped", "shipped_from")
 FINAL_FILE, FINAL_COLUMNS = "final_evaluation.csv", ["episode", "reset_seed", "return", "length"]
 
 
@@ -50,10 +50,10 @@ def flatten_run_json(info: dict) -> dict:
     return row
 
 
-def id_columns(members: list[dict]) -> list[str]:
-    """The id columns of an experiment's tables: an experiment's grid fields (study_grid.Member.row)
+def id_columns(cells: list[dict]) -> list[str]:
+    """The id columns of an experiment's tables: an experiment's grid fields (study_grid.Cell.row)
     are id columns too, after d."""
-    grid = [k for k in members[0] if k not in ID_COLUMNS and k not in MEMBER_ONLY] if members else []
+    grid = [k for k in cells[0] if k not in ID_COLUMNS and k not in CELL_ONLY] if cells else []
     return ID_COLUMNS[:6] + grid + ID_COLUMNS[6:]
 
 
@@ -68,8 +68,8 @@ def sort_keys(kind: str, ids: list[str]) -> list[str]:
     }[kind]
 
 
-def _sorted(df: pd.DataFrame, keys: list[str], members: list[dict]) -> pd.DataFrame:
-    order = {name: i for i, name in enumerate(dict.fromkeys(m["method"] for m in members))}
+def _sorted(df: pd.DataFrame, keys: list[str], cells: list[dict]) -> pd.DataFrame:
+    order = {name: i for i, name in enumerate(dict.fromkeys(m["method"] for m in cells))}
 
     def key(s: pd.Series) -> pd.Series:
         if s.name == "method":
@@ -101,10 +101,10 @@ def held_rows(tables: dict, run_dir: str) -> dict[str, pd.DataFrame]:
     return held
 
 
-def aggregate(members: list[dict]):
+def aggregate(cells: list[dict]):
     evaluations, values, runs, finals = [], [], [], []
-    ids_ = id_columns(members)
-    for m in members:
+    ids_ = id_columns(cells)
+    for m in cells:
         ids = {k: m[k] for k in ids_}
         if m.get("shipped_from"):  # another experiment's shipped tables hold the run
             held = held_rows(m["shipped_from"], m["run_dir"])
@@ -138,7 +138,7 @@ def aggregate(members: list[dict]):
         "final": tidy(finals, ids_ + FINAL_COLUMNS + ["run_dir"]),
     }
     # Methods keep the experiment's order; rows sorted for stable, diffable tables.
-    return {kind: _sorted(df, sort_keys(kind, ids_), members) for kind, df in tables.items()}
+    return {kind: _sorted(df, sort_keys(kind, ids_), cells) for kind, df in tables.items()}
 
 
 def _text(df: pd.DataFrame) -> pd.DataFrame:
@@ -158,39 +158,39 @@ def _key(row: dict, ids: list[str]) -> tuple:
     return tuple(norm(row[c]) for c in ids if c not in ("experiment", "env", "run_method"))
 
 
-def union(kind: str, new: pd.DataFrame, shipped: Path | None, members: list[dict]) -> str:
-    """The CSV text of one kind: the shipped table's rows of the members it holds, verbatim, and the new
+def union(kind: str, new: pd.DataFrame, shipped: Path | None, cells: list[dict]) -> str:
+    """The CSV text of one kind: the shipped table's rows of the cells it holds, verbatim, and the new
     runs' rows, in the order a fresh aggregation gives."""
-    ids = id_columns(members)
+    ids = id_columns(cells)
     if shipped is None:
         return new.to_csv(index=False)
     text = shipped.read_text()
     old = pd.read_csv(io.StringIO(text), dtype=str, keep_default_na=False)
-    wanted = {_key(m, ids) for m in members if m.get("shipped")}
+    wanted = {_key(m, ids) for m in cells if m.get("shipped")}
     keep = old.apply(lambda r: _key(r, ids) in wanted, axis=1) if len(old) else pd.Series([], dtype=bool)
     if len(new) == 0 and bool(keep.all()):
         return text  # nothing trained now: the shipped table as it is
     parts = [old[keep]] + ([_text(new)] if len(new) else [])
     both = pd.concat(parts, ignore_index=True).fillna("")  # columns only new runs have: empty for the old
-    return _sorted(both, sort_keys(kind, ids), members).to_csv(index=False)
+    return _sorted(both, sort_keys(kind, ids), cells).to_csv(index=False)
 
 
 if __name__ == "__main__":
     joblog.to_log(snakemake)  # noqa: F821 (snakemake script)
-    members = snakemake.params.members  # noqa: F821
+    cells = snakemake.params.cells  # noqa: F821
     shipped = snakemake.params.shipped  # noqa: F821 ({kind: path} of the shipped tables, where extending)
-    new = aggregate([m for m in members if not m.get("shipped")])
+    new = aggregate([m for m in cells if not m.get("shipped")])
     for kind in KINDS:
         out = getattr(snakemake.output, kind)  # noqa: F821
         source = Path(shipped[kind]) if shipped.get(kind) else None
-        if source and not any(not m.get("shipped") for m in members):
+        if source and not any(not m.get("shipped") for m in cells):
             shutil.copyfile(source, out)  # a rebuild from shipped tables: byte for byte
             continue
-        Path(out).write_text(union(kind, new[kind], source, members))
-    borrowed = sum(bool(m.get("shipped_from")) for m in members)
-    trained = sum(not m.get("shipped") for m in members) - borrowed
+        Path(out).write_text(union(kind, new[kind], source, cells))
+    borrowed = sum(bool(m.get("shipped_from")) for m in cells)
+    trained = sum(not m.get("shipped") for m in cells) - borrowed
     print(
-        f"{len(members)} runs: {trained} from run folders, {len(members) - trained - borrowed} from shipped"
+        f"{len(cells)} runs: {trained} from run folders, {len(cells) - trained - borrowed} from shipped"
         f" tables" + (f", {borrowed} from other experiments' shipped tables" if borrowed else ""),
         file=sys.stderr,
     )

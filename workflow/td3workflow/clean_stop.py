@@ -8,7 +8,7 @@
 
 Without it, Ctrl-C raises KeyboardInterrupt wherever Snakemake's main thread is (often inside its
 asyncio runner: "RuntimeError: This event loop is already running"), every job reports "Error in
-rule", and a SIGINT sent to the snakemake process alone waits for the running jobs to finish. common.smk
+rule", and a SIGINT sent to the snakemake process alone waits for the running jobs to finish. watch.py
 installs `CleanStop` at `onstart`, for local execution only (on a cluster Snakemake's own Ctrl-C
 cancels the cluster's jobs). Its handler, for either signal:
 

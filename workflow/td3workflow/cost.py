@@ -78,18 +78,26 @@ def _finished_runs(results: Path):
             continue
 
 
-def measured_throughput(results: Path):
-    """(learning member-steps per core-second, number of runs) from finished runs' run.json, or (None, 0).
+def core_seconds(total_seconds, members):
+    """A run's core-seconds: its group's wall time over the group's K members, which shared one core
+    (numbers or pandas Series). The one definition behind the planner's rates (measured_throughput) and
+    the shipped provenance's core-hours and all-in rate (ship_results.py)."""
+    return total_seconds / members
 
-    A member's core-seconds are its group's wall time / K, less its share of the value measurements
-    (counted apart, measured_measurement_cost), where its run.json records them."""
+
+def measured_throughput(results: Path):
+    """(learning member-steps per core-second, number of runs) from finished runs' run.json, or (None, 0):
+    the planner's rate, which counts neither the random warm-up steps nor the value measurements
+    (costed apart, measured_measurement_cost) where its run.json records them."""
     steps = seconds = 0.0
     n = 0
     for info in _finished_runs(results):
         try:
             s = float(info["completed_steps"]) - float(info["config"].get("start_steps", 0))
             members = int((info.get("group") or {}).get("members", 1))  # runs sharing its process
-            t = float(info["total_seconds"]) / members - float((info.get("measurements") or {}).get("seconds", 0))
+            t = core_seconds(float(info["total_seconds"]), members) - float(
+                (info.get("measurements") or {}).get("seconds", 0)
+            )
         except (ValueError, KeyError, TypeError, ZeroDivisionError):
             continue
         if s > 0 and t > 0:
@@ -139,7 +147,7 @@ def cost(config: dict, presets: dict, scale: str, plan=None) -> dict:
     tables, whose periods and groups are read instead of derived again (study_cost.py passes it)."""
     train = study_grid.study_runs(config, presets, scale, kind="train")
     fixed = study_grid.study_runs(config, presets, scale, kind="fixed_policy")
-    cells = {n: study_grid.experiment_members(config, n, presets, scale) for n in study_grid.experiment_names(config)}
+    cells = {n: study_grid.experiment_cells(config, n, presets, scale) for n in study_grid.experiment_names(config)}
     periods = plan.periods if plan is not None else study_grid.run_periods(config, presets, scale)
     groups = plan.groups if plan is not None else study_grid.study_groups(config, presets, scale, periods=periods)
     measure_at = study_grid.td3core.config.measurement_steps
@@ -436,8 +444,8 @@ def extension_estimate(
 
     config = command_config(words, repo)
     scale, tables = config["scale"], Path(config["tables_from"])
-    members = {e: study_grid.experiment_members(config, e, presets, scale) for e in study_grid.experiment_names(config)}
-    shipped, problems = shipped_runs.shipped(repo / tables, members, config["scales"][scale], study_grid.load_presets)
+    cells = {e: study_grid.experiment_cells(config, e, presets, scale) for e in study_grid.experiment_names(config)}
+    shipped, problems = shipped_runs.shipped(repo / tables, cells, config["scales"][scale], study_grid.load_presets)
     if problems:
         raise ValueError("; ".join(problems))
     groups = study_grid.study_groups(config, presets, scale, finished=set().union(*shipped.values()))
@@ -478,37 +486,23 @@ def shipped_options(
 
 
 def announcement(
-    config: dict,
-    presets: dict,
-    parallel: int,
-    results: Path = Path("results"),
-    planned: set | None = None,
-    tables_from: str | None = None,
-    shipped: dict[str, dict[str, str]] | None = None,
-    docs: Path | None = None,
-    plan=None,
+    plan, parallel: int, results: Path = Path("results"), planned: set | None = None, docs: Path | None = None
 ) -> str:
-    """What the workflow prints before its first job: scale, runs, estimated wall time, the shipped
-    results of the scale where it does not read them (shipped_options), and the finished runs that
-    lack measurements an experiment now reads.
+    """What the workflow prints before its first job for its plan (plan.StudyPlan): scale, runs,
+    estimated wall time, the shipped results of the scale where it does not read them
+    (shipped_options), and the finished runs that lack measurements an experiment now reads.
 
     Runs whose run.json exists are finished; the others are costed at their full step count and
     measurements, in their groups, on `parallel` jobs of one core each (the wall time is at least the
     longest group). planned: the training rules this invocation runs (RunGroup.rule_name), so that
-    naming one figure costs what it trains; None: every group of the scale. shipped: the runs the
-    tables of tables_from hold (shipped_runs.shipped), counted as in, never as work. docs: the folder
-    of the shipped scales (default SHIPPED_DOCS). plan: the invocation's plan.StudyPlan, whose shipped
-    runs, groups and periods are read instead of derived again (the workflow passes it).
+    naming one figure costs what it trains; None: every group of the scale. The runs the tables of
+    the plan's tables_from hold count as in, never as work. docs: the folder of the shipped scales
+    (default SHIPPED_DOCS).
     """
     from . import shipped_runs
 
-    scale = config["scale"]
-    if plan is not None:
-        shipped, groups, periods = plan.shipped, plan.groups, plan.periods
-    else:
-        shipped = shipped or {}
-        groups = study_grid.study_groups(config, presets, scale, finished=set().union(*shipped.values()))
-        periods = study_grid.run_periods(config, presets, scale)
+    config, presets, scale, tables_from = plan.config, plan.presets, plan.scale, plan.tables_from
+    shipped, groups, periods = plan.shipped, plan.groups, plan.periods
     held = set().union(*shipped.values())
     runs = [r for g in groups for r in g.runs]
     in_tables = [r for r in periods if r.dir in held]

@@ -36,7 +36,7 @@ def run_labels(config: dict, presets: dict, scale: str) -> dict[str, list[str]]:
     """{run folder: the method names its enabled experiments give it}, in the experiments' order."""
     labels: dict[str, dict[str, None]] = {}
     for name in study_grid.experiment_names(config, scale=scale):
-        for m in study_grid.experiment_members(config, name, presets, scale):
+        for m in study_grid.experiment_cells(config, name, presets, scale):
             labels.setdefault(m.run.dir, {})[m.method] = None
     return {run: list(names) for run, names in labels.items()}
 
@@ -125,17 +125,17 @@ def tables_config(config: dict, presets: dict, scale: str, runs_in: set[str]) ->
     experiments = {}
     for name in study_grid.experiment_names(config, scale=scale):
         exp = config["experiments"][name]
-        members = study_grid.experiment_members(config, name, presets, scale)
-        cells: dict[str, dict[int, bool]] = {}
-        for m in members:
-            seeds = cells.setdefault(m.method, {})
+        cells = study_grid.experiment_cells(config, name, presets, scale)
+        seeds_in: dict[str, dict[int, bool]] = {}  # method -> seed -> whether its run is in
+        for m in cells:
+            seeds = seeds_in.setdefault(m.method, {})
             seeds[m.seed] = seeds.get(m.seed, True) and m.run.dir in runs_in
-        have = {method: sorted(s for s, ok in seeds.items() if ok) for method, seeds in cells.items()}
+        have = {method: sorted(s for s, ok in seeds.items() if ok) for method, seeds in seeds_in.items()}
         methods = [method for method in exp["methods"] if have.get(method)]
         if not methods:
             experiments[name] = {"enabled": False}
             continue
-        if exp.get("kind") == "fixed_policy" and any(have[m] != sorted(cells[m]) for m in methods):
+        if exp.get("kind") == "fixed_policy" and any(have[m] != sorted(seeds_in[m]) for m in methods):
             experiments[name] = {"enabled": False}  # its seeds follow its source's: only whole
             continue
         own = study_grid.seed_list(exp["seeds"][scale])

@@ -35,8 +35,8 @@ class StudyPlan:
     scale: str
     presets: dict
     tables_from: str | None
-    members: dict[str, list[study_grid.Member]]
-    """Every experiment's cells at the scale, enabled or not (study_grid.experiment_members)."""
+    cells: dict[str, list[study_grid.Cell]]
+    """Every experiment's cells at the scale, enabled or not (study_grid.experiment_cells)."""
     shipped: dict[str, dict[str, str]]
     """{experiment: {run folder the shipped tables hold: the experiment whose tables hold it}}."""
     periods: dict[study_grid.Run, tuple[int, ...]]
@@ -49,26 +49,43 @@ class StudyPlan:
         """Every run folder the shipped tables hold."""
         return set().union(*self.shipped.values())
 
+    @functools.cached_property
+    def tasks(self) -> list[str]:
+        """The tasks of any experiment (each exhibit and table rule has an {envdir} for its task)."""
+        return sorted({c.env for cells in self.cells.values() for c in cells})
+
+    def enabled(self, experiment: str, env: str | None = None) -> bool:
+        """Whether `rule all` builds this experiment (of any kind) and its exhibits (on task env)."""
+        return bool(study_grid.exhibit_experiments(self.config, [experiment], env, self.scale))
+
+    def enabled_tasks(self) -> list[tuple[str, str]]:
+        """(experiment, task) of every enabled experiment on each of its tasks."""
+        return [
+            (e, env)
+            for e in study_grid.experiment_names(self.config, scale=self.scale)
+            for env in study_grid.experiment_envs(self.config, e, self.scale)
+        ]
+
     def exhibit_experiments(self, ex, env: str | None = None) -> list[str]:
         """The experiments exhibit ex shows on task env; one that does not read them all reads the first."""
         return study_grid.exhibit_experiments(self.config, ex.experiments, env, self.scale)
 
     # --- what an experiment's aggregation on one task reads ----------------------------------------------
 
-    def member_files(self, experiment: str, env: str) -> list[str]:
+    def run_files(self, experiment: str, env: str) -> list[str]:
         """The run files it reads (only its own runs: targeted rebuilds), of the runs trained here (not
         those the shipped tables hold)."""
         held = self.shipped_runs
-        runs = dict.fromkeys(m.run for m in self.members[experiment] if m.env == env and m.run.dir not in held)
+        runs = dict.fromkeys(m.run for m in self.cells[experiment] if m.env == env and m.run.dir not in held)
         return [f"{run.dir}/{f}" for run in runs for f in AGGREGATED_FILES]
 
-    def member_rows(self, experiment: str, env: str) -> list[dict]:
-        """Its members (study_grid.Member.row), each marked shipped (in the experiment's own shipped
+    def cell_rows(self, experiment: str, env: str) -> list[dict]:
+        """Its cells (study_grid.Cell.row), each marked shipped (in the experiment's own shipped
         tables) or trained here; a run that another experiment's shipped tables hold has shipped_from,
         those tables ({kind: path})."""
         found = self.shipped.get(experiment, {})
         rows = []
-        for m in self.members[experiment]:
+        for m in self.cells[experiment]:
             if m.env != env:
                 continue
             holder = found.get(m.run.dir)
@@ -88,7 +105,7 @@ class StudyPlan:
     def aggregation_tables(self, experiment: str, env: str) -> list[str]:
         """The shipped tables it reads: its own, and those of the experiments holding runs it shares."""
         own = list(self.shipped_tables(experiment, env).values())
-        others = [p for row in self.member_rows(experiment, env) for p in row.get("shipped_from", {}).values()]
+        others = [p for row in self.cell_rows(experiment, env) for p in row.get("shipped_from", {}).values()]
         return list(dict.fromkeys(own + others))
 
 
@@ -101,8 +118,8 @@ def build(config: dict, presets: dict | None = None, tables_from: str | None = N
     BUILDS += 1
     scale = scale or config["scale"]
     presets = presets if presets is not None else study_grid.load_presets()
-    members = {
-        name: study_grid.experiment_members(config, name, presets, scale)
+    cells = {
+        name: study_grid.experiment_cells(config, name, presets, scale)
         for name in study_grid.experiment_names(config, enabled_only=False, scale=scale)
     }
     shipped = {}
@@ -110,11 +127,11 @@ def build(config: dict, presets: dict | None = None, tables_from: str | None = N
         problem = shipped_runs.tables_folder_problem(tables_from)
         if problem:
             raise PlanError(problem, of_folder=True)
-        enabled = {e: members[e] for e in study_grid.experiment_names(config, scale=scale)}
+        enabled = {e: cells[e] for e in study_grid.experiment_names(config, scale=scale)}
         shipped, problems = shipped_runs.shipped(tables_from, enabled, config["scales"][scale], study_grid.load_presets)
         if problems:
             raise PlanError(f"tables_from={tables_from}:\n  " + "\n  ".join(shipped_runs.summary(problems)))
     periods = study_grid.run_periods(config, presets, scale)
     held = set().union(*shipped.values())
     groups = study_grid.study_groups(config, presets, scale, finished=held, periods=periods)
-    return StudyPlan(config, scale, presets, tables_from, members, shipped, periods, groups)
+    return StudyPlan(config, scale, presets, tables_from, cells, shipped, periods, groups)

@@ -2,7 +2,7 @@
 
     progress: 3/39 runs done, 41,200/96,000 member-steps (43%), 310 member-steps/s, about 3 min left
 
-common.smk starts it at `onstart` (never for dry runs, "Nothing to be done" or a cluster's job
+watch.py starts it at `onstart` (never for dry runs, "Nothing to be done" or a cluster's job
 processes) when the invocation trains: a daemon thread of the snakemake process that prints one
 line every EVERY_SECONDS (the environment's TD3_PROGRESS_SECONDS, for tests) to Snakemake's log
 (the terminal and .snakemake/log; `--quiet progress` silences it) and ends with the workflow.

@@ -81,17 +81,17 @@ def expected_protocol(settings: dict, presets: dict, method: str) -> dict:
     }
 
 
-def shipped(tables_from, members: dict, settings: dict, presets_of) -> tuple[dict[str, dict[str, str]], list[str]]:
+def shipped(tables_from, cells_of: dict, settings: dict, presets_of) -> tuple[dict[str, dict[str, str]], list[str]]:
     """The shipped runs of each experiment and the problems that refuse the extension:
-    {experiment: {run folder of one of its members: the experiment whose shipped tables hold it}},
+    {experiment: {run folder of one of its cells: the experiment whose shipped tables hold it}},
     the experiment itself where its own tables hold the run, else the first (by name) of the others
-    asking for it whose tables do. members: {experiment: [study_grid.Member]} (the enabled ones);
+    asking for it whose tables do. cells_of: {experiment: [study_grid.Cell]} (the enabled ones);
     presets_of(env): the task's presets."""
     by_experiment: dict[str, dict[str, str]] = {}
     problems: list[str] = []
     holders: dict[str, set[str]] = {}  # run folder -> the experiments whose shipped tables hold it
     askers: dict[str, set[str]] = {}  # run folder -> the experiments asking for it
-    for experiment, cells in members.items():
+    for experiment, cells in cells_of.items():
         found: dict[str, str] = {}
         for env in dict.fromkeys(m.env for m in cells):
             path = table_path(tables_from, experiment, env)

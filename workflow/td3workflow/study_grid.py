@@ -103,8 +103,10 @@ class Run:
 
 
 @dataclass(frozen=True)
-class Member:
-    """One cell of an experiment: the method as the figure names it, and the run that serves it."""
+class Cell:
+    """One cell of an experiment (a seed of a method at one tau, d and grid point): the method as the
+    figure names it, and the run that serves it. Not a member of a training group (RunGroup.runs, the
+    seeds that td3core trains in one process)."""
 
     experiment: str
     method: str  # as requested by the experiment (e.g. td3-dp)
@@ -114,7 +116,7 @@ class Member:
     seed: int
     run: Run  # canonical run (e.g. td3, d = 1)
     actor_from: Run | None = None  # fixed_policy experiments: the run whose actor is fixed
-    axes: tuple = ()  # the experiment's grid cell, resolved: ((field, value), ...)
+    axes: tuple = ()  # the experiment's grid point, resolved: ((field, value), ...)
 
     @property
     def env(self) -> str:
@@ -139,7 +141,7 @@ class Member:
 def canonical_run(
     presets: dict, method: str, tau, d, steps: int, seed: int, env: str = DEFAULT_ENV, axes=(), fixed=False
 ) -> Run:
-    """The run serving (method, tau, d, steps, seed, grid cell `axes`) on `env` (presets: that task's).
+    """The run serving (method, tau, d, steps, seed, grid point `axes`) on `env` (presets: that task's).
 
     Named by the method whose preset it differs from in the fewest fields other than tau, d and
     steps (the first in METHOD_ORDER among equals), those fields in its folder: so the name depends
@@ -155,13 +157,13 @@ def canonical_run(
     return Run(f"fixed-{name}" if fixed else name, tau_, d_, int(steps), int(seed), env, differing(name))
 
 
-def grid_cells(exp: dict) -> list[tuple]:
-    """The experiment's `grid:` as its cells, ((field, value), ...) each, in the order written
-    (one empty cell without a grid)."""
-    cells = [()]
+def grid_points(exp: dict) -> list[tuple]:
+    """The experiment's `grid:` as its points, ((field, value), ...) each, in the order written
+    (one empty point without a grid)."""
+    points = [()]
     for field, values in (exp.get("grid") or {}).items():
-        cells = [(*cell, (field, v)) for cell in cells for v in values]
-    return cells
+        points = [(*point, (field, v)) for point in points for v in values]
+    return points
 
 
 def seed_list(value) -> list[int]:
@@ -217,7 +219,7 @@ def exhibit_experiments(config: dict, experiments, env: str | None = None, scale
     return [e for e in experiments if e in on and (env is None or env in experiment_envs(config, e, scale))]
 
 
-def experiment_members(config: dict, name: str, presets: dict, scale: str | None = None) -> list[Member]:
+def experiment_cells(config: dict, name: str, presets: dict, scale: str | None = None) -> list[Cell]:
     """Every cell of experiment `name` at `scale` (default: config['scale']), in grid order, task by task.
 
     `presets` are the study task's; other tasks' come from load_presets(env).
@@ -227,20 +229,20 @@ def experiment_members(config: dict, name: str, presets: dict, scale: str | None
     if not at_scale(exp, scale):
         return []
     steps = int(exp["steps"][scale])
-    members = []
+    cells = []
     for env in experiment_envs(config, name, scale):
         task_presets = presets if env == DEFAULT_ENV else load_presets(env)
         fixed = exp.get("kind", "train") == "fixed_policy"
         # Critic-only runs (fixed-<method>) get their own folder; the fixed actor is the
         # source experiment's first method's run with the same seed.
-        src = experiment_members(config, exp["actor_from"], presets, scale) if fixed else []
+        src = experiment_cells(config, exp["actor_from"], presets, scale) if fixed else []
         for method in exp["methods"]:
             seeds = method_seeds(exp, method, scale)
             for tau in exp.get("tau", ["default"]):
                 for d in exp.get("d", ["default"]):
-                    for cell in grid_cells(exp):
-                        axes = tuple((f, _hashable(axis_value(f, v))) for f, v in cell)
-                        # Resolved and named once per cell: a run's name does not depend on its seed.
+                    for point in grid_points(exp):
+                        axes = tuple((f, _hashable(axis_value(f, v))) for f, v in point)
+                        # Resolved and named once per grid point: a run's name does not depend on its seed.
                         cell_run = canonical_run(task_presets, method, tau, d, steps, 0, env, axes, fixed)
                         for seed in seeds:
                             run = dataclasses.replace(cell_run, seed=seed)
@@ -249,10 +251,10 @@ def experiment_members(config: dict, name: str, presets: dict, scale: str | None
                                 # Only where the source holds fewer seeds than an experiment that is off
                                 # (study_config refuses it for one that is on): no actor, no cell.
                                 continue
-                            members.append(
-                                Member(name, method, run.tau, run.d, steps, seed, run, actor if fixed else None, axes)
+                            cells.append(
+                                Cell(name, method, run.tau, run.d, steps, seed, run, actor if fixed else None, axes)
                             )
-    return members
+    return cells
 
 
 @dataclass(frozen=True)
@@ -309,7 +311,7 @@ def run_periods(config: dict, presets: dict, scale: str | None = None) -> dict[R
     periods: dict[Run, set[int]] = {}
     for name in experiment_names(config, scale=scale):
         every = config["experiments"][name].get("measure_every", {}).get(scale)
-        for m in experiment_members(config, name, presets, scale):
+        for m in experiment_cells(config, name, presets, scale):
             periods.setdefault(m.run, set()).update([int(every)] if every else [])
     return {run: tuple(sorted(p)) for run, p in periods.items()}
 
@@ -328,7 +330,7 @@ def study_groups(
     by_config: dict[tuple, dict[int, tuple[Run, Run | None]]] = {}
     for kind in ("train", "fixed_policy"):
         for name in experiment_names(config, kind, scale=scale):
-            for m in experiment_members(config, name, presets, scale):
+            for m in experiment_cells(config, name, presets, scale):
                 r, a = m.run, m.actor_from
                 if r.dir in finished:
                     continue
@@ -393,8 +395,6 @@ def experiment_names(
 def study_runs(config: dict, presets: dict, scale: str | None = None, kind: str = "train") -> list[Run]:
     """The de-duplicated, sorted runs of every enabled experiment of `kind`."""
     runs = {
-        m.run
-        for n in experiment_names(config, kind, scale=scale)
-        for m in experiment_members(config, n, presets, scale)
+        m.run for n in experiment_names(config, kind, scale=scale) for m in experiment_cells(config, n, presets, scale)
     }
     return sorted(runs)

@@ -44,6 +44,7 @@ from pathlib import Path
 import pandas as pd
 
 from td3workflow import study_paths
+from td3workflow.cost import core_seconds
 
 
 def this_machine() -> dict:
@@ -85,7 +86,7 @@ def trained_on(tables: Path | pd.DataFrame, experiments=None) -> list[dict] | No
                 entry["resumed_here"].add(run["run_dir"])
             entry["precision"].add(str(run["precision"]))
             entry["commits"].add(str(seg.get("commit")))  # "None": steps from before commits were recorded
-            entry["core_hours"] += (end - seg["from_seconds"]) / k / 3600  # a group's K members share a core
+            entry["core_hours"] += core_seconds(end - seg["from_seconds"], k) / 3600
     return [
         {
             "machine": m,
@@ -150,10 +151,11 @@ def _members(runs: pd.DataFrame) -> pd.Series:
 
 def cost(tables: Path | pd.DataFrame, experiments=None) -> dict:
     """Distinct runs, member-steps and core-hours over every experiment's runs table (or those of
-    `experiments`, on every task; or one runs table)."""
+    `experiments`, on every task; or one runs table). Its rate is all-in: every step (the random
+    warm-up too) over every core-second (measurements too); the planner's learning rate is
+    cost.measured_throughput's."""
     runs = _runs(tables, experiments)
-    members = _members(runs)
-    core_s = (runs["total_seconds"].astype(float) / members).sum()
+    core_s = core_seconds(runs["total_seconds"].astype(float), _members(runs)).sum()
     return {
         "runs": int(len(runs)),
         "member_steps": int(runs["completed_steps"].sum()),

@@ -294,7 +294,7 @@ def next_part(args, config: dict, presets: dict, scale: str) -> int:
     the_plan = study_plan(config, presets, scale, args.tables_from)
     if the_plan is None:
         return 2
-    wanted = {m.run.dir for e in study_grid.experiment_names(config, scale=scale) for m in the_plan.members[e]}
+    wanted = {m.run.dir for e in study_grid.experiment_names(config, scale=scale) for m in the_plan.cells[e]}
     shipped = the_plan.shipped_runs
     # Trained here and not shipped yet: run folders are relative to the working directory, as the workflow's.
     here = {run for run in wanted - shipped if Path(run, "run.json").is_file()}

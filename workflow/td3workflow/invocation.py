@@ -1,0 +1,76 @@
+"""What the command line of a `snakemake` invocation asks for, read from its words where Snakemake
+tells the Snakefile nothing (--report, the targets: attached to the workflow only after parsing), and
+the checks of the device it asks for: each refused before any job, with a message that names it.
+"""
+
+from __future__ import annotations
+
+import shlex
+
+
+def report_requested(argv: list[str]) -> bool:
+    """Whether the command line asks for `--report` of what is built. Not with --report-after-run,
+    which builds everything first, nor with targets of its own (results/...): those are the user's."""
+    words = argv[1:]
+    if any(w.startswith("--report-after-run") for w in words) or any(w.startswith("results/") for w in words):
+        return False
+    return any(w == "--report" or w.startswith("--report=") for w in words)
+
+
+def build_command(argv: list[str]) -> str:
+    """The command line without its --report [FILE]: what builds the exhibits the report shows."""
+    words, k = [], 1
+    while k < len(argv):
+        if argv[k] == "--report":
+            k += 1 if k + 1 < len(argv) and argv[k + 1].startswith("-") else 2
+            continue
+        if not argv[k].startswith("--report="):
+            words.append(argv[k])
+        k += 1
+    return shlex.join([".venv/bin/snakemake", *words])
+
+
+def report_check(wanted: dict, built: dict, argv: list[str]) -> tuple[str | None, str | None]:
+    """(error, note) of `--report` over the exhibits `wanted` of which `built` are there: refused where
+    none is (at once, naming the command that builds them, not after a line per missing file), a note
+    naming those not built yet where some are."""
+    if not built:
+        return (
+            f"--report: none of the {len(wanted)} exhibits of this build is there yet (results/figures,"
+            f" results/tables); build them first with `{build_command(argv)}`, then ask for the report again.",
+            None,
+        )
+    if len(built) < len(wanted):
+        missing = sorted({name for name, _ in wanted} - {name for name, _ in built})
+        return None, (
+            f"td3-reacher: --report: the report shows the {len(built)} of {len(wanted)} exhibits that are built;"
+            f" not yet built: {', '.join(missing)} (`{build_command(argv)}` builds them)."
+        )
+    return None, None
+
+
+def device_problem(device: str) -> str | None:
+    """device=cuda needs a CUDA build of torch (workflow/setup.sh installs the CPU one): refused before any
+    job is submitted, not in every job."""
+    if device != "cuda":
+        return None
+    import torch
+
+    if torch.version.cuda is None:
+        return (
+            f"device=cuda: this environment's torch {torch.__version__} is the CPU build; install a CUDA build"
+            " of the same version into .venv first (workflow/slurm/README.md, GPUs), or use device=cpu"
+        )
+    return None
+
+
+def gpu_problem(device: str) -> str | None:
+    """device=cuda with jobs on this machine needs a GPU here (checked at start-up, when the executor is
+    known: a cluster's login node may have none)."""
+    if device != "cuda":
+        return None
+    import torch
+
+    if torch.cuda.is_available():
+        return None
+    return "device=cuda: torch sees no CUDA device on this machine, where the jobs run"

@@ -60,7 +60,7 @@ PART_PRIORITY = parts.priorities(sys.argv[1:], [g.rule_name for g in GROUPS])
 REFERENCE_CSVS = sorted(glob.glob(os.path.join(workflow.basedir, "workflow", "resources", "reference", "*.csv")))
 
 
-# Every table and exhibit rule has an {envdir} wildcard: '' for the study's task, whose files sit in
+# The table and exhibit rules each have an {envdir} wildcard, '' for the study's task, whose files sit in
 # results/{runs,tables,figures}/ themselves, and 'Hopper-v5/' for another (study_paths.envdir).
 wildcard_constraints:
     envdir="(" + "|".join(re.escape(study_paths.envdir(env)) for env in PLAN.tasks) + ")",

@@ -84,7 +84,7 @@ def test_next_part_says_its_default_hours_and_plans_in_the_order_of_the_plan(
     study_cost, capsys, measured, tmp_path, monkeypatch
 ):
     """Without --hours it plans the default 2 h and says so; without --order, PLAN.md's order: TD3 and
-    DDPG are in, so TD3-TPS comes first. Every command it prints starts with .venv/bin/, and the ship
+    DDPG are in, so TD3-TPS comes first, then TD3-DP. Every command it prints starts with .venv/bin/, and the ship
     step copies the part's tables config beside the tables as runs_in.yaml."""
     monkeypatch.chdir(tmp_path)  # no results/runs here: the shipped runs alone are in
     part = tmp_path / "results/part.yaml"
@@ -96,7 +96,8 @@ def test_next_part_says_its_default_hours_and_plans_in_the_order_of_the_plan(
         in out
     )
     planned = re.findall(r"^  (\S+)\s+seeds \S+\s+[\d.]+ h  core \d", out, flags=re.M)
-    assert planned and set(planned) == {"td3-tps"}, out  # 150 steps/s: 0.9 h a run, two on each core
+    # 150 steps/s: 0.9 h a run, two on each core: TD3-TPS's last two seeds, then TD3-DP's first two
+    assert planned == ["td3-tps", "td3-tps", "td3-dp", "td3-dp"], out
     commands = re.findall(r"^   (\S.*)$", out, flags=re.M)
     assert len(commands) == 4, out  # train, tables, ship, copy
     assert all(c.startswith(".venv/bin/") for c in commands[:3]), commands
@@ -204,7 +205,7 @@ def test_the_start_up_line_gives_the_tools_estimate_at_the_rates_the_tool_measur
     code, out, err = run(study_cost, capsys, *PAPER_PART)
     assert code == 0, out + err
     rest = next(ln for ln in out.splitlines() if ln.startswith("  the rest: "))
-    assert rest.startswith("  the rest: 27 runs in 27 groups, ") and "(in: 33 in the shipped tables of" in rest
+    assert rest.startswith("  the rest: 23 runs in 23 groups, ") and "(in: 37 in the shipped tables of" in rest
     start_up = cost.announcement(plan.build(paper, presets, tables_from=str(PAPER / "tables")), 2)
-    assert "27 to train" in start_up
+    assert "23 to train" in start_up
     assert numbers(start_up, "2 parallel") == numbers(rest, "2 cores")

@@ -16,6 +16,8 @@ experiments:
         - 4
         - 5
         - 6
+        - 7
+        - 8
         td3-tps:
         - 0
         - 1
@@ -23,6 +25,8 @@ experiments:
         - 3
         - 4
         - 5
+        - 6
+        - 7
   ddpg_baseline:
     methods:
     - td3
@@ -43,6 +47,8 @@ experiments:
         - 4
         - 5
         - 6
+        - 7
+        - 8
         td3-tps:
         - 0
         - 1
@@ -50,6 +56,8 @@ experiments:
         - 3
         - 4
         - 5
+        - 6
+        - 7
   overestimation:
     methods:
     - td3

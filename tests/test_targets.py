@@ -54,13 +54,16 @@ def smoke_plan():
 
 def test_a_target_that_no_exhibit_writes_is_refused_with_what_was_meant():
     p = smoke_plan()
-    problem = targets.unknown_target(p, "results/figures/fig7_learning_curv.png")
+    problem = targets.unknown_target(p, ["--cores", "2", "results/figures/fig7_learning_curv.png"])
     assert problem.startswith("target results/figures/fig7_learning_curv.png: no exhibit or tidy table writes it;")
     assert "did you mean results/figures/fig7_learning_curve.png" in problem
     assert "the exhibits: fig1, " in problem
-    assert targets.unknown_target(p, "results/figures/fig7_learning_curve.png") is None
-    assert targets.unknown_target(p, "results/tables/learning_curve_runs.csv") is None  # a tidy table
-    assert targets.unknown_target(p, "fig7_learning_curve.png") is None  # not ours to judge: Snakemake's
+    assert targets.unknown_target(p, ["results/figures/fig7_learning_curve.png"]) is None
+    assert targets.unknown_target(p, ["results/tables/learning_curve_runs.csv"]) is None  # a tidy table
+    assert targets.unknown_target(p, ["fig7_learning_curve.png"]) is None  # not ours to judge: Snakemake's
+    # of several targets, the first that no exhibit writes
+    two = ["results/figures/fig7_learning_curve.png", "results/tables/table3_return.csv"]
+    assert targets.unknown_target(p, two).startswith("target results/tables/table3_return.csv: ")
 
 
 def test_the_final_targets_are_every_run_table_and_exhibit(tmp_path, monkeypatch):

@@ -98,8 +98,7 @@ if REPORT:
     if _note:
         print(_note, file=sys.stderr, flush=True)
 if USER_INVOCATION:
-    for _target in sys.argv[1:]:
-        refuse(targets.unknown_target(PLAN, _target))
+    refuse(targets.unknown_target(PLAN, sys.argv[1:]))
 
 
 def planned_rules():

@@ -85,10 +85,12 @@ def render_run(plan, env: str):
     return next(m.run for m in plan.cells[experiment] if m.method == "td3" and m.env == env)
 
 
-def unknown_target(plan, target: str) -> str | None:
-    """Why a target under results/figures or results/tables is refused: no exhibit or tidy table writes
-    it (with the names it could have meant; Snakemake's own error names no exhibit). None otherwise."""
-    if not target.startswith(("results/figures/", "results/tables/")):
+def unknown_target(plan, words: list[str]) -> str | None:
+    """Why the first of the command line's targets under results/figures or results/tables that no exhibit
+    or tidy table writes is refused (with the names it could have meant; Snakemake's own error names no
+    exhibit), or None. The files known are listed once, and only where such a target is named."""
+    ours = [w for w in words if w.startswith(("results/figures/", "results/tables/"))]
+    if not ours:
         return None
     known = {
         path.format(envdir=study_paths.envdir(env))
@@ -97,7 +99,8 @@ def unknown_target(plan, target: str) -> str | None:
         for path, _ in ex.outputs().values()
     }
     known |= {f for e in plan.cells for env in plan.tasks for f in tables(e, env).values()}
-    if target in known:
+    target = next((t for t in ours if t not in known), None)
+    if target is None:
         return None
     close = difflib.get_close_matches(target, sorted(known), n=3, cutoff=0.6)
     hint = f"did you mean {' or '.join(close)}? " if close else ""

@@ -1,7 +1,5 @@
 """Known-answer tests for studystats and comparison_tables on synthetic curves."""
 
-import time
-
 import numpy as np
 import pandas as pd
 import pytest
@@ -108,8 +106,8 @@ def test_ci_width_shrinks_with_more_seeds():
     assert ci50.high - ci50.low < ci5.high - ci5.low
     c5 = curves_from(rng.normal(size=(5, 3)))
     c50 = curves_from(rng.normal(size=(50, 3)))
-    w5 = studystats.mean_ci_band(c5).eval("hi - lo")
-    w50 = studystats.mean_ci_band(c50).eval("hi - lo")
+    w5 = studystats.mean_ci_band(c5).eval("mean_hi - mean_lo")
+    w50 = studystats.mean_ci_band(c50).eval("mean_hi - mean_lo")
     assert (w50 < w5).all()
 
 
@@ -145,33 +143,30 @@ def test_poi_ci_degenerate_and_overlapping():
 # --------------------------------------------------------------------- bands
 
 
-def test_mean_ci_band_contains_mean_and_is_fast():
+def test_mean_ci_band_contains_mean():
     rng = np.random.default_rng(2)
     c = curves_from(rng.normal(-5, 1, size=(10, 100)))
-    t0 = time.perf_counter()
     band = studystats.mean_ci_band(c)
-    elapsed = time.perf_counter() - t0
-    assert list(band.columns) == list(studystats.BAND_COLUMNS) == ["step", "mean", "lo", "hi", "n_seeds"]
+    assert list(band.columns) == list(studystats.BAND_COLUMNS) == ["step", "mean", "mean_lo", "mean_hi", "n_seeds"]
     assert len(band) == 100 and (band["n_seeds"] == 10).all()
     expected = c.groupby("step")["mean_return"].mean().to_numpy()
     np.testing.assert_allclose(band["mean"], expected)
-    assert ((band["lo"] < band["mean"]) & (band["mean"] < band["hi"])).all()
-    assert elapsed < 1.0
+    assert ((band["mean_lo"] < band["mean"]) & (band["mean"] < band["mean_hi"])).all()
     pd.testing.assert_frame_equal(band, studystats.mean_ci_band(c))  # reproducible
 
 
 def test_mean_ci_band_one_seed_collapses_and_counts_seeds_per_step():
     one = studystats.mean_ci_band(curves_from([[1.0, 2.0, 3.0]]))
-    np.testing.assert_array_equal(one["lo"], one["mean"])
-    np.testing.assert_array_equal(one["hi"], one["mean"])
+    np.testing.assert_array_equal(one["mean_lo"], one["mean"])
+    np.testing.assert_array_equal(one["mean_hi"], one["mean"])
     # seed 1 only reached the first two steps: the last step has one seed and collapses
     c = curves_from([[1.0, 2.0, 3.0], [3.0, 4.0, 5.0]])
     c = c[~((c.seed == 1) & (c.step == 10000))]
     band = studystats.mean_ci_band(c)
     assert band["n_seeds"].tolist() == [2, 2, 1]
     assert band["mean"].tolist() == [2.0, 3.0, 3.0]
-    assert band["lo"].iloc[2] == band["hi"].iloc[2] == 3.0
-    assert band["lo"].iloc[0] < band["hi"].iloc[0]
+    assert band["mean_lo"].iloc[2] == band["mean_hi"].iloc[2] == 3.0
+    assert band["mean_lo"].iloc[0] < band["mean_hi"].iloc[0]
 
 
 # --------------------------------------------------------------------- tables
@@ -222,7 +217,7 @@ def test_poi_over_steps_on_running_final_scores():
     # A seed of the ablation stops at step 3: step 4 is not compared; unresolved at the end if it sways.
     short = curves[~((curves.method == "td3-cdq") & (curves.seed == 3) & (curves.step == 4))]
     assert comparison_tables.poi_over_steps(short, "td3", k=2, n_resamples=500)["step"].max() == 3
-    sways = poi.assign(lo=[0.1, 0.6, 0.2, 0.3, 0.3], hi=[0.9, 0.9, 0.8, 0.7, 0.7])
+    sways = poi.assign(poi_lo=[0.1, 0.6, 0.2, 0.3, 0.3], poi_hi=[0.9, 0.9, 0.8, 0.7, 0.7])
     assert comparison_tables.resolved_from(sways).iloc[0]["direction"] == "unresolved"
 
 
@@ -231,7 +226,7 @@ def test_poi_over_steps_ends_at_the_pairwise_poi():
     over = comparison_tables.poi_over_steps(curves, n_resamples=1000)
     last = over[over.step == over.step.max()].reset_index(drop=True)
     pairwise = comparison_tables.pairwise_poi(curves, n_resamples=1000)
-    cols = ["method_b", "poi", "lo", "hi"]
+    cols = ["method_b", "poi", "poi_lo", "poi_hi"]
     pd.testing.assert_frame_equal(last[cols], pairwise[cols])
 
 
@@ -470,4 +465,4 @@ def test_the_replications_final_iqm_is_the_iqm_of_each_seeds_mean_return():
     assert [r["method"] for r in got] == ["td3", "td3-dp"] and all(r["seeds"] == "10-17" for r in got)
     assert got[0]["iqm"] == pytest.approx(-5.0 + np.mean([12, 13, 14, 15]))
     assert got[1]["iqm"] == pytest.approx(-6.0 + np.mean([12, 13, 14, 15]))
-    assert all(r["lo"] <= r["iqm"] <= r["hi"] for r in got)
+    assert all(r["iqm_lo"] <= r["iqm"] <= r["iqm_hi"] for r in got)

@@ -478,7 +478,15 @@ def test_a_claim_that_holds_at_the_last_measurement_only_says_so():
     step's bias; against OurDDPG paired by seed at every step."""
     by_step = pd.DataFrame(
         [
-            {"method": m, "step": s, "bias": b, "lo": b - 1, "hi": b + 1, "n_measured": 10, "n_overestimating": n}
+            {
+                "method": m,
+                "step": s,
+                "bias": b,
+                "bias_lo": b - 1,
+                "bias_hi": b + 1,
+                "n_measured": 10,
+                "n_overestimating": n,
+            }
             for m, s, b, n in (
                 ("td3", 10000, 8.86, 10),
                 ("td3", 20000, 2.6, 10),

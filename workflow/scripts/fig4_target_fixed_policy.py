@@ -41,7 +41,7 @@ def make_figure(values: pd.DataFrame, runs: pd.DataFrame, png: str, pdf: str | N
     smoothed = pooled(values, valuestats.SMOOTHED)
     if len(smoothed):
         s = valuestats.band(smoothed, valuestats.SMOOTHED)
-        err = np.nan_to_num([s["mean"] - s["lo"], s["hi"] - s["mean"]])  # no CI from one seed
+        err = np.nan_to_num([s["mean"] - s["mean_lo"], s["mean_hi"] - s["mean"]])  # no CI from one seed
         label = f"value with target smoothing's noise (n={int(s['n_seeds'].max())} seeds)"
         ax.errorbar(s["step"], s["mean"], yerr=err, fmt="*", color="black", ms=9, capsize=3, label=label)
         seen.append(s["mean"])

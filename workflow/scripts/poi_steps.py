@@ -23,7 +23,7 @@ def _from(summary: pd.DataFrame) -> list[str]:
 
 
 def summary_table(poi: pd.DataFrame) -> pd.DataFrame:
-    paired = comparison_tables.resolved_from(poi, "diff_lo", "diff_hi", 0.0, "diff")
+    paired = comparison_tables.resolved_from(poi, "diff", null=0.0)
     unpaired = comparison_tables.resolved_from(poi)
     last = poi[poi["step"] == poi.groupby("method_b")["step"].transform("max")].set_index("method_b")
     last = last.loc[paired["method_b"]]
@@ -37,7 +37,7 @@ def summary_table(poi: pd.DataFrame) -> pd.DataFrame:
             ],
             "paired CI clear of 0 from step": _from(paired),
             "unpaired PoI [95% CI]": [
-                f"{p:.2f} [{lo:.2f}, {hi:.2f}]" for p, lo, hi in zip(last["poi"], last["lo"], last["hi"])
+                f"{p:.2f} [{lo:.2f}, {hi:.2f}]" for p, lo, hi in zip(last["poi"], last["poi_lo"], last["poi_hi"])
             ],
             "unpaired CI clear of 0.5 from step": _from(unpaired),
         }
@@ -68,7 +68,7 @@ def make_outputs(ev: pd.DataFrame, runs: pd.DataFrame, png: str, pdf: str, csv: 
         bottom.plot(t["step"], t["paired_poi"], color=color, lw=1.6)
         bottom.fill_between(t["step"], t["paired_poi_lo"], t["paired_poi_hi"], color=color, alpha=0.2, lw=0)
         bottom.plot(t["step"], t["poi"], color="black", lw=1.1, ls="--")
-        for bound in ("lo", "hi"):
+        for bound in ("poi_lo", "poi_hi"):
             bottom.plot(t["step"], t[bound], color="black", lw=0.6, ls=":")
         bottom.axhline(0.5, color="grey", ls=":", lw=1)
         bottom.set_ylim(-0.02, 1.02)

@@ -88,12 +88,12 @@ def _final_measurement_by_step(table: pd.DataFrame, experiment: str, method: str
     rows = rows[rows["method"] == method]
     return pd.DataFrame(
         [
-            {"method": r.method, "step": int(r.step), "bias": r.bias, "lo": np.nan, "hi": np.nan}
+            {"method": r.method, "step": int(r.step), "bias": r.bias, "bias_lo": np.nan, "bias_hi": np.nan}
             | {"n_measured": r.n_measured, "n_overestimating": r.n_overestimating}
             for r in rows.itertuples()
             if np.isfinite(r.bias)
         ],
-        columns=["method", "step", "bias", "lo", "hi", "n_measured", "n_overestimating"],
+        columns=["method", "step", "bias", "bias_lo", "bias_hi", "n_measured", "n_overestimating"],
     )
 
 
@@ -174,7 +174,7 @@ def converges_for_every_tau(claim: Claim, ev: Evidence) -> list[str]:
     return out
 
 
-STEP_BIAS = "{step:,}: bias {bias:+.3g} [{lo:+.3g}, {hi:+.3g}], {n_overestimating}/{n_measured} seeds above"
+STEP_BIAS = "{step:,}: bias {bias:+.3g} [{bias_lo:+.3g}, {bias_hi:+.3g}], {n_overestimating}/{n_measured} seeds above"
 CELL_DIVERGED = "τ={tau:g}: {n_diverged}/{n_seeds} diverged, bias {bias:+.3g}"
 
 CLAIMS = [
@@ -199,9 +199,9 @@ CLAIMS = [
         "TD3's estimate below OurDDPG's relative to each one's true value, paired by seed",
         OVERESTIMATION,
         # Lower where the paired CI lies below 0 (with 5 pairs no Wilcoxon p reaches 0.05: 2/32 at least).
-        holds=lambda step: step.hi < 0,
+        holds=lambda step: step.diff_hi < 0,
         say=paired_at_every_step,
-        numbers="{step:,}: TD3 − OurDDPG {diff:+.3g} [{lo:+.3g}, {hi:+.3g}], TD3 lower on {won}/{n},"
+        numbers="{step:,}: TD3 − OurDDPG {diff:+.3g} [{diff_lo:+.3g}, {diff_hi:+.3g}], TD3 lower on {won}/{n},"
         " |bias| smaller on {smaller_abs}/{n}, Holm p {holm_p:.3f}",
         subject="TD3's estimate below OurDDPG's relative to each one's true value, paired by seed (the bias"
         " difference's 95% bootstrap CI below 0; Wilcoxon with Holm over the steps beside it)",

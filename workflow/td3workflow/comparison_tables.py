@@ -17,7 +17,6 @@ from . import pairing, studystats
 from .final_scores import FINAL_EVALUATION, LAST_K, K, final_score
 from .study_grid import METHOD_ORDER  # display order: the registry, td3core.config.METHODS
 from .study_paths import seed_spec, td3core
-from .table_text import to_markdown  # noqa: F401 (docs/workflow.md's example calls it here)
 
 # Which published algorithm each of our methods is compared with.
 REFERENCE_ALGORITHM = {"td3": "td3", "ddpg": "ddpg", "ourddpg": "ddpg"}
@@ -89,7 +88,8 @@ def pairwise_poi(
 ) -> pd.DataFrame:
     """PoI of ``reference_method`` over each other method, on per-seed final (last-k) scores.
 
-    Rows: method_a (the reference), method_b, poi = P(final_a > final_b), lo, hi, n_a, n_b.
+    Rows: method_a (the reference), method_b, poi = P(final_a > final_b), poi_lo, poi_hi, n_a,
+    n_b.
     """
     others = _others(curves, reference_method)
     a = _last_k_scores(curves, reference_method, k)
@@ -102,13 +102,13 @@ def pairwise_poi(
                 "method_a": reference_method,
                 "method_b": method,
                 "poi": poi.point,
-                "lo": poi.low,
-                "hi": poi.high,
+                "poi_lo": poi.low,
+                "poi_hi": poi.high,
                 "n_a": len(a),
                 "n_b": len(b),
             }
         )
-    return pd.DataFrame(rows, columns=["method_a", "method_b", "poi", "lo", "hi", "n_a", "n_b"])
+    return pd.DataFrame(rows, columns=["method_a", "method_b", "poi", "poi_lo", "poi_hi", "n_a", "n_b"])
 
 
 # The final scores a comparison can use, in the order tables list them (final_scores.FINAL_EVALUATION
@@ -272,7 +272,7 @@ def poi_over_steps(
 
     Paired by seed (studystats.paired_difference): diff, diff_lo, diff_hi, won, wilcoxon_p, paired_poi,
     paired_poi_lo, paired_poi_hi over the n seeds that pair (pairing.pair on `runs`; without a runs
-    table, the seeds both methods have). Unpaired: poi, lo, hi (studystats.poi_ci over every seed of
+    table, the seeds both methods have). Unpaired: poi, poi_lo, poi_hi (studystats.poi_ci over every seed of
     each, as pairwise_poi: at the last step its numbers), n_a, n_b. window: evaluations averaged.
     """
     others = _others(curves, reference_method)
@@ -298,14 +298,15 @@ def poi_over_steps(
                 + [*poi, len(sa), len(sb)]
             )
     columns = ["method_a", "method_b", "step", "window", "n", "diff", "diff_lo", "diff_hi", "won", "wilcoxon_p"]
-    columns += ["paired_poi", "paired_poi_lo", "paired_poi_hi", "poi", "lo", "hi", "n_a", "n_b"]
+    columns += ["paired_poi", "paired_poi_lo", "paired_poi_hi", "poi", "poi_lo", "poi_hi", "n_a", "n_b"]
     return pd.DataFrame(rows, columns=columns)
 
 
-def resolved_from(poi: pd.DataFrame, low: str = "lo", high: str = "hi", null: float = 0.5, value: str = "poi"):
+def resolved_from(poi: pd.DataFrame, value: str = "poi", null: float = 0.5):
     """Per other method: its statistic (`value`, default the unpaired PoI) at the last step with its CI
-    (`low`, `high`), and the first step from which the CI excludes `null` at every later step (NaN: not
-    resolved at the end), with the direction it resolved in."""
+    (`<value>_lo`, `<value>_hi`), and the first step from which the CI excludes `null` at every later
+    step (NaN: not resolved at the end), with the direction it resolved in."""
+    low, high = f"{value}_lo", f"{value}_hi"
     rows = []
     for method, t in poi.groupby("method_b", sort=False):
         t = t.sort_values("step")

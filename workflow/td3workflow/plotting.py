@@ -68,7 +68,7 @@ def band(ax, curves: pd.DataFrame, label: str, color: str, confidence: float = s
     b = studystats.mean_ci_band(curves[["seed", "step", "mean_return"]], confidence=confidence)
     n = int(b["n_seeds"].max())
     ax.plot(b["step"], b["mean"], color=color, lw=1.6, label=f"{label} (n={n} seeds)")
-    ax.fill_between(b["step"], b["lo"], b["hi"], color=color, alpha=0.2, lw=0)
+    ax.fill_between(b["step"], b["mean_lo"], b["mean_hi"], color=color, alpha=0.2, lw=0)
     return b
 
 
@@ -122,8 +122,8 @@ def curve_figure(
             continue
         b = band(ax, c, label, color)
         late = b[b["step"] >= LATE * max_step]
-        lows.append(late["lo"].quantile(DIP_QUANTILE, interpolation="lower"))
-        highs.append(late["hi"].max())
+        lows.append(late["mean_lo"].quantile(DIP_QUANTILE, interpolation="lower"))
+        highs.append(late["mean_hi"].max())
         bands.append((label.split(" (")[0], b))
     overlay_references(ax, references, reference_algorithms, max_step=max_step)
     for label, value in marks:

@@ -342,8 +342,8 @@ def _mean_stat(x, axis=-1):
 
 
 # A band: per evaluation step, the Interval of the mean over the seeds that reached it, as a frame's
-# columns (point: mean, low: lo, high: hi) with how many seeds it averages, one row per step.
-BAND_COLUMNS = ("step", "mean", "lo", "hi", "n_seeds")
+# columns (point: mean, low: mean_lo, high: mean_hi) with how many seeds it averages, one row per step.
+BAND_COLUMNS = ("step", "mean", "mean_lo", "mean_hi", "n_seeds")
 
 
 def mean_ci_band(
@@ -355,7 +355,7 @@ def mean_ci_band(
     Steps are grouped by how many seeds reached them and each group is bootstrapped in one
     vectorized scipy.stats.bootstrap call (fast: 100 steps x 10 seeds in a fraction of a
     second). Each step uses the seeds that reached it (n_seeds says how many). With one seed
-    there is no spread to estimate: lo = hi = mean.
+    there is no spread to estimate: mean_lo = mean_hi = mean.
     """
     wide = _wide(curves)
     values = wide.to_numpy(dtype=float)  # steps x seeds
@@ -375,8 +375,8 @@ def mean_ci_band(
         {
             "step": wide.index.to_numpy(dtype=np.int64),
             "mean": means,
-            "lo": lo,
-            "hi": hi,
+            "mean_lo": lo,
+            "mean_hi": hi,
             "n_seeds": counts.astype(np.int64),
         }
     )

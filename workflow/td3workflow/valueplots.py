@@ -50,7 +50,7 @@ def draw_band(ax, b: pd.DataFrame, label: str, color, ls="-", lw=1.6, alpha=0.18
     dots = {"marker": "o", "ms": 2.5} | ({"mfc": "white", "ms": 3.5, "zorder": 3} if on_top else {})
     ax.plot(b["step"], b["mean"], color=color, ls=ls, lw=lw, label=f"{label} (n={n} seeds)", **dots)
     if fill:
-        ax.fill_between(b["step"], b["lo"], b["hi"], color=color, alpha=alpha, lw=0)
+        ax.fill_between(b["step"], b["mean_lo"], b["mean_hi"], color=color, alpha=alpha, lw=0)
 
 
 def kind_band(ax, values: pd.DataFrame, kind: str, label: str, color, **kw):

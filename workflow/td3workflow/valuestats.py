@@ -165,24 +165,28 @@ def bias_by_step(values: pd.DataFrame) -> pd.DataFrame:
 
 def mean_bias_by_step(values: pd.DataFrame, experiment: str) -> pd.DataFrame:
     """Per method of `experiment` and measured step: mean bias over seeds with its 95% bootstrap CI
-    (studystats.mean_ci), and how many seeds sit above the true value. Columns: method, step, bias, lo,
-    hi, n_measured, n_overestimating."""
+    (studystats.mean_ci), and how many seeds sit above the true value. Columns: method, step, bias,
+    bias_lo, bias_hi, n_measured, n_overestimating."""
     b = bias_by_step(values[values["experiment"] == experiment]) if len(values) else bias_by_step(values)
     rows = []
     for (method, step), g in b.groupby(["method", "step"], sort=False):
         bias = studystats.mean_ci(g["bias"])
         rows.append([method, int(step), bias.point, bias.low, bias.high, len(g), int((g["bias"] > 0).sum())])
-    return pd.DataFrame(rows, columns=["method", "step", "bias", "lo", "hi", "n_measured", "n_overestimating"])
+    return pd.DataFrame(
+        rows, columns=["method", "step", "bias", "bias_lo", "bias_hi", "n_measured", "n_overestimating"]
+    )
 
 
 def paired_bias_by_step(values: pd.DataFrame, runs: pd.DataFrame, experiment: str, a: str, b: str) -> pd.DataFrame:
     """a's bias minus b's at every step both measured in `experiment`, paired by seed (pairing.pair on
     its runs): studystats.paired_difference of the per-seed bias, the seeds where a's |bias| is the
-    smaller, and Holm over the steps. Columns: step, n, diff, lo, hi, won (seeds where a's bias is
+    smaller, and Holm over the steps. Columns: step, n, diff, diff_lo, diff_hi, won (seeds where a's bias is
     lower), smaller_abs (seeds where |a's bias| < |b's|), wilcoxon_p, holm_p, left_out."""
     mine = runs[runs["experiment"] == experiment] if "experiment" in runs else runs
     if not {a, b} <= set(mine.get("method", ())):
-        return pd.DataFrame(columns=["step", "n", "diff", "lo", "hi", "won", "smaller_abs", "wilcoxon_p", "holm_p"])
+        return pd.DataFrame(
+            columns=["step", "n", "diff", "diff_lo", "diff_hi", "won", "smaller_abs", "wilcoxon_p", "holm_p"]
+        )
     pairs = pairing.pair(mine, a, b)
     bias = bias_by_step(values[values["experiment"] == experiment])
     wide_bias = bias.pivot_table(index=["step", "seed"], columns="method", values="bias").reset_index()
@@ -195,8 +199,8 @@ def paired_bias_by_step(values: pd.DataFrame, runs: pd.DataFrame, experiment: st
                 "step": int(step),
                 "n": d.n,
                 "diff": d.diff.point,
-                "lo": d.diff.low,
-                "hi": d.diff.high,
+                "diff_lo": d.diff.low,
+                "diff_hi": d.diff.high,
                 "won": int((g[b].to_numpy(float) - g[a].to_numpy(float) > 0).sum()),  # a's bias the lower
                 "smaller_abs": int((g[a].abs() < g[b].abs()).sum()),
                 "wilcoxon_p": d.wilcoxon_p,

@@ -66,7 +66,7 @@ def final_iqm(final: pd.DataFrame) -> list[dict]:
         per_seed = final_scores.final_score(rows, final_scores.FINAL_EVALUATION)
         iqm = studystats.iqm_ci(per_seed.to_numpy())
         seeds = seed_spec(list(per_seed.index))
-        out.append({"method": method, "iqm": iqm.point, "lo": iqm.low, "hi": iqm.high, "seeds": seeds})
+        out.append({"method": method, "iqm": iqm.point, "iqm_lo": iqm.low, "iqm_hi": iqm.high, "seeds": seeds})
     return out
 
 
@@ -92,7 +92,7 @@ def main(argv=None) -> int:
             f" Wilcoxon p {r['wilcoxon_p']:.4f}, Holm p {r['holm_p']:.4f}"
         )
     for r in iqms:
-        interval = f"{r['iqm']:.2f} [{r['lo']:.2f}, {r['hi']:.2f}]"
+        interval = f"{r['iqm']:.2f} [{r['iqm_lo']:.2f}, {r['iqm_hi']:.2f}]"
         print(f"IQM of the final evaluation, {r['method']} (seeds {r['seeds']}): {interval}")
     return 0
 

@@ -231,7 +231,7 @@ def value_lines(tables: Tables) -> list[str]:
     t = valuestats.paired_bias_by_step(tables.values, tables.value_runs, VALUES_EXPERIMENT, SECONDARY, REFERENCE)
     if t.empty:
         return ["secondary 6: OurDDPG's values are not in yet"]
-    above = t[t["lo"] > 0]
+    above = t[t["diff_lo"] > 0]
     out = [
         f"secondary 6: OurDDPG's bias − TD3's, paired by seed, at {len(t)} measured steps: its 95% interval above 0"
         f" at {len(above)} of them; OurDDPG's bias the higher on every seed at"
@@ -239,7 +239,7 @@ def value_lines(tables: Tables) -> list[str]:
     ]
     for step in sorted({int(t["step"].min()), 100_000, 250_000, int(t["step"].max())} & set(t["step"])):
         r = t[t["step"] == step].iloc[0]
-        out.append(f"  step {step:,}: {r['diff']:+.2f} [{r['lo']:+.2f}, {r['hi']:+.2f}], n {r['n']}")
+        out.append(f"  step {step:,}: {r['diff']:+.2f} [{r['diff_lo']:+.2f}, {r['diff_hi']:+.2f}], n {r['n']}")
     return out
 
 

@@ -47,12 +47,9 @@ SETTINGS = config["scales"][config["scale"]]
 # hold (which count as finished), and the training jobs of every enabled run not shipped.
 try:
     PLAN = plan.build(config, tables_from=config["tables_from"])
-except plan.PlanError as e:
-    # Refused, not read as "nothing shipped": that would train the whole scale again.
-    where = (
-        f" (seen from the working directory {os.getcwd()}; an absolute path with --directory)" if e.of_folder else ""
-    )
-    raise WorkflowError(f"{e}{where}") from None
+except plan.PlanError as e:  # refused, not read as "nothing shipped": that would train the whole scale again
+    where = f" (seen from the working directory {os.getcwd()}; an absolute path with --directory)"
+    raise WorkflowError(f"{e}{where if e.of_folder else ''}") from None
 CELLS, GROUPS = PLAN.cells, PLAN.groups
 # Train rules named as targets start in the order named (parts.priorities): a part's command
 # (study_cost.py --next-part) names them in the order its plan placed them on the cores.
@@ -91,23 +88,11 @@ def group_values(of, group):
 # `snakemake --report report.html` reports the exhibits that are built, or, where none is, stops at once
 # naming the command that builds them. A target no exhibit or tidy table writes is refused by name.
 REPORT = USER_INVOCATION and invocation.report_requested(sys.argv)
-if REPORT:
-    _wanted = targets.exhibit_targets(PLAN)
-    _error, _note = invocation.report_check(_wanted, targets.built(_wanted), sys.argv)
-    refuse(_error)
+if USER_INVOCATION:
+    _error, _note = invocation.command_line_check(PLAN, sys.argv)
     if _note:
         print(_note, file=sys.stderr, flush=True)
-if USER_INVOCATION:
-    refuse(targets.unknown_target(PLAN, sys.argv[1:]))
-
-
-def planned_rules():
-    """The rules of the jobs this invocation runs (onstart: the DAG is built); None on another Snakemake's
-    internals (then the whole scale counts)."""
-    try:
-        return {job.rule.name for job in workflow.dag.needrun_jobs()}
-    except AttributeError:
-        return None
+    refuse(_error)
 
 
 def start_invocation():
@@ -120,7 +105,7 @@ def start_invocation():
     from snakemake.logging import logger
     from td3workflow import watch
 
-    planned = planned_rules()
+    planned = invocation.planned_rules(workflow)
     if GROUPS:
         parallel = workflow.cores if workflow.local_exec else workflow.nodes
         print(cost.announcement(PLAN, parallel, planned=planned), file=sys.stderr, flush=True)

@@ -499,17 +499,27 @@ def announcement(
     the plan's tables_from hold count as in, never as work. docs: the folder of the shipped scales
     (default SHIPPED_DOCS).
     """
-    from . import shipped_runs
-
-    config, presets, scale, tables_from = plan.config, plan.presets, plan.scale, plan.tables_from
-    shipped, groups, periods = plan.shipped, plan.groups, plan.periods
-    held = set().union(*shipped.values())
-    runs = [r for g in groups for r in g.runs]
-    in_tables = [r for r in periods if r.dir in held]
-    finished, n_groups = sum(Path(r.dir, "run.json").exists() for r in runs), len(groups)
-    subset = planned is not None and {g.rule_name for g in groups} - set(planned)
+    groups, subset = plan.groups, planned is not None and {g.rule_name for g in plan.groups} - set(planned)
     if subset:
         groups = [g for g in groups if g.rule_name in planned]
+    text = _cost_line(plan, groups, parallel, results, subset)
+    text += (
+        "\ntd3-reacher: not the scale you meant? Stop now (Ctrl-C) and choose one with "
+        f"--config scale={'|'.join(study_config.SCALES)}."
+    )
+    if not plan.tables_from:
+        text += shipped_options(plan.scale, plan.presets, max(1, int(parallel)), results, docs)
+    return text + _measurement_warnings(plan)
+
+
+def _cost_line(plan, groups, parallel: int, results: Path, subset: bool) -> str:
+    """The scale, its runs (shipped, finished, to train: the `groups` this invocation trains, a `subset`
+    of the plan's where its targets need fewer) and their estimated wall time and core-hours."""
+    config, presets, scale, tables_from = plan.config, plan.presets, plan.scale, plan.tables_from
+    held = set().union(*plan.shipped.values())
+    runs = [r for g in plan.groups for r in g.runs]
+    in_tables = [r for r in plan.periods if r.dir in held]
+    finished, n_groups = sum(Path(r.dir, "run.json").exists() for r in runs), len(plan.groups)
     at, rated, note = _start_up_rates(config, presets, scale, groups, results)
     if not rated and at.training_source.startswith("the planning default"):
         measure = MEASURE_COMMAND.format(scale=scale) + (f" --tables-from {tables_from}" if tables_from else "")
@@ -526,24 +536,29 @@ def announcement(
         )
     else:
         whole = f"{len(runs)} training runs in {n_groups} groups, {steps};"
-    text = (
+    return (
         f"td3-reacher: the study at scale {scale}: {whole} {finished} finished, {todo_text}: "
         f"about {hours_text(e.wall_h)} wall on {parallel} parallel job(s) ({e.core_hours:,.1f} core-hours: "
         f"{e.training_s / 3600:,.1f} training {at.training_text()}; "
-        f"{e.measurement_s / 3600:,.1f} value measurements {_reacher_text(at)}{note}).\n"
-        "td3-reacher: not the scale you meant? Stop now (Ctrl-C) and choose one with "
-        f"--config scale={'|'.join(study_config.SCALES)}."
+        f"{e.measurement_s / 3600:,.1f} value measurements {_reacher_text(at)}{note})."
     )
-    if not tables_from:
-        text += shipped_options(scale, presets, parallel, results, docs)
-    missing = study_grid.missing_measurements(config, presets, scale, all_periods=periods)
+
+
+def _measurement_warnings(plan) -> str:
+    """A warning line for the finished runs, and one for the shipped runs, that lack value measurements
+    an experiment now reads (none: '')."""
+    from . import shipped_runs
+
+    text = ""
+    missing = study_grid.missing_measurements(plan.config, plan.presets, plan.scale, all_periods=plan.periods)
     if missing:
         text += (
             f"\ntd3-reacher: WARNING: {len(missing)} finished run(s) lack value measurements that an experiment now "
             f"reads, and are not retrained for them: {_lacking(missing)}. Their exhibits draw without those points; "
             "delete a run's folder to train it again with them."
         )
-    lacking = shipped_runs.missing_measurements(tables_from, shipped, periods) if tables_from else {}
+    tables_from = plan.tables_from
+    lacking = shipped_runs.missing_measurements(tables_from, plan.shipped, plan.periods) if tables_from else {}
     if lacking:
         text += (
             f"\ntd3-reacher: WARNING: {len(lacking)} shipped run(s) in {tables_from} lack value measurements that an"

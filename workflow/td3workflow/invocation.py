@@ -1,11 +1,14 @@
 """What the command line of a `snakemake` invocation asks for, read from its words where Snakemake
-tells the Snakefile nothing (--report, the targets: attached to the workflow only after parsing), and
-the checks of the device it asks for: each refused before any job, with a message that names it.
+tells the Snakefile nothing (--report, the targets: attached to the workflow only after parsing), the
+checks of the device it asks for, each refused before any job with a message that names it, and the
+rules its DAG runs.
 """
 
 from __future__ import annotations
 
 import shlex
+
+from . import targets
 
 
 def report_requested(argv: list[str]) -> bool:
@@ -47,6 +50,27 @@ def report_check(wanted: dict, built: dict, argv: list[str]) -> tuple[str | None
             f" not yet built: {', '.join(missing)} (`{build_command(argv)}` builds them)."
         )
     return None, None
+
+
+def command_line_check(plan, argv: list[str]) -> tuple[str | None, str | None]:
+    """(error, note) of the command line, before any job: `--report` over the exhibits of `plan` that
+    are built (report_check), then a target that no exhibit or tidy table writes (targets.unknown_target)."""
+    note = None
+    if report_requested(argv):
+        wanted = targets.exhibit_targets(plan)
+        error, note = report_check(wanted, targets.built(wanted), argv)
+        if error:
+            return error, None
+    return targets.unknown_target(plan, argv[1:]), note
+
+
+def planned_rules(workflow) -> set[str] | None:
+    """The rules of the jobs `workflow` runs (at onstart, its DAG built); None on another Snakemake's
+    internals (then the whole scale counts)."""
+    try:
+        return {job.rule.name for job in workflow.dag.needrun_jobs()}
+    except AttributeError:
+        return None
 
 
 def device_problem(device: str) -> str | None:

@@ -502,3 +502,19 @@ def test_a_claim_that_holds_at_the_last_measurement_only_says_so():
     assert "(TD3, min(Q1, Q2)): holds at step 30,000 only — 10,000: bias +8.86" in text
     assert "10/10 seeds above; 20,000: bias +2.6" in text
     assert "Single critic overestimates (OurDDPG): holds at every measured step" in text
+
+
+def test_the_steps_table_names_every_interval_by_its_point():
+    """value_findings_steps.csv: each method's bias by step and the paired difference below it, in the
+    bias column, each with its bounds in bias_lo/bias_hi (no second pair of bound columns)."""
+    by_step = pd.DataFrame(
+        [{"method": "td3", "step": 10000, "bias": 2.0, "bias_lo": 1.0, "bias_hi": 3.0}]
+        + [{"method": "ourddpg", "step": 10000, "bias": 5.0, "bias_lo": 4.0, "bias_hi": 7.0}]
+    ).assign(n_measured=10, n_overestimating=10)
+    paired = pd.DataFrame(
+        [{"step": 10000, "n": 10, "diff": -3.0, "diff_lo": -4.5, "diff_hi": -1.5, "won": 9, "smaller_abs": 8}]
+    ).assign(wilcoxon_p=0.01, holm_p=0.01, left_out="")
+    t = value_findings.steps_table(by_step, paired)
+    assert [c for c in t.columns if c.endswith(("_lo", "_hi"))] == ["bias_lo", "bias_hi"]
+    row = t.set_index("method").loc["td3 - ourddpg (paired)"]
+    assert (row["bias"], row["bias_lo"], row["bias_hi"], row["n_measured"]) == (-3.0, -4.5, -1.5, 10)

@@ -67,7 +67,9 @@ def steps_table(by_step: pd.DataFrame, paired: pd.DataFrame) -> pd.DataFrame:
     """The step claims' experiment by step: each method's bias, then the paired claim's a − b paired by seed."""
     (claim,) = claims.reading(claims.paired_at_every_step)
     label = " - ".join(claim.methods) + " (paired)"  # td3 - ourddpg (paired)
-    p = paired.rename(columns={"diff": "bias", "n": "n_measured"}).assign(method=label)
+    p = paired.rename(columns={"diff": "bias", "diff_lo": "bias_lo", "diff_hi": "bias_hi", "n": "n_measured"}).assign(
+        method=label
+    )
     out = pd.concat([by_step, p.drop(columns=["left_out"], errors="ignore")], ignore_index=True)
     for count in ("n_measured", "n_overestimating", "won", "smaller_abs"):
         if count in out:

@@ -83,9 +83,10 @@ def test_nonsense_is_refused_before_anything_is_read_or_measured(study_cost, cap
 def test_next_part_says_its_default_hours_and_plans_in_the_order_of_the_plan(
     study_cost, capsys, measured, tmp_path, monkeypatch
 ):
-    """Without --hours it plans the default 2 h and says so; without --order, PLAN.md's order: TD3 and
-    DDPG are in, so TD3-TPS comes first, then TD3-DP. Every command it prints starts with .venv/bin/, and the ship
-    step copies the part's tables config beside the tables as runs_in.yaml."""
+    """Without --hours it plans the default 2 h and says so; without --order, PLAN.md's order: TD3,
+    DDPG, TD3-TPS and TD3-CDQ are in, so TD3-DP comes next, before OurDDPG. Every command it prints
+    starts with .venv/bin/, and the ship step copies the part's tables config beside the tables as
+    runs_in.yaml."""
     monkeypatch.chdir(tmp_path)  # no results/runs here: the shipped runs alone are in
     part = tmp_path / "results/part.yaml"
     code, out, err = run(study_cost, capsys, *PAPER_PART, "--next-part", "--steps-per-second", "150")
@@ -96,8 +97,8 @@ def test_next_part_says_its_default_hours_and_plans_in_the_order_of_the_plan(
         in out
     )
     planned = re.findall(r"^  (\S+)\s+seeds \S+\s+[\d.]+ h  core \d", out, flags=re.M)
-    # 150 steps/s: 0.9 h a run, two on each core: TD3-TPS's last two seeds, then TD3-DP's first two
-    assert planned == ["td3-tps", "td3-tps", "td3-dp", "td3-dp"], out
+    # 150 steps/s: 0.9 h a run, two on each core: TD3-DP's first four seeds (before OurDDPG's)
+    assert planned == ["td3-dp"] * 4, out
     commands = re.findall(r"^   (\S.*)$", out, flags=re.M)
     assert len(commands) == 4, out  # train, tables, ship, copy
     assert all(c.startswith(".venv/bin/") for c in commands[:3]), commands
@@ -136,15 +137,15 @@ def test_a_rates_file_written_by_next_part_serves_every_mode(study_cost, capsys,
     common = ["--results", str(tmp_path / "results"), "--rates", str(rates)]
     code, out, err = run(study_cost, capsys, *PAPER_PART, *common, "--next-part")
     assert code == 0, out + err
-    assert measured == [["ourddpg", "td3-cdq", "td3-dp", "td3-tps"]]
-    assert sorted(json.loads(rates.read_text())) == ["ourddpg", "td3-cdq", "td3-dp", "td3-tps"]
+    assert measured == [["ourddpg", "td3-dp"]]  # the methods the rest of the scale still trains
+    assert sorted(json.loads(rates.read_text())) == ["ourddpg", "td3-dp"]
 
     code, out, err = run(study_cost, capsys, "--scale", "paper", *common)
     assert code == 0, out + err
-    assert measured[1:] == [["ddpg", "td3"]]  # only what the file lacked
+    assert measured[1:] == [["ddpg", "td3", "td3-cdq", "td3-tps"]]  # only what the file lacked
     assert sorted(json.loads(rates.read_text())) == ["ddpg", "ourddpg", "td3", "td3-cdq", "td3-dp", "td3-tps"]
     read = re.search(r"rates of (.+) read from ", err).group(1).split(", ")
-    assert sorted(read) == ["ourddpg", "td3-cdq", "td3-dp", "td3-tps"]
+    assert sorted(read) == ["ourddpg", "td3-dp"]
 
     for scale in ("quick", "paper"):
         code, out, err = run(study_cost, capsys, "--scale", scale, *common)
@@ -165,7 +166,7 @@ def test_a_rate_the_file_lacks_is_named_where_nothing_may_measure_it(study_cost,
     assert code == 0, out + err
     assert "(td3-cdq 125); ddpg, ourddpg, td3, td3-dp, td3-tps at the planning default" in out
     code, out, err = run(study_cost, capsys, *PAPER_PART, *common, "--next-part", "--part-config", str(tmp_path / "p"))
-    assert code == 2 and f"--no-probe: {rates} has no rate of ourddpg, td3-dp, td3-tps" in err, err
+    assert code == 2 and f"--no-probe: {rates} has no rate of ourddpg, td3-dp" in err, err
     rates.write_text("not json")
     code, out, err = run(study_cost, capsys, "--scale", "quick", *common)
     assert code == 2 and f"{rates} is not a rates file of study_cost.py" in err
@@ -205,7 +206,7 @@ def test_the_start_up_line_gives_the_tools_estimate_at_the_rates_the_tool_measur
     code, out, err = run(study_cost, capsys, *PAPER_PART)
     assert code == 0, out + err
     rest = next(ln for ln in out.splitlines() if ln.startswith("  the rest: "))
-    assert rest.startswith("  the rest: 23 runs in 23 groups, ") and "(in: 37 in the shipped tables of" in rest
+    assert rest.startswith("  the rest: 20 runs in 20 groups, ") and "(in: 40 in the shipped tables of" in rest
     start_up = cost.announcement(plan.build(paper, presets, tables_from=str(PAPER / "tables")), 2)
-    assert "23 to train" in start_up
+    assert "20 to train" in start_up
     assert numbers(start_up, "2 parallel") == numbers(rest, "2 cores")

@@ -6,27 +6,6 @@ experiments:
     - td3
     - td3-cdq
     - td3-tps
-    method_seeds:
-      paper:
-        td3-cdq:
-        - 0
-        - 1
-        - 2
-        - 3
-        - 4
-        - 5
-        - 6
-        - 7
-        - 8
-        td3-tps:
-        - 0
-        - 1
-        - 2
-        - 3
-        - 4
-        - 5
-        - 6
-        - 7
   ddpg_baseline:
     methods:
     - td3
@@ -37,27 +16,6 @@ experiments:
     - td3-cdq
     - td3-tps
     - ddpg
-    method_seeds:
-      paper:
-        td3-cdq:
-        - 0
-        - 1
-        - 2
-        - 3
-        - 4
-        - 5
-        - 6
-        - 7
-        - 8
-        td3-tps:
-        - 0
-        - 1
-        - 2
-        - 3
-        - 4
-        - 5
-        - 6
-        - 7
   overestimation:
     methods:
     - td3

@@ -89,7 +89,7 @@ def group_values(of, group):
 # naming the command that builds them. A target no exhibit or tidy table writes is refused by name.
 REPORT = USER_INVOCATION and invocation.report_requested(sys.argv)
 if USER_INVOCATION:
-    _error, _note = invocation.command_line_check(PLAN, sys.argv)
+    _error, _note = invocation.command_line_check(PLAN, sys.argv, REPORT)
     if _note:
         print(_note, file=sys.stderr, flush=True)
     refuse(_error)

@@ -52,11 +52,12 @@ def report_check(wanted: dict, built: dict, argv: list[str]) -> tuple[str | None
     return None, None
 
 
-def command_line_check(plan, argv: list[str]) -> tuple[str | None, str | None]:
-    """(error, note) of the command line, before any job: `--report` over the exhibits of `plan` that
-    are built (report_check), then a target that no exhibit or tidy table writes (targets.unknown_target)."""
+def command_line_check(plan, argv: list[str], report: bool) -> tuple[str | None, str | None]:
+    """(error, note) of the command line, before any job: where it asks for the `report`
+    (report_requested), over the exhibits of `plan` that are built (report_check); then a target that no
+    exhibit or tidy table writes (targets.unknown_target)."""
     note = None
-    if report_requested(argv):
+    if report:
         wanted = targets.exhibit_targets(plan)
         error, note = report_check(wanted, targets.built(wanted), argv)
         if error:

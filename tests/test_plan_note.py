@@ -48,3 +48,11 @@ def test_a_family_without_final_evaluations_is_not_complete():
     last10_only = last10_only[last10_only["score"] == "last10"]
     note = comparison_tables.plan_note(last10_only, PLAN)
     assert "0 of the plan's 3 comparisons complete" in note and "td3-cdq, td3-dp, ddpg not in" in note
+
+
+def test_the_plans_comparisons_on_fewer_seeds_say_holm_is_over_the_seeds_in():
+    note = comparison_tables.plan_note(rows(td3_cdq="0-9", td3_dp="0-1", ddpg="0-9"), PLAN, str.upper)
+    assert note.startswith(
+        "Holm over the 3 comparisons here, on the seeds each has, not the plan's 0-9: 2 of the plan's 3"
+        " comparisons complete (seeds 0-9); TD3-DP on seeds 0-1 so far."
+    )

@@ -247,8 +247,11 @@ def plan_note(comparisons: pd.DataFrame, plan: dict | None, short=lambda m: m) -
     said += [f"{', '.join(absent)} not in"] if absent else []
     extra = [short(m) for m in every if m not in family]
     said += [f"{', '.join(extra)} beside the plan"] if extra else []
+    over = f"not the plan's {len(family)}"
+    if set(every) == set(family):  # every comparison of the plan, some on fewer seeds
+        over = f"on the seeds each has, not the plan's {seeds}"
     return (
-        f"Holm over the {len(every)} comparisons here, not the plan's {len(family)}: {'; '.join(said)}."
+        f"Holm over the {len(every)} comparisons here, {over}: {'; '.join(said)}."
         f" The plan's analysis ({plan['file']}) runs once its family is in."
     )
 

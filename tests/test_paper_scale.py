@@ -53,6 +53,22 @@ def test_the_plan_was_committed_once_before_every_run_started():
         assert all(datetime.fromisoformat(t.replace("Z", "+00:00")) > committed for t in starts), run["run_dir"]
 
 
+def test_the_analysis_tool_was_committed_before_the_last_comparison_run_finished():
+    """PLAN.md fixes the analysis before the runs that test it: table3_verdicts.py's first commit
+    precedes the finish of the latest of the plan's comparison runs in (TD3's and each compared
+    method's), so once the family is complete it precedes the finish of its last run."""
+    if _git("rev-parse", "--is-shallow-repository") == "true":
+        pytest.skip("a shallow clone has no history to date the tool by")
+    tool = "workflow/tools/table3_verdicts.py"
+    added = _git("log", "--diff-filter=A", "--format=%cI", "--", tool).splitlines()
+    assert added, f"{tool} is not committed"
+    compared = ["td3", *yaml.safe_load((REPO / "config.yaml").read_text())["scales"]["paper"]["plan"]["compare"]]
+    table = runs()
+    finished = table.loc[table["method"].isin(compared), "finished_at"]
+    last = max(datetime.fromisoformat(t.replace("Z", "+00:00")) for t in finished)
+    assert datetime.fromisoformat(added[-1]) < last, (added[-1], last)
+
+
 def test_every_run_is_the_paper_scales_own_with_its_final_evaluation_and_actor():
     table = runs()
     assert len(table) >= 1

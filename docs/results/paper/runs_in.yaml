@@ -5,7 +5,13 @@ experiments:
     methods:
     - td3
     - td3-cdq
+    - td3-dp
     - td3-tps
+    method_seeds:
+      paper:
+        td3-dp:
+        - 0
+        - 1
   ddpg_baseline:
     methods:
     - td3
@@ -14,8 +20,14 @@ experiments:
     methods:
     - td3
     - td3-cdq
+    - td3-dp
     - td3-tps
     - ddpg
+    method_seeds:
+      paper:
+        td3-dp:
+        - 0
+        - 1
   overestimation:
     methods:
     - td3

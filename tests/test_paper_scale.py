@@ -14,7 +14,7 @@ from pathlib import Path
 import pandas as pd
 import pytest
 import yaml
-from workflow_support import planned_train_dirs, snakemake
+from workflow_support import planned_train_dirs, snakemake, tool
 
 from td3workflow import parts, plan, study_config, study_grid
 
@@ -59,10 +59,11 @@ def test_the_analysis_tool_was_committed_before_the_last_comparison_run_finished
     method's), so once the family is complete it precedes the finish of its last run."""
     if _git("rev-parse", "--is-shallow-repository") == "true":
         pytest.skip("a shallow clone has no history to date the tool by")
-    tool = "workflow/tools/table3_verdicts.py"
-    added = _git("log", "--diff-filter=A", "--format=%cI", "--", tool).splitlines()
-    assert added, f"{tool} is not committed"
-    compared = ["td3", *yaml.safe_load((REPO / "config.yaml").read_text())["scales"]["paper"]["plan"]["compare"]]
+    path = "workflow/tools/table3_verdicts.py"
+    added = _git("log", "--diff-filter=A", "--format=%cI", "--", path).splitlines()
+    assert added, f"{path} is not committed"
+    verdicts = tool("table3_verdicts")  # the family it analyses: TD3 and the plan's compared methods
+    compared = [verdicts.REFERENCE, *verdicts.Plan.from_config().compare]
     table = runs()
     finished = table.loc[table["method"].isin(compared), "finished_at"]
     last = max(datetime.fromisoformat(t.replace("Z", "+00:00")) for t in finished)

@@ -206,7 +206,7 @@ def test_the_start_up_line_gives_the_tools_estimate_at_the_rates_the_tool_measur
     code, out, err = run(study_cost, capsys, *PAPER_PART)
     assert code == 0, out + err
     rest = next(ln for ln in out.splitlines() if ln.startswith("  the rest: "))
-    assert rest.startswith("  the rest: 18 runs in 18 groups, ") and "(in: 42 in the shipped tables of" in rest
+    assert rest.startswith("  the rest: 16 runs in 16 groups, ") and "(in: 44 in the shipped tables of" in rest
     start_up = cost.announcement(plan.build(paper, presets, tables_from=str(PAPER / "tables")), 2)
-    assert "18 to train" in start_up
+    assert "16 to train" in start_up
     assert numbers(start_up, "2 parallel") == numbers(rest, "2 cores")

@@ -12,6 +12,8 @@ experiments:
         td3-dp:
         - 0
         - 1
+        - 2
+        - 3
   ddpg_baseline:
     methods:
     - td3
@@ -28,6 +30,8 @@ experiments:
         td3-dp:
         - 0
         - 1
+        - 2
+        - 3
   overestimation:
     methods:
     - td3

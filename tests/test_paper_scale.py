@@ -7,14 +7,12 @@ from __future__ import annotations
 
 import json
 import re
-import subprocess
-from datetime import datetime
 from pathlib import Path
 
 import pandas as pd
 import pytest
 import yaml
-from workflow_support import planned_train_dirs, snakemake, tool
+from workflow_support import is_shallow, planned_train_dirs, repo_git, snakemake, tool, utc
 
 from td3workflow import parts, plan, study_config, study_grid
 
@@ -38,36 +36,32 @@ def paper_config() -> dict:
     return raw
 
 
-def _git(*args) -> str:
-    return subprocess.run(["git", "-C", str(REPO), *args], capture_output=True, text=True, check=True).stdout.strip()
-
-
 def test_the_plan_was_committed_once_before_every_run_started():
-    if _git("rev-parse", "--is-shallow-repository") == "true":
+    if is_shallow():
         pytest.skip("a shallow clone has no history to date the plan by")
-    commits = _git("log", "--format=%H %cI", "--", PLAN).splitlines()
+    commits = repo_git("log", "--format=%H %cI", "--", PLAN).splitlines()
     assert len(commits) == 1, f"{PLAN} was edited after it was committed: {commits}"
-    committed = datetime.fromisoformat(commits[0].split()[1])
+    committed = utc(commits[0].split()[1])
     for _, run in runs().iterrows():
         starts = [run["started_at"]] + [seg["started_at"] for seg in json.loads(run["trained_on"])]
-        assert all(datetime.fromisoformat(t.replace("Z", "+00:00")) > committed for t in starts), run["run_dir"]
+        assert all(utc(t) > committed for t in starts), run["run_dir"]
 
 
 def test_the_analysis_tool_was_committed_before_the_last_comparison_run_finished():
     """PLAN.md fixes the analysis before the runs that test it: table3_verdicts.py's first commit
     precedes the finish of the latest of the plan's comparison runs in (TD3's and each compared
     method's), so once the family is complete it precedes the finish of its last run."""
-    if _git("rev-parse", "--is-shallow-repository") == "true":
+    if is_shallow():
         pytest.skip("a shallow clone has no history to date the tool by")
     path = "workflow/tools/table3_verdicts.py"
-    added = _git("log", "--diff-filter=A", "--format=%cI", "--", path).splitlines()
+    added = repo_git("log", "--diff-filter=A", "--format=%cI", "--", path).splitlines()
     assert added, f"{path} is not committed"
     verdicts = tool("table3_verdicts")  # the family it analyses: TD3 and the plan's compared methods
     compared = [verdicts.REFERENCE, *verdicts.Plan.from_config().compare]
     table = runs()
     finished = table.loc[table["method"].isin(compared), "finished_at"]
-    last = max(datetime.fromisoformat(t.replace("Z", "+00:00")) for t in finished)
-    assert datetime.fromisoformat(added[-1]) < last, (added[-1], last)
+    last = max(utc(t) for t in finished)
+    assert utc(added[-1]) < last, (added[-1], last)
 
 
 def test_every_run_is_the_paper_scales_own_with_its_final_evaluation_and_actor():

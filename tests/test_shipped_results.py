@@ -8,14 +8,13 @@ import os
 import re
 import subprocess
 import sys
-from datetime import datetime
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 import pytest
 from PIL import Image
-from workflow_support import script, snakemake_command, tool
+from workflow_support import is_shallow, repo_git, script, snakemake_command, tool, utc
 
 from td3workflow import plotting, valuestats
 
@@ -105,10 +104,6 @@ def test_provenance_agrees_with_the_shipped_runs(scale):
             assert entry["actors"]["runs"] == len(entry["actors"]["run_dirs"]) and entry["actors"]["core_hours"] > 0
 
 
-def _git(*args) -> str:
-    return subprocess.run(["git", "-C", str(REPO), *args], capture_output=True, text=True, check=True).stdout.strip()
-
-
 # The pre-registered replication (docs/results/horizon/PLAN.md): seeds 10-19 of the horizon scale,
 # trained after the plan's commit, each with its final evaluation and its actor (HORIZON/actors).
 HORIZON = RESULTS / "horizon"
@@ -120,12 +115,12 @@ def test_the_replications_plan_was_committed_before_its_runs_started():
     """docs/results/horizon/PLAN.md: committed once, never edited since, and before the start time that
     every replication run records (run.json's started_at and each trained_on entry's); every method has
     seeds 0-19 at the plan's steps, and each replication run has its actor shipped."""
-    if _git("rev-parse", "--is-shallow-repository") == "true":
+    if is_shallow():
         pytest.skip("a shallow clone has no history to date the plan by")
     plan = "docs/results/horizon/PLAN.md"
-    commits = _git("log", "--format=%H %cI", "--", plan).splitlines()
+    commits = repo_git("log", "--format=%H %cI", "--", plan).splitlines()
     assert len(commits) == 1, f"{plan} was edited after it was committed: {commits}"
-    committed = datetime.fromisoformat(commits[0].split()[1])
+    committed = utc(commits[0].split()[1])
     runs = pd.read_csv(HORIZON / "tables" / "ablations_runs.csv")
     assert {m: set(g["seed"]) for m, g in runs.groupby("method")} == {m: set(range(20)) for m in ABLATIONS}
     assert set(runs["completed_steps"]) == {45_000}
@@ -133,7 +128,7 @@ def test_the_replications_plan_was_committed_before_its_runs_started():
     assert len(new) == 40
     for _, run in new.iterrows():
         starts = [run["started_at"]] + [seg["started_at"] for seg in json.loads(run["trained_on"])]
-        assert all(datetime.fromisoformat(t.replace("Z", "+00:00")) > committed for t in starts), run["run_dir"]
+        assert all(utc(t) > committed for t in starts), run["run_dir"]
         actor = HORIZON / "actors" / Path(run["run_dir"]).relative_to("results/runs") / "actor.pt"
         assert actor.is_file(), actor
     # The replication's parts, as they were staged and shipped one after another, in the provenance.

@@ -16,6 +16,7 @@ import os
 import re
 import subprocess
 import sys
+from datetime import datetime
 from pathlib import Path
 from types import ModuleType
 
@@ -27,6 +28,21 @@ REPO = Path(__file__).resolve().parents[1]
 EXHIBIT_FILES = [f for ex in exhibits.EXHIBITS for f in ex.files()]
 # The horizon scale's configurations (under results/runs/, each at 45k steps): TD3 and its ablations.
 HORIZON = ["td3/tau0.005_d2", "td3/tau0.005_d1", "td3-cdq/tau0.005_d2", "td3-tps/tau0.005_d2"]
+
+
+def repo_git(*args) -> str:
+    """git in this repository: the tests that date a plan or a tool against its runs' times."""
+    return subprocess.run(["git", "-C", str(REPO), *args], capture_output=True, text=True, check=True).stdout.strip()
+
+
+def is_shallow() -> bool:
+    """A shallow clone has no history to date a committed file by."""
+    return repo_git("rev-parse", "--is-shallow-repository") == "true"
+
+
+def utc(stamp: str) -> datetime:
+    """A time as run.json and git's %cI write it ('2026-12-25T07:28:28Z', '...+00:00'), comparable."""
+    return datetime.fromisoformat(stamp.replace("Z", "+00:00"))
 
 
 @functools.cache

@@ -24,7 +24,7 @@ value_error_methods = script("value_error_methods")
 REPO = Path(__file__).resolve().parents[1]
 RESULTS = REPO / "docs" / "results"
 # The shipped scales, and their runs (what tests/test_dry_runs.py's dry runs of each scale plan).
-SHIPPED_RUNS = {"verify": 113, "locomotion": 34, "horizon": 80, "paper": 44}
+SHIPPED_RUNS = {"verify": 113, "locomotion": 34, "horizon": 80, "paper": 46}
 # A scale shipped in parts names the config files of its runs so far (docs/results/paper/README.md).
 CONFIGFILES = {"paper": ["table3.yaml", "runs_in.yaml"]}
 TIDY = ("_evaluations.csv", "_values.csv", "_runs.csv", "_final.csv")

@@ -97,7 +97,7 @@ def test_next_part_says_its_default_hours_and_plans_in_the_order_of_the_plan(
         in out
     )
     planned = re.findall(r"^  (\S+)\s+seeds \S+\s+[\d.]+ h  core \d", out, flags=re.M)
-    # 150 steps/s: 0.9 h a run, two on each core: TD3-DP's next four seeds (before OurDDPG's)
+    # 150 steps/s: 0.9 h a run, two on each core: TD3-DP's last four seeds (before OurDDPG's)
     assert planned == ["td3-dp"] * 4, out
     commands = re.findall(r"^   (\S.*)$", out, flags=re.M)
     assert len(commands) == 4, out  # train, tables, ship, copy
@@ -206,7 +206,7 @@ def test_the_start_up_line_gives_the_tools_estimate_at_the_rates_the_tool_measur
     code, out, err = run(study_cost, capsys, *PAPER_PART)
     assert code == 0, out + err
     rest = next(ln for ln in out.splitlines() if ln.startswith("  the rest: "))
-    assert rest.startswith("  the rest: 16 runs in 16 groups, ") and "(in: 44 in the shipped tables of" in rest
+    assert rest.startswith("  the rest: 14 runs in 14 groups, ") and "(in: 46 in the shipped tables of" in rest
     start_up = cost.announcement(plan.build(paper, presets, tables_from=str(PAPER / "tables")), 2)
-    assert "16 to train" in start_up
+    assert "14 to train" in start_up
     assert numbers(start_up, "2 parallel") == numbers(rest, "2 cores")

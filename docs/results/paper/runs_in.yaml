@@ -14,6 +14,8 @@ experiments:
         - 1
         - 2
         - 3
+        - 4
+        - 5
   ddpg_baseline:
     methods:
     - td3
@@ -32,6 +34,8 @@ experiments:
         - 1
         - 2
         - 3
+        - 4
+        - 5
   overestimation:
     methods:
     - td3
